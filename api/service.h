@@ -1,0 +1,56 @@
+#pragma once
+// The application behind the socket: the route table (api/routes.cc) over the
+// catalog, the open maps and the access rules. server/ hands it request values
+// and writes back the response values it produces.
+
+#include <cstddef>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "api/http.h"
+#include "core/status.h"
+
+namespace oltsm::api {
+
+// Called exactly once per request, possibly on another thread (a frame's
+// answer waits for the group commit that holds it).
+using Respond = std::function<void(HttpResponse)>;
+
+struct ServiceOptions {
+  std::string data_dir = "./var";
+  std::string tokens_file;     // "" = no file: auth disabled (tests, `make run`)
+  std::string listen_address;  // shown by /v1 (informational)
+};
+
+class Service {
+ public:
+  // Opens (creating if needed) the data directory and its catalog.
+  static core::Result<std::unique_ptr<Service>> Open(const ServiceOptions& options);
+  ~Service();
+  Service(const Service&) = delete;
+  Service& operator=(const Service&) = delete;
+
+  // Handles one request. Thread-safe.
+  void Handle(HttpRequest request, Respond respond);
+  // Handles a request synchronously (tests, simple routes): blocks until the
+  // response is ready.
+  HttpResponse HandleSync(HttpRequest request);
+
+  // True once the catalog is open and every map is loaded.
+  bool Ready() const;
+  // Stops taking writes, commits everything accepted, closes the maps.
+  void Shutdown();
+
+ private:
+  struct Impl;
+  explicit Service(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// Largest body the route of `method target` accepts (DESIGN §6 limits):
+// frames and localize 64 KB, import 16 MB, others 16 KB. The server applies
+// it while reading, before the handler runs.
+std::size_t BodyLimitFor(const std::string& method, const std::string& target);
+
+}  // namespace oltsm::api

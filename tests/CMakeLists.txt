@@ -1,0 +1,7 @@
+include(GoogleTest)
+add_subdirectory(tools)
+add_subdirectory(core)
+add_subdirectory(storage)
+add_subdirectory(api)
+add_subdirectory(integration)
+add_subdirectory(bench)

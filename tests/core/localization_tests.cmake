@@ -1,0 +1,1 @@
+# Localization tests: target_sources(oltsm_core_tests PRIVATE ...)

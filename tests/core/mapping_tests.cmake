@@ -1,0 +1,1 @@
+# Mapping tests: target_sources(oltsm_core_tests PRIVATE ...)

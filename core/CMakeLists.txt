@@ -3,6 +3,8 @@
 add_library(oltsm_core
   frames.cc
   graph.cc
+  graph_delta.cc
+  layout.cc
   map_settings.cc
   status.cc
 )

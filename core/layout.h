@@ -1,0 +1,43 @@
+#pragma once
+// Layout (DESIGN §1): positions are derived, never the truth. For a set of
+// nodes, the weighted least-squares solution of x_j − x_i = d_ij:
+//
+//   min_x  Σ_(i,j)∈E  (x_j − x_i − d_ij)ᵀ Σ_ij⁻¹ (x_j − x_i − d_ij)
+//
+// with anchor nodes held at given positions (a component's oldest node at the
+// origin for a component layout; the STG's current positions for a local one).
+// Solved per axis-block with Eigen's sparse Cholesky (SimplicialLDLT) on the
+// normal equations; edges leaving the node set are ignored.
+
+#include <Eigen/Core>
+#include <unordered_map>
+#include <vector>
+
+#include "core/graph.h"
+#include "core/ids.h"
+#include "core/status.h"
+
+namespace oltsm::core {
+
+struct LayoutAnchor {
+  NodeId node;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+};
+
+using Positions = std::unordered_map<NodeId, Eigen::Vector3d>;
+
+// Positions of `nodes` (aliases resolved, unknown ids skipped) from the edges
+// among them. Anchors outside `nodes` are added to the set. With no anchors,
+// the smallest id is pinned at the origin. Nodes with no path to an anchor
+// through edges inside the set are left out of the result.
+// InvalidArgument if an anchor is unknown.
+Result<Positions> SolveLayout(const Graph& graph, const std::vector<NodeId>& nodes,
+                              const std::vector<LayoutAnchor>& anchors);
+
+// Live nodes within `hops` edges of any seed (seeds included), BFS order.
+// `include_retired` = false skips retired nodes (they neither join the set
+// nor carry the search through them).
+std::vector<NodeId> NodesWithinHops(const Graph& graph, const std::vector<NodeId>& seeds, int hops,
+                                    bool include_retired = false);
+
+}  // namespace oltsm::core

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "api/http.h"
+#include "api/stream.h"
 #include "core/status.h"
 
 namespace oltsm::api {
@@ -37,9 +38,17 @@ class Service {
   // response is ready.
   HttpResponse HandleSync(HttpRequest request);
 
+  // Decides a WebSocket upgrade of /v1/maps/{map}/stream?robot=ID (robot
+  // token) or /v1/maps/{map}/events (operator token): the handler that speaks
+  // over it, or the Status to answer instead of the upgrade.
+  core::Result<std::unique_ptr<StreamHandler>> OpenStream(const HttpRequest& upgrade,
+                                                          std::shared_ptr<StreamSink> sink);
+
   // True once the catalog is open and every map is loaded.
   bool Ready() const;
-  // Stops taking writes, commits everything accepted, closes the maps.
+  // Stops taking writes, commits everything accepted, closes the maps. Every
+  // pending Respond has been called when it returns; none is called after.
+  // After it began, requests are answered 503 with Retry-After. Idempotent.
   void Shutdown();
 
  private:

@@ -1,1 +1,2 @@
-# clients
+# clients: the oltsm tool, its client library, and the dataset library.
+add_subdirectory(dataset)

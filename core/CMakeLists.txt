@@ -6,6 +6,7 @@ add_library(oltsm_core
   graph_delta.cc
   layout.cc
   map_settings.cc
+  query_builder.cc
   status.cc
 )
 # Sources of the mapping half (DESIGN §1–4) and of the localization half

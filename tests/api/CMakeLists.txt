@@ -1,1 +1,10 @@
-# tests/api
+# One test binary for the api layer: the router and handlers called with
+# request values, no socket, over real SQLite files in the build tree.
+add_executable(oltsm_api_tests
+  auth_test.cc
+  maps_api_test.cc
+  router_test.cc
+)
+target_link_libraries(oltsm_api_tests PRIVATE oltsm::api GTest::gtest_main oltsm_warnings)
+target_compile_definitions(oltsm_api_tests PRIVATE OLTSM_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+gtest_discover_tests(oltsm_api_tests TEST_PREFIX "api." DISCOVERY_TIMEOUT 60)

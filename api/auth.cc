@@ -1,0 +1,119 @@
+#include "api/auth.h"
+
+#include <algorithm>
+#include <cctype>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "api/json_util.h"
+
+namespace oltsm::api {
+
+bool ConstantTimeEquals(const std::string& a, const std::string& b) {
+  // Compare over the longer length so the time does not depend on where the
+  // first difference is.
+  const std::size_t n = std::max(a.size(), b.size());
+  unsigned char diff = static_cast<unsigned char>(a.size() != b.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    const unsigned char x = i < a.size() ? static_cast<unsigned char>(a[i]) : 0;
+    const unsigned char y = i < b.size() ? static_cast<unsigned char>(b[i]) : 0;
+    diff |= static_cast<unsigned char>(x ^ y);
+  }
+  return diff == 0;
+}
+
+bool Principal::MayUseMap(const std::string& map) const {
+  return std::any_of(maps.begin(), maps.end(), [&](const std::string& m) { return m == "*" || m == map; });
+}
+
+std::unique_ptr<Authenticator> Authenticator::AllowAll() { return std::make_unique<Authenticator>(); }
+
+core::Result<std::unique_ptr<Authenticator>> Authenticator::FromFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return core::InvalidArgument("cannot read tokens file " + path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return FromJson(ss.str());
+}
+
+core::Result<std::unique_ptr<Authenticator>> Authenticator::FromJson(const std::string& text) {
+  auto parsed = ParseJsonBody(text, 8, true);
+  if (!parsed.ok()) return parsed.status();
+  auto auth = std::make_unique<Authenticator>();
+  auth->enabled_ = true;
+  ObjectReader root(*parsed, "");
+  const nlohmann::json* tokens = root.Array("tokens", true, 100000);
+  OLTSM_RETURN_IF_ERROR(root.Finish());
+  for (std::size_t i = 0; i < tokens->size(); ++i) {
+    ObjectReader r((*tokens)[i], "/tokens/" + std::to_string(i));
+    Entry e;
+    e.token = r.String("token", 512);
+    const std::string role = r.String("role", 16);
+    e.principal.robot_id = r.OptString("robot_id", 128).value_or("");
+    e.principal.maps = r.Has("maps") ? r.StringArray("maps", true, 10000) : std::vector<std::string>{"*"};
+    e.principal.rate_per_s = r.OptNumber("rate_per_s").value_or(0);
+    e.principal.burst = r.OptNumber("burst").value_or(0);
+    OLTSM_RETURN_IF_ERROR(r.Finish());
+    const std::string at = "/tokens/" + std::to_string(i);
+    if (e.token.size() < 16) return core::InvalidArgument("token must be at least 16 characters", at + "/token");
+    if (role == "robot") {
+      e.principal.role = Role::kRobot;
+      if (e.principal.robot_id.empty()) return core::InvalidArgument("a robot token needs robot_id", at + "/robot_id");
+      if (!r.Has("rate_per_s")) e.principal.rate_per_s = 40;
+      if (!r.Has("burst")) e.principal.burst = 80;
+    } else if (role == "operator") {
+      e.principal.role = Role::kOperator;
+    } else if (role == "admin") {
+      e.principal.role = Role::kAdmin;
+    } else {
+      return core::InvalidArgument("role must be robot, operator or admin", at + "/role");
+    }
+    if (e.principal.rate_per_s < 0 || e.principal.burst < 0) {
+      return core::InvalidArgument("rates must be >= 0", at);
+    }
+    e.principal.index = auth->entries_.size();
+    auth->entries_.push_back(std::move(e));
+  }
+  auth->buckets_.resize(auth->entries_.size());
+  return auth;
+}
+
+core::Result<Principal> Authenticator::Authenticate(const std::string& authorization) const {
+  if (!enabled_) return Principal{};
+  constexpr std::string_view kBearer = "Bearer ";
+  if (authorization.size() <= kBearer.size() ||
+      !std::equal(kBearer.begin(), kBearer.end(), authorization.begin(),
+                  [](char a, char b) { return std::tolower(a) == std::tolower(b); })) {
+    return core::Status(core::StatusCode::kUnauthenticated, "a bearer token is required");
+  }
+  const std::string token = authorization.substr(kBearer.size());
+  const Principal* found = nullptr;
+  for (const Entry& e : entries_) {  // no early exit: every entry compared
+    if (ConstantTimeEquals(e.token, token) && !found) found = &e.principal;
+  }
+  if (!found) return core::Status(core::StatusCode::kUnauthenticated, "unknown bearer token");
+  return *found;
+}
+
+core::Status Authenticator::Admit(const Principal& principal, double now_s, double cost) {
+  if (!enabled_ || principal.rate_per_s <= 0) return core::Status::Ok();
+  std::lock_guard lock(mutex_);
+  Bucket& b = buckets_.at(principal.index);
+  const double capacity = std::max(principal.burst, 1.0);
+  if (b.last_s < 0) {
+    b.tokens = capacity;
+  } else {
+    b.tokens = std::min(capacity, b.tokens + (now_s - b.last_s) * principal.rate_per_s);
+  }
+  b.last_s = now_s;
+  if (b.tokens >= cost) {
+    b.tokens -= cost;
+    return core::Status::Ok();
+  }
+  const double wait_s = (cost - b.tokens) / principal.rate_per_s;
+  return core::Status(core::StatusCode::kResourceExhausted, "rate limit exceeded for this token")
+      .WithRetryAfterMs(std::max(1, static_cast<int>(wait_s * 1000.0 + 0.999)));
+}
+
+}  // namespace oltsm::api

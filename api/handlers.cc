@@ -1,0 +1,139 @@
+#include "api/handlers.h"
+
+#include <chrono>
+#include <nlohmann/json.hpp>
+
+#include "api/json_util.h"
+#include "api/map_json.h"
+#include "api/map_runtime.h"
+#include "api/problem.h"
+
+namespace oltsm::api {
+
+using nlohmann::json;
+
+namespace {
+
+std::int64_t NowUnixMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+json MapRecordToJson(const storage::MapRecord& record, const MapSnapshot* snap) {
+  json out = MapSettingsToJson(record.settings);
+  out["created_unix_ms"] = record.created_unix_ms;
+  if (snap) {
+    out["revision"] = snap->revision;
+    out["nodes"] = snap->graph.node_count();
+    out["edges"] = snap->graph.edge_count();
+  }
+  return out;
+}
+
+}  // namespace
+
+App::App(ServiceOptions options, std::unique_ptr<storage::Catalog> catalog, std::unique_ptr<Authenticator> auth)
+    : options_(std::move(options)), catalog_(std::move(catalog)), auth_(std::move(auth)) {}
+
+App::~App() { CloseAll(); }
+
+core::Status App::OpenAllMaps() {
+  auto maps = catalog_->ListMaps();
+  if (!maps.ok()) return maps.status();
+  core::Status first;
+  for (const storage::MapRecord& record : *maps) {
+    auto runtime = MapRuntime::Open(record);
+    if (!runtime.ok()) {
+      if (first.ok()) first = runtime.status();
+      continue;
+    }
+    std::lock_guard lock(maps_mutex_);
+    maps_[record.settings.name] = std::shared_ptr<MapRuntime>(std::move(*runtime));
+  }
+  return first;
+}
+
+core::Result<std::shared_ptr<MapRuntime>> App::GetMap(const std::string& name) {
+  std::lock_guard lock(maps_mutex_);
+  auto it = maps_.find(name);
+  if (it == maps_.end()) return core::NotFound("map '" + name.substr(0, 64) + "' not found");
+  return it->second;
+}
+
+void App::CloseAll() {
+  std::map<std::string, std::shared_ptr<MapRuntime>> maps;
+  {
+    std::lock_guard lock(maps_mutex_);
+    maps.swap(maps_);
+  }
+  for (auto& [_, runtime] : maps) runtime->Close();
+}
+
+void App::Healthz(RequestContext, Respond respond) { respond(JsonResponse(200, {{"status", "ok"}})); }
+
+void App::Readyz(RequestContext, Respond respond) {
+  if (!ready() || shutting_down()) {
+    respond(ProblemResponse(core::Unavailable(shutting_down() ? "shutting down" : "starting", 1000)));
+    return;
+  }
+  respond(JsonResponse(200, {{"status", "ready"}}));
+}
+
+void App::CreateMap(RequestContext ctx, Respond respond) {
+  if (core::Status st = CheckJsonContentType(ctx.request.Header("content-type")); !st.ok()) {
+    return respond(ProblemResponse(st));
+  }
+  auto body = ParseJsonBody(ctx.request.body);
+  if (!body.ok()) return respond(ProblemResponse(body.status()));
+  auto settings = MapSettingsFromJson(*body);
+  if (!settings.ok()) return respond(ProblemResponse(settings.status()));
+  std::lock_guard lock(maps_mutex_);  // creation and opening are one step for readers
+  auto record = catalog_->CreateMap(*settings, NowUnixMs());
+  if (!record.ok()) return respond(ProblemResponse(record.status()));
+  auto runtime = MapRuntime::Open(*record);
+  if (!runtime.ok()) return respond(ProblemResponse(runtime.status()));
+  std::shared_ptr<MapRuntime> shared(std::move(*runtime));
+  maps_[record->settings.name] = shared;
+  HttpResponse r = JsonResponse(201, MapRecordToJson(*record, shared->snapshot().get()));
+  r.headers.emplace_back("Location", "/v1/maps/" + record->settings.name);
+  respond(std::move(r));
+}
+
+void App::ListMaps(RequestContext ctx, Respond respond) {
+  auto maps = catalog_->ListMaps();
+  if (!maps.ok()) return respond(ProblemResponse(maps.status()));
+  json items = json::array();
+  for (const storage::MapRecord& record : *maps) {
+    if (!ctx.principal.MayUseMap(record.settings.name)) continue;  // only granted maps are listed
+    auto runtime = GetMap(record.settings.name);
+    items.push_back(MapRecordToJson(record, runtime.ok() ? (*runtime)->snapshot().get() : nullptr));
+  }
+  respond(JsonResponse(200, {{"maps", items}}));
+}
+
+void App::GetMapInfo(RequestContext ctx, Respond respond) {
+  auto runtime = GetMap(ctx.params["map"]);
+  if (!runtime.ok()) return respond(ProblemResponse(runtime.status()));
+  respond(JsonResponse(200, MapRecordToJson((*runtime)->record(), (*runtime)->snapshot().get())));
+}
+
+void App::DeleteMap(RequestContext ctx, Respond respond) {
+  const std::string name = ctx.params["map"];
+  std::shared_ptr<MapRuntime> runtime;
+  {
+    std::lock_guard lock(maps_mutex_);
+    auto it = maps_.find(name);
+    if (it == maps_.end()) return respond(ProblemResponse(core::NotFound("map '" + name.substr(0, 64) + "' not found")));
+    runtime = it->second;
+    maps_.erase(it);
+  }
+  runtime->Close();
+  if (core::Status st = catalog_->DeleteMap(name); !st.ok()) return respond(ProblemResponse(st));
+  HttpResponse r;
+  r.status = 204;
+  r.content_type.clear();
+  respond(std::move(r));
+}
+
+}  // namespace oltsm::api

@@ -1,0 +1,79 @@
+#pragma once
+// The handlers behind the route table (api/routes.cc): one method per route,
+// each a function of the routed request that produces a response value.
+
+#include <atomic>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "api/auth.h"
+#include "api/router.h"
+#include "api/service.h"
+#include "api/stream.h"
+#include "core/status.h"
+#include "storage/catalog.h"
+
+namespace oltsm::api {
+
+class MapRuntime;
+
+// State shared by the handlers: the catalog, the open maps, access rules.
+class App {
+ public:
+  App(ServiceOptions options, std::unique_ptr<storage::Catalog> catalog, std::unique_ptr<Authenticator> auth);
+  ~App();
+
+  // Opens every map of the catalog (startup); the first failure is returned
+  // and the map is skipped.
+  core::Status OpenAllMaps();
+  // The open map `name`; NotFound if the catalog has none.
+  core::Result<std::shared_ptr<MapRuntime>> GetMap(const std::string& name);
+  void CloseAll();
+
+  // GET /healthz, /readyz
+  void Healthz(RequestContext ctx, Respond respond);
+  void Readyz(RequestContext ctx, Respond respond);
+  // POST/GET /v1/maps, GET/DELETE /v1/maps/{map}
+  void CreateMap(RequestContext ctx, Respond respond);
+  void ListMaps(RequestContext ctx, Respond respond);
+  void GetMapInfo(RequestContext ctx, Respond respond);
+  void DeleteMap(RequestContext ctx, Respond respond);
+  // POST /v1/maps/{map}/frames: one frame or {"frames": [...]}
+  void PostFrames(RequestContext ctx, Respond respond);
+  // POST /v1/maps/{map}/localize
+  void Localize(RequestContext ctx, Respond respond);
+  // GET /v1/maps/{map}/robots, /robots/{robot}
+  void ListRobots(RequestContext ctx, Respond respond);
+  void GetRobot(RequestContext ctx, Respond respond);
+  // GET /v1/maps/{map}/nodes, /nodes/{id}, /nodes/{id}/neighbors, /edges
+  void ListNodes(RequestContext ctx, Respond respond);
+  void GetNode(RequestContext ctx, Respond respond);
+  void GetNeighbours(RequestContext ctx, Respond respond);
+  void ListEdges(RequestContext ctx, Respond respond);
+
+  // WebSocket upgrades (api/streams.cc).
+  core::Result<std::unique_ptr<StreamHandler>> OpenStream(const HttpRequest& upgrade,
+                                                          std::shared_ptr<StreamSink> sink);
+
+  Authenticator& auth() { return *auth_; }
+  bool ready() const { return ready_.load(); }
+  void set_ready(bool ready) { ready_.store(ready); }
+  bool shutting_down() const { return shutting_down_.load(); }
+  void set_shutting_down() { shutting_down_.store(true); }
+
+ private:
+  const ServiceOptions options_;
+  std::unique_ptr<storage::Catalog> catalog_;
+  std::unique_ptr<Authenticator> auth_;
+  std::mutex maps_mutex_;  // guards maps_ (open, close, lookup)
+  std::map<std::string, std::shared_ptr<MapRuntime>> maps_;
+  std::atomic<bool> ready_{false};
+  std::atomic<bool> shutting_down_{false};
+};
+
+// Adds every route of the service to `router` (the route table).
+void AddRoutes(Router& router, App& app);
+
+}  // namespace oltsm::api

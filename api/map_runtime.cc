@@ -1,0 +1,303 @@
+#include "api/map_runtime.h"
+
+#include <atomic>
+#include <chrono>
+#include <nlohmann/json.hpp>
+
+#include "api/result_json.h"
+
+namespace oltsm::api {
+
+// One SubmitFrames call travelling through the strand and the commit.
+struct MapRuntime::Pending {
+  std::vector<core::Frame> frames;
+  FramesDone done;
+};
+
+core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRecord& record,
+                                                           MapRuntimeOptions options) {
+  auto store = storage::MapStore::Open(record.file_path, options.store);
+  if (!store.ok()) return store.status();
+  auto loaded = (*store)->Load();
+  if (!loaded.ok()) return loaded.status();
+  auto mapper = core::Mapper::Create(record.settings);
+  if (!mapper.ok()) return mapper.status();
+
+  std::vector<core::RobotState> robots;
+  for (const storage::RobotRecord& r : loaded->robots) robots.push_back({r.robot_id, r.boot_id, r.last_seq});
+  if (core::Status st = (*mapper)->LoadFrom(loaded->graph, robots); !st.ok()) return st;
+
+  std::unique_ptr<MapRuntime> rt(new MapRuntime(record, options, std::move(*store), std::move(*mapper)));
+  auto index = core::WalkIndex::Build(rt->mapper_->graph());
+  if (!index.ok()) return index.status();
+  rt->index_ = std::move(*index);
+  for (const storage::RobotRecord& r : loaded->robots) {
+    rt->applied_[r.robot_id] = {r.boot_id, r.last_seq};
+    rt->committed_[r.robot_id] = {r.boot_id, r.last_seq};
+  }
+  auto snap = std::make_shared<MapSnapshot>();
+  snap->graph = rt->mapper_->graph();
+  snap->index = std::make_shared<const core::WalkIndex>(rt->index_);
+  snap->revision = loaded->revision;
+  snap->robots = rt->RobotViews();
+  rt->published_revision_ = loaded->revision;
+  rt->Publish(std::move(snap));
+  rt->strand_ = std::thread([raw = rt.get()] { raw->RunStrand(); });
+  return rt;
+}
+
+MapRuntime::MapRuntime(storage::MapRecord record, MapRuntimeOptions options,
+                       std::unique_ptr<storage::MapStore> store, std::unique_ptr<core::Mapper> mapper)
+    : record_(std::move(record)), options_(options), store_(std::move(store)), mapper_(std::move(mapper)) {}
+
+MapRuntime::~MapRuntime() { Close(); }
+
+std::shared_ptr<const MapSnapshot> MapRuntime::snapshot() const { return std::atomic_load(&snapshot_); }
+
+void MapRuntime::Publish(std::shared_ptr<const MapSnapshot> snapshot) {
+  std::lock_guard lock(publish_mutex_);
+  // Commits complete in order, but keep the newest even if callbacks race.
+  if (snapshot->revision < published_revision_) return;
+  published_revision_ = snapshot->revision;
+  std::atomic_store(&snapshot_, std::move(snapshot));
+}
+
+std::map<std::string, RobotView> MapRuntime::RobotViews() const {
+  std::map<std::string, RobotView> out;
+  for (const core::SessionInfo& s : mapper_->Sessions()) {
+    RobotView v;
+    v.robot_id = s.robot_id;
+    v.boot_id = s.boot_id;
+    v.last_seq = s.last_seq;
+    v.state = s.state;
+    v.pose = s.pose;
+    out[s.robot_id] = v;
+  }
+  for (const auto& [robot, seq] : applied_) {
+    if (!out.count(robot)) out[robot] = RobotView{robot, seq.boot_id, seq.applied_seq, core::SessionState::kLost, {}, {}};
+  }
+  return out;
+}
+
+core::Status MapRuntime::Post(std::function<void(core::Mapper&)> task) {
+  std::lock_guard lock(queue_mutex_);
+  if (closing_) return core::Unavailable("map is closing", 1000);
+  queue_.push_back([this, task = std::move(task)] { task(*mapper_); });
+  queue_cv_.notify_one();
+  return core::Status::Ok();
+}
+
+void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) {
+  if (store_->read_only()) {
+    return done(core::Unavailable("map is read-only after a failed commit; restart the server", 5000));
+  }
+  auto pending = std::make_shared<Pending>();
+  const std::size_t n = frames.size();
+  pending->frames = std::move(frames);
+  pending->done = std::move(done);
+  {
+    std::lock_guard lock(queue_mutex_);
+    if (closing_) return pending->done(core::Unavailable("map is closing", 1000));
+    if (queued_frames_ + n > options_.max_queued_frames) {
+      return pending->done(core::Unavailable("map writer is over capacity", 100));
+    }
+    queued_frames_ += n;
+    queue_.push_back([this, pending] { ProcessOnStrand(pending); });
+  }
+  queue_cv_.notify_one();
+}
+
+void MapRuntime::RunStrand() {
+  for (;;) {
+    std::function<void()> task;
+    {
+      std::unique_lock lock(queue_mutex_);
+      queue_cv_.wait(lock, [&] { return closing_ || !queue_.empty(); });
+      if (queue_.empty()) return;  // closing and drained
+      task = std::move(queue_.front());
+      queue_.pop_front();
+    }
+    task();
+  }
+}
+
+void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
+  {
+    std::lock_guard lock(queue_mutex_);
+    queued_frames_ -= pending->frames.size();
+  }
+  auto outcomes = std::make_shared<std::vector<FrameOutcome>>();
+  storage::WriteBatch batch;
+  std::map<std::string, storage::RobotRecord> robot_rows;
+  std::vector<core::NodeId> changed;
+  // Duplicates that must wait for their original's commit.
+  std::vector<std::size_t> waiting_dups;
+  core::Status failure;
+
+  for (const core::Frame& frame : pending->frames) {
+    FrameOutcome out;
+    out.robot_id = frame.robot_id;
+    out.boot_id = frame.boot_id;
+    out.seq = frame.seq;
+    RobotSeq& applied = applied_[frame.robot_id];
+    if (applied.boot_id == frame.boot_id && frame.seq <= applied.applied_seq) {
+      out.duplicate = true;
+      if (auto s = mapper_->FindSession(frame.robot_id)) out.state = s->state;
+      waiting_dups.push_back(outcomes->size());
+      outcomes->push_back(std::move(out));
+      continue;
+    }
+    auto result = mapper_->ProcessFrame(frame);
+    if (!result.ok()) {
+      failure = result.status();
+      break;
+    }
+    applied = {frame.boot_id, frame.seq};
+    out.state = result->state;
+    const core::GraphDelta& d = result->delta;
+    for (const core::Node& n : d.upserted_nodes) changed.push_back(n.id);
+    for (const core::Edge& e : d.upserted_edges) {
+      changed.push_back(e.i);
+      changed.push_back(e.j);
+    }
+    for (auto [a, b] : d.removed_edges) {
+      changed.push_back(a);
+      changed.push_back(b);
+    }
+    for (auto [m, s] : d.aliases) {
+      changed.push_back(m);
+      changed.push_back(s);
+    }
+    batch.delta.upserted_nodes.insert(batch.delta.upserted_nodes.end(), d.upserted_nodes.begin(),
+                                      d.upserted_nodes.end());
+    batch.delta.upserted_edges.insert(batch.delta.upserted_edges.end(), d.upserted_edges.begin(),
+                                      d.upserted_edges.end());
+    batch.delta.removed_edges.insert(batch.delta.removed_edges.end(), d.removed_edges.begin(),
+                                     d.removed_edges.end());
+    batch.delta.aliases.insert(batch.delta.aliases.end(), d.aliases.begin(), d.aliases.end());
+    storage::RobotRecord row;
+    row.robot_id = frame.robot_id;
+    row.boot_id = frame.boot_id;
+    row.last_seq = frame.seq;
+    row.session_state = static_cast<int>(result->state);
+    row.last_seen = frame.stamp;
+    if (result->pose) row.pose_json = RobotPoseToJson(*result->pose, record_.settings.name).dump();
+    robot_rows[frame.robot_id] = std::move(row);
+    out.result = std::move(*result);
+    outcomes->push_back(std::move(out));
+  }
+  if (!failure.ok() && outcomes->empty()) return pending->done(failure);
+
+  if (!changed.empty()) {
+    if (core::Status st = index_.Update(mapper_->graph(), changed); !st.ok()) failure = st;
+  }
+  for (auto& [_, row] : robot_rows) batch.robots.push_back(std::move(row));
+
+  // The snapshot this batch makes visible once committed. Taken only when no
+  // more work is queued: a burst publishes once, at its end.
+  std::shared_ptr<MapSnapshot> snap;
+  bool idle;
+  {
+    std::lock_guard lock(queue_mutex_);
+    idle = queue_.empty();
+  }
+  if (idle && !robot_rows.empty()) {
+    snap = std::make_shared<MapSnapshot>();
+    snap->graph = mapper_->graph();
+    snap->index = std::make_shared<const core::WalkIndex>(index_);
+    snap->robots = RobotViews();
+  }
+
+  auto finish = [this, pending, outcomes, failure](std::int64_t revision) {
+    for (FrameOutcome& o : *outcomes) o.revision = revision;
+    if (!failure.ok()) {
+      // Frames before the failure were applied and committed; the caller is
+      // told the batch failed at this point (nothing after it was applied).
+      pending->done(failure);
+      return;
+    }
+    pending->done(std::move(*outcomes));
+  };
+
+  // Releases the duplicates once everything up to their seq is committed;
+  // a release with ok = false means the store failed before that commit.
+  auto answer_after_dups = [this, pending, outcomes, waiting_dups, finish](std::int64_t revision) {
+    if (waiting_dups.empty()) return finish(revision);
+    auto remaining = std::make_shared<std::atomic<int>>(static_cast<int>(waiting_dups.size()));
+    auto failed = std::make_shared<std::atomic<bool>>(false);
+    std::vector<std::function<void(bool)>> now;
+    {
+      std::lock_guard lock(committed_mutex_);
+      for (std::size_t i : waiting_dups) {
+        const FrameOutcome& o = (*outcomes)[i];
+        auto release = [remaining, failed, finish, pending, revision](bool ok) {
+          if (!ok) failed->store(true);
+          if (remaining->fetch_sub(1) != 1) return;
+          if (failed->load()) {
+            pending->done(core::Unavailable("map is read-only after a failed commit; restart the server", 5000));
+          } else {
+            finish(revision);
+          }
+        };
+        const RobotSeq& c = committed_[o.robot_id];
+        if (c.boot_id == o.boot_id && o.seq <= c.applied_seq) now.push_back(release);
+        else parked_.push_back({o.robot_id, o.boot_id, o.seq, release});
+      }
+    }
+    for (auto& release : now) release(true);
+  };
+
+  if (robot_rows.empty()) {  // only duplicates: nothing to write
+    return answer_after_dups(snapshot()->revision);
+  }
+  store_->Submit(std::move(batch), [this, snap, pending, outcomes, answer_after_dups](core::Status st,
+                                                                                      std::int64_t revision) {
+    std::vector<std::function<void(bool)>> released;
+    {
+      std::lock_guard lock(committed_mutex_);
+      if (st.ok()) {
+        for (const FrameOutcome& o : *outcomes) {
+          if (!o.duplicate) committed_[o.robot_id] = {o.boot_id, o.seq};
+        }
+      }
+      for (auto it = parked_.begin(); it != parked_.end();) {
+        const RobotSeq& c = committed_[it->robot_id];
+        if (!st.ok() || (c.boot_id == it->boot_id && it->seq <= c.applied_seq)) {
+          released.push_back(std::move(it->release));
+          it = parked_.erase(it);
+        } else {
+          ++it;
+        }
+      }
+    }
+    if (!st.ok()) {
+      // Never acknowledged: the store is read-only now; nothing is retried.
+      for (auto& r : released) r(false);
+      pending->done(st.code() == core::StatusCode::kUnavailable
+                        ? st
+                        : core::Unavailable("commit failed: " + st.message() + "; map is read-only", 5000));
+      return;
+    }
+    if (snap) {
+      snap->revision = revision;
+      Publish(snap);
+    }
+    events_.PublishFrames(*outcomes, revision,
+                          std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count());
+    for (auto& r : released) r(true);
+    answer_after_dups(revision);
+  });
+}
+
+void MapRuntime::Close() {
+  {
+    std::lock_guard lock(queue_mutex_);
+    if (closing_ && !strand_.joinable()) return;
+    closing_ = true;
+  }
+  queue_cv_.notify_all();
+  if (strand_.joinable()) strand_.join();
+  if (store_) store_->Close();
+}
+
+}  // namespace oltsm::api

@@ -1,0 +1,103 @@
+#include "api/service.h"
+
+#include <chrono>
+#include <future>
+#include <nlohmann/json.hpp>
+
+#include "api/handlers.h"
+#include "api/problem.h"
+#include "api/router.h"
+
+namespace oltsm::api {
+
+struct Service::Impl {
+  std::unique_ptr<App> app;
+  Router router;
+};
+
+namespace {
+
+double MonotonicSeconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+core::Result<std::unique_ptr<Service>> Service::Open(const ServiceOptions& options) {
+  auto catalog = storage::Catalog::Open(options.data_dir);
+  if (!catalog.ok()) return catalog.status();
+  std::unique_ptr<Authenticator> auth;
+  if (options.tokens_file.empty()) {
+    auth = Authenticator::AllowAll();
+  } else {
+    auto loaded = Authenticator::FromFile(options.tokens_file);
+    if (!loaded.ok()) return loaded.status();
+    auth = std::move(*loaded);
+  }
+  auto impl = std::make_unique<Impl>();
+  impl->app = std::make_unique<App>(options, std::move(*catalog), std::move(auth));
+  AddRoutes(impl->router, *impl->app);
+  if (core::Status st = impl->app->OpenAllMaps(); !st.ok()) return st;
+  impl->app->set_ready(true);
+  return std::unique_ptr<Service>(new Service(std::move(impl)));
+}
+
+Service::Service(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+Service::~Service() { Shutdown(); }
+
+void Service::Handle(HttpRequest request, Respond respond) {
+  RequestContext ctx;
+  auto route = impl_->router.Match(request, &ctx);
+  if (!route.ok()) return respond(ProblemResponse(route.status()));
+  if (core::Status st = CheckAccess(**route, ctx, impl_->app->auth()); !st.ok()) {
+    return respond(ProblemResponse(st));
+  }
+  // Per-token rate limit: one unit per request here; robot routes charge one
+  // unit per frame in their handler instead.
+  if ((*route)->access != Access::kPublic && (*route)->access != Access::kRobot) {
+    if (core::Status st = impl_->app->auth().Admit(ctx.principal, MonotonicSeconds()); !st.ok()) {
+      return respond(ProblemResponse(st));
+    }
+  }
+  try {
+    (*route)->handler(std::move(ctx), respond);
+  } catch (const std::exception& e) {
+    // A throwing library escaped its adapter: a bug, answered as 500.
+    respond(ProblemResponse(core::Internal(std::string("unexpected error: ") + e.what())));
+  }
+}
+
+core::Result<std::unique_ptr<StreamHandler>> Service::OpenStream(const HttpRequest& upgrade,
+                                                                 std::shared_ptr<StreamSink> sink) {
+  if (impl_->app->shutting_down()) return core::Unavailable("shutting down", 1000);
+  return impl_->app->OpenStream(upgrade, std::move(sink));
+}
+
+HttpResponse Service::HandleSync(HttpRequest request) {
+  auto promise = std::make_shared<std::promise<HttpResponse>>();
+  auto future = promise->get_future();
+  Handle(std::move(request), [promise](HttpResponse r) { promise->set_value(std::move(r)); });
+  return future.get();
+}
+
+bool Service::Ready() const { return impl_ && impl_->app->ready() && !impl_->app->shutting_down(); }
+
+void Service::Shutdown() {
+  if (!impl_ || impl_->app->shutting_down()) return;
+  impl_->app->set_shutting_down();
+  impl_->app->CloseAll();
+}
+
+std::size_t BodyLimitFor(const std::string& method, const std::string& target) {
+  constexpr std::size_t kKiB = 1024;
+  const std::string path = target.substr(0, target.find('?'));
+  auto ends_with = [&](const std::string& suffix) {
+    return path.size() >= suffix.size() && path.compare(path.size() - suffix.size(), suffix.size(), suffix) == 0;
+  };
+  if (method == "POST" && ends_with("/import")) return 16 * kKiB * kKiB;
+  if (method == "POST" && (ends_with("/frames") || ends_with("/localize"))) return 64 * kKiB;
+  return 16 * kKiB;
+}
+
+}  // namespace oltsm::api

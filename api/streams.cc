@@ -1,0 +1,165 @@
+// WebSocket streams (DESIGN §6): the robot frame stream and operator events.
+//
+// Robot stream /v1/maps/{map}/stream?robot=ID: one frame per text message,
+// one answer per frame, in order, with the HTTP route's semantics. An invalid
+// frame is answered with a problem+json (with its seq when readable) and the
+// stream stays open; unparseable JSON closes 1007; a frame of another robot
+// closes 1008; over the token's rate: {"type":"slow_down","retry_after_ms"}.
+
+#include <chrono>
+#include <deque>
+#include <nlohmann/json.hpp>
+
+#include "api/frame_json.h"
+#include "api/handlers.h"
+#include "api/json_util.h"
+#include "api/map_runtime.h"
+#include "api/problem.h"
+#include "api/result_json.h"
+#include "api/stream.h"
+
+namespace oltsm::api {
+
+using nlohmann::json;
+
+namespace {
+
+double MonotonicSeconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// Answers leave in message order even when commits answer out of order
+// (a duplicate or an error is known before an earlier frame commits).
+class OrderedAnswers {
+ public:
+  explicit OrderedAnswers(std::shared_ptr<StreamSink> sink) : sink_(std::move(sink)) {}
+  std::uint64_t Reserve() {
+    std::lock_guard lock(mutex_);
+    slots_.emplace_back();
+    return next_++;
+  }
+  void Fill(std::uint64_t ticket, std::string text) {
+    std::lock_guard lock(mutex_);
+    slots_[ticket - first_] = std::move(text);
+    while (!slots_.empty() && slots_.front()) {
+      sink_->Send(std::move(*slots_.front()));
+      slots_.pop_front();
+      ++first_;
+    }
+  }
+
+ private:
+  std::mutex mutex_;  // guards slots_, first_, next_
+  std::shared_ptr<StreamSink> sink_;
+  std::deque<std::optional<std::string>> slots_;
+  std::uint64_t first_ = 0;
+  std::uint64_t next_ = 0;
+};
+
+class RobotStream : public StreamHandler {
+ public:
+  RobotStream(App& app, std::shared_ptr<MapRuntime> map, Principal principal, std::string robot,
+              std::shared_ptr<StreamSink> sink)
+      : app_(app),
+        map_(std::move(map)),
+        principal_(std::move(principal)),
+        robot_(std::move(robot)),
+        sink_(sink),
+        answers_(std::make_shared<OrderedAnswers>(sink)) {}
+
+  void OnMessage(std::string text) override {
+    auto parsed = ParseJsonBody(text);
+    if (!parsed.ok()) {
+      sink_->Close(1007, "message is not a JSON object");
+      return;
+    }
+    const std::uint64_t ticket = answers_->Reserve();
+    auto problem = [&](const core::Status& st) {
+      json p = json::parse(ProblemResponse(st).body);
+      p["type_of_answer"] = "problem";
+      if (parsed->contains("seq") && (*parsed)["seq"].is_number_integer()) p["seq"] = (*parsed)["seq"];
+      answers_->Fill(ticket, p.dump());
+    };
+    if (parsed->contains("robot_id") && (*parsed)["robot_id"].is_string() &&
+        (*parsed)["robot_id"].get<std::string>() != robot_) {
+      answers_->Fill(ticket, json{{"type", "error"}, {"detail", "frame of another robot"}}.dump());
+      sink_->Close(1008, "frame of another robot than the stream's");
+      return;
+    }
+    auto frame = FrameFromJson(*parsed, "", map_->settings());
+    if (!frame.ok()) return problem(frame.status());
+    if (core::Status st = app_.auth().Admit(principal_, MonotonicSeconds()); !st.ok()) {
+      answers_->Fill(ticket, json{{"type", "slow_down"},
+                                  {"seq", frame->seq},
+                                  {"retry_after_ms", st.retry_after_ms()}}
+                                 .dump());
+      return;
+    }
+    std::vector<core::Frame> frames;
+    frames.push_back(std::move(*frame));
+    const std::string map_name = map_->settings().name;
+    auto answers = answers_;
+    map_->SubmitFrames(std::move(frames), [answers, ticket, map_name](core::Result<std::vector<FrameOutcome>> r) {
+      if (!r.ok()) {
+        json p = json::parse(ProblemResponse(r.status()).body);
+        p["type_of_answer"] = "problem";
+        answers->Fill(ticket, p.dump());
+        return;
+      }
+      answers->Fill(ticket, FrameOutcomeToJson(r->front(), map_name).dump());
+    });
+  }
+  void OnClose() override {}
+
+ private:
+  App& app_;
+  std::shared_ptr<MapRuntime> map_;
+  Principal principal_;
+  std::string robot_;
+  std::shared_ptr<StreamSink> sink_;
+  std::shared_ptr<OrderedAnswers> answers_;
+};
+
+class EventStream : public StreamHandler {
+ public:
+  EventStream(std::shared_ptr<MapRuntime> map, std::shared_ptr<StreamSink> sink) : map_(std::move(map)) {
+    id_ = map_->events().Subscribe(std::move(sink), map_->snapshot()->revision);
+  }
+  ~EventStream() override { map_->events().Unsubscribe(id_); }
+  void OnMessage(std::string) override {}  // operators only listen
+  void OnClose() override { map_->events().Unsubscribe(id_); }
+
+ private:
+  std::shared_ptr<MapRuntime> map_;
+  std::uint64_t id_ = 0;
+};
+
+}  // namespace
+
+core::Result<std::unique_ptr<StreamHandler>> App::OpenStream(const HttpRequest& upgrade,
+                                                             std::shared_ptr<StreamSink> sink) {
+  Router streams;
+  streams.Add({"GET", "/v1/maps/{map}/stream", Access::kRobot, nullptr});
+  streams.Add({"GET", "/v1/maps/{map}/events", Access::kOperator, nullptr});
+  RequestContext ctx;
+  auto route = streams.Match(upgrade, &ctx);
+  if (!route.ok()) return route.status();
+  if (core::Status st = CheckAccess(**route, ctx, auth()); !st.ok()) return st;
+  auto map = GetMap(ctx.params["map"]);
+  if (!map.ok()) return map.status();
+  if ((*route)->pattern.ends_with("/events")) {
+    return std::unique_ptr<StreamHandler>(new EventStream(*map, std::move(sink)));
+  }
+  auto robot = ctx.query.find("robot");
+  if (robot == ctx.query.end() || robot->second.empty()) {
+    return core::InvalidArgument("the robot query parameter is required", "robot");
+  }
+  if (ctx.principal.role == Role::kRobot && robot->second != ctx.principal.robot_id) {
+    return core::Status(core::StatusCode::kPermissionDenied,
+                        "this token may only stream as robot " + ctx.principal.robot_id, "robot");
+  }
+  return std::unique_ptr<StreamHandler>(
+      new RobotStream(*this, *map, ctx.principal, robot->second, std::move(sink)));
+}
+
+}  // namespace oltsm::api

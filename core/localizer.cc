@@ -1,0 +1,628 @@
+#include "core/localizer.h"
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <optional>
+#include <string>
+#include <tuple>
+#include <unordered_map>
+
+namespace oltsm::core {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+double WrapDeg(double deg) {
+  deg = std::fmod(deg, 360.0);
+  if (deg <= -180.0) deg += 360.0;
+  if (deg > 180.0) deg -= 360.0;
+  return deg;
+}
+
+struct CandidatePair {
+  int query_index = 0;
+  NodeId node;
+  double votes = 0;
+  NodeSimilarity similarity;
+};
+
+// One verified place.
+struct Place {
+  VerificationResult fit;
+  std::vector<Correspondence> corrs;
+  Positions region;  // local layout, seed at the origin
+  NodeId seed;
+  ComponentId component;
+  NodeId anchor;
+  Eigen::Vector3d robot = Eigen::Vector3d::Zero();  // in the region frame
+  double score = 0;
+  std::vector<NodeId> inlier_nodes;
+};
+
+Eigen::Vector3d RotateZ(double yaw, const Eigen::Vector3d& v) {
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  return Eigen::Vector3d(c * v.x() - s * v.y(), s * v.x() + c * v.y(), v.z());
+}
+
+// The usable nodes of a region by class: active, live, not excluded.
+struct RegionNode {
+  NodeId node;
+  Eigen::Vector3d p;
+  const std::string* colour;
+};
+using RegionIndex = std::unordered_map<std::int64_t, std::vector<RegionNode>>;
+
+}  // namespace
+
+// eq. 6 for (query node, map node) pairs of one query: the query's walks once,
+// each map node's walks enumerated on first use and kept for the query.
+class PairScorer {
+ public:
+  PairScorer(const Graph& graph, const QueryGraph& query, std::vector<WalkOptions> lengths,
+             const SimilarityOptions& options)
+      : lengths_(std::move(lengths)),
+        options_(options),
+        query_graph_(WalkGraph::FromQuery(query)),
+        map_graph_(WalkGraph::OverMap(graph)) {
+    walks_.resize(query.size());
+    for (std::size_t i = 0; i < query.size(); ++i)
+      for (const WalkOptions& wo : lengths_) walks_[i].push_back(EnumerateWalks(query_graph_, static_cast<int>(i), wo));
+  }
+  // walks[l]: node i's walks of the l-th length (bottom-k order).
+  const std::vector<std::vector<Walk>>& QueryWalks(int i) const { return walks_[static_cast<std::size_t>(i)]; }
+
+  // The node score averages eq. 6 over the walk lengths, so the many long
+  // walks do not drown the robust short ones.
+  NodeSimilarity Score(int i, NodeId node) {
+    auto it = map_walks_.find(node);
+    if (it == map_walks_.end()) {
+      std::vector<std::vector<Walk>> all;
+      const int v = map_graph_.VertexOf(node);
+      for (const WalkOptions& wo : lengths_) all.push_back(EnumerateWalks(map_graph_, v, wo));
+      it = map_walks_.emplace(node, std::move(all)).first;
+    }
+    const auto& qw = walks_[static_cast<std::size_t>(i)];
+    NodeSimilarity out;
+    int lengths_used = 0;
+    for (std::size_t l = 0; l < qw.size(); ++l) {
+      if (qw[l].empty()) continue;
+      const NodeSimilarity s = ScoreNode(qw[l], it->second[l], options_);
+      out.score += s.score;
+      out.s_theta += s.s_theta * s.matched_walks;
+      out.matched_walks += s.matched_walks;
+      ++lengths_used;
+    }
+    if (lengths_used > 0) out.score /= lengths_used;
+    if (out.matched_walks > 0) out.s_theta /= out.matched_walks;
+    return out;
+  }
+
+ private:
+  std::vector<WalkOptions> lengths_;
+  SimilarityOptions options_;
+  WalkGraph query_graph_;
+  WalkGraph map_graph_;
+  std::vector<std::vector<std::vector<Walk>>> walks_;
+  std::unordered_map<NodeId, std::vector<std::vector<Walk>>> map_walks_;
+};
+
+const char* LocalizationStatusName(LocalizationStatus status) {
+  switch (status) {
+    case LocalizationStatus::kLocalized:
+      return "localized";
+    case LocalizationStatus::kAmbiguous:
+      return "ambiguous";
+    case LocalizationStatus::kNotLocalized:
+      return "not_localized";
+  }
+  return "not_localized";
+}
+
+Localizer::Localizer(const Graph& graph, const WalkIndex& index, const Positions* layout,
+                     LocalizerOptions options)
+    : graph_(graph), index_(index), layout_(layout), options_(options) {}
+
+ParameterList Localizer::Parameters() const {
+  auto num = [](double v) { return std::to_string(v); };
+  const WalkIndexOptions& io = index_.options();
+  return {
+      {"walk_length", std::to_string(io.walks.length)},
+      {"walk_cap", std::to_string(io.walks.cap)},
+      {"class_radix", std::to_string(io.walks.radix)},
+      {"bearing_sectors", std::to_string(kBearingSectors)},
+      {"indexed_walks_per_node", std::to_string(io.indexed_walks_per_node)},
+      {"stop_posting_length", std::to_string(io.stop_posting_length)},
+      {"short_walk_length", std::to_string(io.short_length)},
+      {"short_walks_per_node", std::to_string(io.short_walks_per_node)},
+      {"probe_walks_per_node", std::to_string(options_.probe_walks_per_node)},
+      {"probe_step_deg", num(options_.probe_step_deg)},
+      {"candidates_per_query_node", std::to_string(options_.candidates_per_query_node)},
+      {"max_places", std::to_string(options_.max_places)},
+      {"region_hops", std::to_string(options_.region_hops)},
+      {"sigma0_m", num(options_.similarity.sigma0_m)},
+      {"sigma_per_m", num(options_.similarity.sigma_per_m)},
+      {"min_similarity", num(options_.min_similarity)},
+      {"tol0_m", num(options_.verification.tol0_m)},
+      {"tol_per_m", num(options_.verification.tol_per_m)},
+      {"yaw_step_deg", num(options_.verification.yaw_step_deg)},
+      {"min_inliers", std::to_string(options_.verification.min_inliers)},
+      {"exact_clique_max", std::to_string(options_.verification.exact_clique_max)},
+      {"min_score", num(options_.min_score)},
+      {"ambiguity_ratio", num(options_.ambiguity_ratio)},
+      {"places_per_region", std::to_string(options_.places_per_region)},
+  };
+}
+
+Result<LocalizationResult> Localizer::MatchAgainstMap(const QueryGraph& stg,
+                                                      const std::unordered_set<NodeId>& excluded,
+                                                      LocalizeOptions options) const {
+  options.excluded.insert(options.excluded.end(), excluded.begin(), excluded.end());
+  return Localize(stg, options);
+}
+
+Result<LocalizationResult> MatchAgainstMap(const Graph& graph, const WalkIndex& index,
+                                           const QueryGraph& stg,
+                                           const std::unordered_set<NodeId>& excluded,
+                                           const LocalizeOptions& options,
+                                           const LocalizerOptions& localizer_options) {
+  return Localizer(graph, index, nullptr, localizer_options).MatchAgainstMap(stg, excluded, options);
+}
+
+namespace {
+
+SimilarityOptions ScorerOptions(const SimilarityOptions& base, const LocalizeOptions& options) {
+  SimilarityOptions sopt = base;
+  sopt.yaw_window_deg = options.heading_known ? std::clamp(options.yaw_window_deg, 0.0, 179.0) : 180.0;
+  return sopt;
+}
+
+}  // namespace
+
+Result<std::vector<RankedCandidate>> Localizer::RankCandidates(const QueryGraph& query,
+                                                               const LocalizeOptions& options,
+                                                               LocalizationResult* counters) const {
+  for (std::size_t i = 0; i < query.size(); ++i) {
+    if (!query.nodes()[i].class_id.valid() || !query.nodes()[i].position.allFinite()) {
+      return InvalidArgument("query node is invalid", "/nodes/" + std::to_string(i));
+    }
+  }
+  PairScorer scorer(graph_, query, DescriptorWalkOptions(index_.options()),
+                    ScorerOptions(options_.similarity, options));
+  return Rank(query, options, counters, scorer);
+}
+
+Result<std::vector<RankedCandidate>> Localizer::Rank(const QueryGraph& query,
+                                                     const LocalizeOptions& options,
+                                                     LocalizationResult* counters,
+                                                     PairScorer& scorer) const {
+  LocalizationResult local;
+  LocalizationResult& result = counters ? *counters : local;
+  std::vector<RankedCandidate> scored;
+  const int qn = static_cast<int>(query.size());
+  for (int i = 0; i < qn; ++i) {
+    if (!query.nodes()[static_cast<std::size_t>(i)].class_id.valid() ||
+        !query.nodes()[static_cast<std::size_t>(i)].position.allFinite()) {
+      return InvalidArgument("query node is invalid", "/nodes/" + std::to_string(i));
+    }
+  }
+  const double window = options.heading_known ? std::clamp(options.yaw_window_deg, 0.0, 179.0) : 180.0;
+  if (qn < options_.verification.min_inliers) return scored;
+
+  const std::unordered_set<NodeId> excluded(options.excluded.begin(), options.excluded.end());
+
+  // 1. Walks of the query (Algorithm 2): the long walks, then the short
+  //    ones, each list in bottom-k order (held by the scorer); the first
+  //    probe_walks_per_node of each length probe the index.
+  std::vector<std::vector<Walk>> probe_walks(static_cast<std::size_t>(qn));
+  for (int i = 0; i < qn; ++i) {
+    for (const std::vector<Walk>& walks : scorer.QueryWalks(i)) {
+      const std::size_t probe = std::min<std::size_t>(walks.size(), static_cast<std::size_t>(options_.probe_walks_per_node));
+      probe_walks[static_cast<std::size_t>(i)].insert(probe_walks[static_cast<std::size_t>(i)].end(), walks.begin(), walks.begin() + static_cast<std::ptrdiff_t>(probe));
+    }
+  }
+
+  // 2. Candidates: probe the index with each walk's keys under the yaw
+  //    offsets allowed (multi-probe at sector borders); IDF-weighted votes.
+  std::vector<double> offsets;
+  const double step = std::max(options_.probe_step_deg, 1.0);
+  if (window >= 180.0) {
+    for (double o = 0; o < 360.0 - 1e-9; o += step) offsets.push_back(o);
+  } else {
+    offsets.push_back(0.0);
+    for (double o = step; o <= window + 1e-9; o += step) {
+      offsets.push_back(o);
+      offsets.push_back(-o);
+    }
+  }
+  std::vector<CandidatePair> candidates;
+  std::vector<NodeId> hits;
+  std::vector<std::uint64_t> keys;
+  for (int i = 0; i < qn; ++i) {
+    const QueryNode& qnode = query.nodes()[static_cast<std::size_t>(i)];
+    std::unordered_map<NodeId, double> votes;
+    const auto& walks = probe_walks[static_cast<std::size_t>(i)];
+    for (std::size_t w = 0; w < walks.size(); ++w) {
+      keys.clear();
+      for (double o : offsets) keys.push_back(WalkIndexKey(walks[w], o));
+      std::sort(keys.begin(), keys.end());
+      keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+      for (std::uint64_t key : keys) {
+        hits.clear();
+        const std::size_t read = index_.Lookup(key, &hits);
+        result.postings_read += static_cast<std::int64_t>(read);
+        if (hits.empty()) continue;
+        const double idf = index_.Idf(read);
+        for (NodeId m : hits) votes[m] += idf;
+      }
+    }
+    std::vector<std::pair<double, NodeId>> ranked;
+    for (const auto& [m, v] : votes) {
+      if (excluded.count(m)) continue;
+      const Node* node = graph_.FindNode(m);
+      if (!node || graph_.Resolve(m) != m || node->state != NodeState::kActive) continue;
+      if (node->class_id != qnode.class_id || !ColoursCompatible(node->colour, qnode.colour)) continue;
+      ranked.emplace_back(-v, m);
+    }
+    std::sort(ranked.begin(), ranked.end());
+    // Top-C, extended over near-ties (a repeated place must not lose its
+    // twins to an id tie-break), at most 4·C.
+    std::size_t keep = std::min<std::size_t>(ranked.size(), static_cast<std::size_t>(options_.candidates_per_query_node));
+    if (keep > 0) {
+      const double floor_votes = 0.9 * -ranked[keep - 1].first;
+      const std::size_t limit = std::min<std::size_t>(ranked.size(), 4 * static_cast<std::size_t>(options_.candidates_per_query_node));
+      while (keep < limit && -ranked[keep].first >= floor_votes) ++keep;
+    }
+    for (std::size_t k = 0; k < keep; ++k) {
+      candidates.push_back(CandidatePair{i, ranked[k].second, -ranked[k].first, {}});
+    }
+  }
+
+  // 3. Scoring (eq. 6), map walks read from the snapshot.
+  for (const CandidatePair& c : candidates) {
+    scored.push_back(RankedCandidate{c.query_index, c.node, c.votes, scorer.Score(c.query_index, c.node)});
+  }
+  std::sort(scored.begin(), scored.end(), [](const RankedCandidate& a, const RankedCandidate& b) {
+    if (a.similarity.score != b.similarity.score) return a.similarity.score > b.similarity.score;
+    if (a.query_index != b.query_index) return a.query_index < b.query_index;
+    return a.node < b.node;
+  });
+  return scored;
+}
+
+Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
+                                               const LocalizeOptions& options) const {
+  LocalizationResult result;
+  for (std::size_t i = 0; i < query.size(); ++i) {
+    if (!query.nodes()[i].class_id.valid() || !query.nodes()[i].position.allFinite()) {
+      return InvalidArgument("query node is invalid", "/nodes/" + std::to_string(i));
+    }
+  }
+  const int qn = static_cast<int>(query.size());
+  VerificationOptions vopt = options_.verification;
+  vopt.yaw_window_deg = options.heading_known ? std::clamp(options.yaw_window_deg, 0.0, 179.0) : 180.0;
+  if (!options.heading_known) vopt.yaw_step_deg = std::max(vopt.yaw_step_deg, 5.0);
+  if (qn < vopt.min_inliers) return result;
+  PairScorer scorer(graph_, query, DescriptorWalkOptions(index_.options()),
+                    ScorerOptions(options_.similarity, options));
+  Result<std::vector<RankedCandidate>> ranked = Rank(query, options, &result, scorer);
+  if (!ranked.ok()) return ranked.status();
+  std::vector<RankedCandidate> scored;
+  std::unordered_map<NodeId, std::vector<std::pair<int, NodeSimilarity>>> known;  // pair scores
+  for (const RankedCandidate& c : *ranked) {
+    known[c.node].emplace_back(c.query_index, c.similarity);
+    if (c.similarity.score >= options_.min_similarity) scored.push_back(c);
+  }
+  auto similarity = [&](int qi, NodeId node) -> NodeSimilarity {
+    auto& list = known[node];
+    for (const auto& [i, s] : list)
+      if (i == qi) return s;
+    const NodeSimilarity s = scorer.Score(qi, node);
+    list.emplace_back(qi, s);
+    return s;
+  };
+  const std::unordered_set<NodeId> excluded(options.excluded.begin(), options.excluded.end());
+
+  // Region around a seed, seed at the origin: the published layout
+  // re-centred (no solve per query), else a local layout anchored at it.
+  auto region_of = [&](NodeId seed) -> std::optional<Positions> {
+    const std::vector<NodeId> nodes = NodesWithinHops(graph_, {seed}, options_.region_hops);
+    if (layout_ && layout_->count(seed)) {
+      const Eigen::Vector3d origin = layout_->at(seed);
+      Positions out;
+      out.reserve(nodes.size());
+      for (NodeId n : nodes)
+        if (auto p = layout_->find(n); p != layout_->end()) out.emplace(n, p->second - origin);
+      return out;
+    }
+    Result<Positions> solved = SolveLayout(graph_, nodes, {LayoutAnchor{seed, Eigen::Vector3d::Zero()}});
+    if (!solved.ok()) return std::nullopt;
+    return std::move(*solved);
+  };
+  auto index_of = [&](const Positions& region) {
+    RegionIndex idx;
+    for (const auto& [n, p] : region) {
+      const Node* node = graph_.FindNode(n);
+      if (!node || node->state != NodeState::kActive || graph_.Resolve(n) != n || excluded.count(n)) continue;
+      idx[node->class_id.value].push_back(RegionNode{n, p, &node->colour});
+    }
+    for (auto& [cls, list] : idx)
+      std::sort(list.begin(), list.end(), [](const RegionNode& x, const RegionNode& y) { return x.node < y.node; });
+    return idx;
+  };
+  // Guided matching under map_p = Rz(ψ) q + t: every query node takes the
+  // nearest region node of its class (colour compatible) within
+  // τ(|p − centre|)/2 of its posed position, one map node per query node and
+  // back, lowest residual first.
+  auto guided = [&](const RegionIndex& idx, ComponentId component, double yaw, const Eigen::Vector3d& t,
+                    const Eigen::Vector3d& centre) {
+    std::vector<std::tuple<double, int, const RegionNode*>> near;
+    for (int a = 0; a < qn; ++a) {
+      const QueryNode& qa = query.nodes()[static_cast<std::size_t>(a)];
+      auto list = idx.find(qa.class_id.value);
+      if (list == idx.end()) continue;
+      const Eigen::Vector3d posed = RotateZ(yaw, qa.position) + t;
+      const double tol = 0.5 * ConsistencyTolerance((posed - centre).norm(), vopt);
+      for (const RegionNode& rn : list->second) {
+        const double r = (rn.p - posed).norm();
+        if (r <= tol && ColoursCompatible(*rn.colour, qa.colour)) near.emplace_back(r, a, &rn);
+      }
+    }
+    std::sort(near.begin(), near.end(), [](const auto& x, const auto& y) {
+      if (std::get<0>(x) != std::get<0>(y)) return std::get<0>(x) < std::get<0>(y);
+      if (std::get<1>(x) != std::get<1>(y)) return std::get<1>(x) < std::get<1>(y);
+      return std::get<2>(x)->node < std::get<2>(y)->node;
+    });
+    std::vector<Correspondence> out;
+    std::vector<bool> used_q(static_cast<std::size_t>(qn), false);
+    std::unordered_set<NodeId> used_n;
+    for (const auto& [r, a, rn] : near) {
+      if (used_q[static_cast<std::size_t>(a)] || used_n.count(rn->node)) continue;
+      used_q[static_cast<std::size_t>(a)] = true;
+      used_n.insert(rn->node);
+      out.push_back(Correspondence{a, rn->node, component, query.nodes()[static_cast<std::size_t>(a)].position, rn->p, 1.0});
+    }
+    return out;
+  };
+  // Guided matching from a pose, refit, once more; the place then holds
+  // every object it explains. Inlier weights are the pairs' eq. 6 scores.
+  auto densify = [&](Place& place, const RegionIndex& idx, double yaw, Eigen::Vector3d t, Eigen::Vector3d centre) {
+    std::vector<Correspondence> pairs;
+    VerificationResult fit;
+    for (int round = 0; round < 2; ++round) {
+      pairs = guided(idx, place.component, yaw, t, centre);
+      if (static_cast<int>(pairs.size()) < vopt.min_inliers) return false;
+      std::vector<int> all(pairs.size());
+      for (std::size_t k = 0; k < all.size(); ++k) all[k] = static_cast<int>(k);
+      fit = FitYawTranslation(pairs, all, vopt);
+      yaw = fit.yaw_rad;
+      t = fit.t;
+      centre.setZero();
+      for (const Correspondence& c : pairs) centre += c.map_p;
+      centre /= static_cast<double>(pairs.size());
+    }
+    if (!fit.ok) return false;
+    place.fit = fit;
+    place.score = 0;
+    place.inlier_nodes.clear();
+    double best_sim = -1;
+    for (Correspondence& c : pairs) {
+      c.weight = similarity(c.query_index, c.node).score;
+      place.score += c.weight;
+      place.inlier_nodes.push_back(c.node);
+      if (c.weight > best_sim) {
+        best_sim = c.weight;
+        place.anchor = c.node;
+      }
+    }
+    place.score = std::min(1.0, place.score / static_cast<double>(qn));
+    place.robot = fit.t;  // the query origin, posed
+    place.corrs = std::move(pairs);
+    return true;
+  };
+
+  // 4. Verification per place: the region around a seed candidate.
+  std::vector<Place> places;
+  std::unordered_set<NodeId> covered;
+  for (const RankedCandidate& seed : scored) {
+    if (static_cast<int>(result.hypotheses) >= options_.max_places) break;
+    if (covered.count(seed.node)) continue;
+    std::optional<Positions> layout = region_of(seed.node);
+    if (!layout) continue;
+    ++result.hypotheses;
+    // Only the seed and the inliers of the places found are covered: a
+    // repeated place inside this region can still seed its own region.
+    covered.insert(seed.node);
+    const ComponentId component = index_.ComponentOf(seed.node);
+    std::vector<Correspondence> corrs;
+    for (const RankedCandidate& c : scored) {
+      auto p = layout->find(c.node);
+      if (p == layout->end()) continue;
+      corrs.push_back(Correspondence{c.query_index, c.node, component,
+                                     query.nodes()[static_cast<std::size_t>(c.query_index)].position,
+                                     p->second, c.similarity.score});
+    }
+    result.candidates_verified += static_cast<std::int64_t>(corrs.size());
+    const RegionIndex idx = index_of(*layout);
+    // Up to places_per_region places per region: the best set, then the
+    // best of the rest (a repeated place one door further along).
+    std::vector<Correspondence> remaining = std::move(corrs);
+    for (int round = 0; round < options_.places_per_region; ++round) {
+      VerificationResult fit = Verify(remaining, vopt, options.use_max_clique);
+      if (!fit.ok) break;
+      std::vector<Correspondence> rest;
+      Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+      for (int k : fit.inliers) centre += remaining[static_cast<std::size_t>(k)].map_p;
+      centre /= static_cast<double>(fit.inliers.size());
+      for (std::size_t k = 0; k < remaining.size(); ++k) {
+        if (std::find(fit.inliers.begin(), fit.inliers.end(), static_cast<int>(k)) == fit.inliers.end()) {
+          rest.push_back(remaining[k]);
+        }
+      }
+      remaining = std::move(rest);
+      Place place;
+      place.seed = seed.node;
+      place.component = component;
+      place.region = *layout;
+      if (!densify(place, idx, fit.yaw_rad, fit.t, centre)) continue;
+      for (NodeId n : place.inlier_nodes) covered.insert(n);
+      places.push_back(std::move(place));
+    }
+  }
+  if (places.empty()) return result;
+  auto better = [](const Place& a, const Place& b) {
+    if (a.score != b.score) return a.score > b.score;
+    return a.fit.inliers.size() > b.fit.inliers.size();
+  };
+  std::stable_sort(places.begin(), places.end(), better);
+
+  // 5. The best place elsewhere, searched explicitly: candidates the best
+  //    pose does not explain re-seed verification in their own region.
+  const double separation = 2.0 * vopt.tol0_m + 1.0;
+  {
+    const Place& best = places.front();
+    std::unordered_set<NodeId> claimed;
+    for (const Place& p : places)
+      for (NodeId n : p.inlier_nodes) claimed.insert(n);
+    const std::vector<double> yaws = YawHypotheses(vopt);
+    const double best_yaw = best.fit.yaw_rad;
+    const Eigen::Vector3d best_t = best.fit.t;
+    const Positions best_region = best.region;
+    const ComponentId best_component = best.component;
+    int tried = 0;
+    std::vector<Place> found;
+    for (const RankedCandidate& c : scored) {
+      if (tried >= options_.elsewhere_seeds) break;
+      if (claimed.count(c.node)) continue;
+      const Eigen::Vector3d q = query.nodes()[static_cast<std::size_t>(c.query_index)].position;
+      if (index_.ComponentOf(c.node) == best_component) {
+        auto p = best_region.find(c.node);
+        if (p != best_region.end() && (p->second - (RotateZ(best_yaw, q) + best_t)).norm() <= separation) continue;
+      }
+      ++tried;
+      claimed.insert(c.node);
+      std::optional<Positions> layout = region_of(c.node);
+      if (!layout) continue;
+      ++result.hypotheses;
+      const RegionIndex idx = index_of(*layout);
+      Place place;
+      place.seed = c.node;
+      place.component = index_.ComponentOf(c.node);
+      place.region = std::move(*layout);
+      // 1-point pose per yaw hypothesis: the seed pair fixes t = −Rz(ψ) q
+      // (the seed is the region's origin); the yaw explaining most query
+      // nodes wins (smallest |ψ| on ties: the hypotheses are in that order).
+      std::size_t most = 0;
+      double yaw_at = 0;
+      for (double yaw : yaws) {
+        const Eigen::Vector3d t = -RotateZ(yaw, q);
+        const std::size_t n = guided(idx, place.component, yaw, t, Eigen::Vector3d::Zero()).size();
+        if (n > most) {
+          most = n;
+          yaw_at = yaw;
+        }
+      }
+      if (static_cast<int>(most) < vopt.min_inliers) continue;
+      if (!densify(place, idx, yaw_at, -RotateZ(yaw_at, q), Eigen::Vector3d::Zero())) continue;
+      for (NodeId n : place.inlier_nodes) claimed.insert(n);
+      found.push_back(std::move(place));
+    }
+    for (Place& p : found) places.push_back(std::move(p));
+    std::stable_sort(places.begin(), places.end(), better);
+  }
+
+  // 6. The answer. Robot positions of two places compare in the best
+  //    place's region frame.
+  const Place& best = places.front();
+  auto robot_in_best_frame = [&](const Place& p) -> std::optional<Eigen::Vector3d> {
+    auto a = best.region.find(p.anchor);
+    if (a == best.region.end()) return std::nullopt;
+    return Eigen::Vector3d(a->second + (p.robot - p.region.at(p.anchor)));
+  };
+  const Place* runner_up = nullptr;
+  std::vector<const Place*> distinct;
+  for (std::size_t k = 1; k < places.size(); ++k) {
+    const Place& p = places[k];
+    bool different = p.component != best.component;
+    if (!different) {
+      bool shares = false;
+      for (NodeId n : p.inlier_nodes)
+        shares = shares || std::find(best.inlier_nodes.begin(), best.inlier_nodes.end(), n) != best.inlier_nodes.end();
+      const std::optional<Eigen::Vector3d> r = robot_in_best_frame(p);
+      different = !shares && (!r || (*r - best.robot).norm() > separation);
+    }
+    if (!different) continue;
+    if (!runner_up) runner_up = &p;
+    distinct.push_back(&p);
+  }
+
+  // Component-frame positions: the published layout, or a layout of the
+  // anchor's component (oldest node at the origin).
+  Positions component_layout;
+  const Positions* frame = layout_;
+  auto component_position = [&](const Place& p) -> Eigen::Vector3d {
+    const Eigen::Vector3d anchor_p_robot = p.robot - p.region.at(p.anchor);
+    if (!frame || !frame->count(p.anchor)) {
+      const std::vector<NodeId> nodes = NodesWithinHops(graph_, {p.anchor}, INT_MAX, true);
+      Result<Positions> solved = SolveLayout(graph_, nodes, {});
+      if (solved.ok()) {
+        component_layout = std::move(*solved);
+        frame = &component_layout;
+      }
+    }
+    if (frame && frame->count(p.anchor)) return frame->at(p.anchor) + anchor_p_robot;
+    return anchor_p_robot;
+  };
+  auto hypothesis = [&](const Place& p) {
+    PlaceHypothesis h;
+    h.component = p.component;
+    h.anchor = p.anchor;
+    h.anchor_p_robot = p.robot - p.region.at(p.anchor);
+    h.position = component_position(p);
+    h.yaw_correction_deg = WrapDeg(-p.fit.yaw_rad / kDeg);
+    h.score = p.score;
+    h.inliers = static_cast<int>(p.fit.inliers.size());
+    return h;
+  };
+
+  result.score = best.score;
+  result.component = best.component;
+  result.anchor = best.anchor;
+  result.anchor_p_robot = best.robot - best.region.at(best.anchor);
+  result.position = component_position(best);
+  result.yaw_enu_rad = options.query_yaw_enu_rad + best.fit.yaw_rad;
+  result.yaw_correction_deg = WrapDeg(-best.fit.yaw_rad / kDeg);
+  result.covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  const int idx[4] = {0, 1, 2, 5};
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) result.covariance(idx[r], idx[c]) = best.fit.covariance(r, c);
+  result.covariance(3, 3) = 1e6;
+  result.covariance(4, 4) = 1e6;
+  for (std::size_t k = 0; k < best.fit.inliers.size(); ++k) {
+    const Correspondence& c = best.corrs[static_cast<std::size_t>(best.fit.inliers[k])];
+    MatchedPair pair;
+    pair.query_index = c.query_index;
+    pair.node = c.node;
+    pair.residual_m = best.fit.residuals_m[k];
+    pair.similarity = c.weight;
+    pair.s_theta = similarity(c.query_index, c.node).s_theta;
+    result.pairs.push_back(pair);
+  }
+  for (const Place* p : distinct) {
+    if (static_cast<int>(result.alternatives.size()) >= options.max_alternatives) break;
+    result.alternatives.push_back(hypothesis(*p));
+  }
+  if (best.score < options_.min_score) {
+    result.status = LocalizationStatus::kNotLocalized;
+  } else if (runner_up && (runner_up->score >= options_.ambiguity_ratio * best.score ||
+                           runner_up->fit.inliers.size() >= best.fit.inliers.size())) {
+    result.status = LocalizationStatus::kAmbiguous;
+  } else {
+    result.status = LocalizationStatus::kLocalized;
+  }
+  return result;
+}
+
+}  // namespace oltsm::core

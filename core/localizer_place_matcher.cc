@@ -1,0 +1,73 @@
+#include "core/localizer_place_matcher.h"
+
+#include <unordered_set>
+
+#include "core/query_graph.h"
+
+namespace oltsm::core {
+
+Result<PlaceMatch> LocalizerPlaceMatcher::Match(const Graph& graph, const ComponentLayouts& layouts,
+                                                const PlaceQuery& query) {
+  (void)layouts;  // the localizer lays out candidate regions itself
+  if (!index_) {
+    Result<WalkIndex> built = WalkIndex::Build(graph, index_options_);
+    if (!built.ok()) return built.status();
+    index_ = std::move(built).value();
+  }
+  // The query frame M_q has its origin at the robot.
+  std::vector<QueryNode> nodes;
+  for (const PlaceQueryItem& item : query.items) {
+    QueryNode n;
+    n.class_id = item.class_id;
+    n.colour = item.colour;
+    n.position = item.position - query.robot_p;
+    n.source = item.source;
+    nodes.push_back(n);
+  }
+  Result<QueryGraph> q = QueryGraph::Build(std::move(nodes));
+  if (!q.ok()) return q.status();
+  const std::unordered_set<NodeId> excluded(query.excluded.begin(), query.excluded.end());
+  LocalizeOptions lo;
+  lo.query_yaw_enu_rad = query.robot_yaw_enu_rad;
+  Result<LocalizationResult> r = MatchAgainstMap(graph, *index_, *q, excluded, lo, options_);
+  if (!r.ok()) return r.status();
+  PlaceMatch m;
+  switch (r->status) {
+    case LocalizationStatus::kLocalized:
+      m.outcome = PlaceOutcome::kLocalized;
+      break;
+    case LocalizationStatus::kAmbiguous:
+      m.outcome = PlaceOutcome::kAmbiguous;
+      break;
+    case LocalizationStatus::kNotLocalized:
+      m.outcome = PlaceOutcome::kNotLocalized;
+      break;
+  }
+  m.component = r->component;
+  m.score = r->score;
+  for (const MatchedPair& p : r->pairs) m.pairs.emplace_back(static_cast<std::size_t>(p.query_index), p.node);
+  m.q_to_component = r->position - query.robot_p;
+  return m;
+}
+
+void LocalizerPlaceMatcher::OnGraphChanged(const Graph& graph, const GraphDelta& delta) {
+  if (!index_) return;  // built on first use, from the graph as it is then
+  std::vector<NodeId> changed;
+  for (const Node& n : delta.upserted_nodes) changed.push_back(n.id);
+  for (const Edge& e : delta.upserted_edges) {
+    changed.push_back(e.i);
+    changed.push_back(e.j);
+  }
+  for (auto [a, b] : delta.removed_edges) {
+    changed.push_back(a);
+    changed.push_back(b);
+  }
+  for (auto [merged, survivor] : delta.aliases) {
+    changed.push_back(merged);
+    changed.push_back(survivor);
+  }
+  // On failure drop the index: the next Match rebuilds it from scratch.
+  if (!index_->Update(graph, changed).ok()) index_.reset();
+}
+
+}  // namespace oltsm::core

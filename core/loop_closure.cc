@@ -1,0 +1,117 @@
+#include "core/loop_closure.h"
+
+#include <algorithm>
+#include <deque>
+#include <unordered_map>
+
+namespace oltsm::core {
+
+bool WithinHops(const Graph& graph, NodeId a, NodeId b, int hops) {
+  a = graph.Resolve(a);
+  b = graph.Resolve(b);
+  if (a == b) return true;
+  std::unordered_map<NodeId, int> depth{{a, 0}};
+  std::deque<NodeId> queue{a};
+  while (!queue.empty()) {
+    const NodeId n = queue.front();
+    queue.pop_front();
+    const int d = depth[n];
+    if (d >= hops) continue;
+    for (NodeId k : graph.Neighbours(n)) {
+      if (k == b) return true;
+      if (depth.emplace(k, d + 1).second) queue.push_back(k);
+    }
+  }
+  return false;
+}
+
+namespace {
+
+Status FuseInto(Graph& graph, ComponentLayouts& layouts, NodeId survivor, NodeId merged, DeltaRecorder& recorder) {
+  for (NodeId k : graph.Neighbours(merged)) recorder.RemovedEdge(merged, k);
+  const std::vector<NodeId> moved = graph.Neighbours(merged);
+  OLTSM_RETURN_IF_ERROR(graph.MergeNodes(survivor, merged));
+  for (NodeId k : moved) recorder.TouchEdge(survivor, k);
+  recorder.TouchNode(survivor);
+  recorder.Alias(merged, survivor);
+  layouts.RemoveNode(merged);
+  return Status::Ok();
+}
+
+}  // namespace
+
+Result<std::vector<std::pair<NodeId, NodeId>>> FuseOverlappingDuplicates(
+    Graph& graph, ComponentLayouts& layouts, const std::vector<NodeId>& nodes,
+    const std::unordered_map<NodeId, Eigen::Vector3d>& positions, double radius_m, DeltaRecorder& recorder) {
+  std::vector<std::pair<NodeId, NodeId>> out;
+  std::vector<NodeId> live;
+  for (NodeId n : nodes) {
+    const Node* node = graph.FindNode(n);
+    if (node && node->state == NodeState::kActive && positions.count(n)) live.push_back(n);
+  }
+  std::sort(live.begin(), live.end());
+  for (std::size_t a = 0; a < live.size(); ++a) {
+    for (std::size_t b = a + 1; b < live.size(); ++b) {
+      const NodeId na = graph.Resolve(live[a]), nb = graph.Resolve(live[b]);
+      if (!na.valid() || !nb.valid() || na == nb) continue;
+      const Node* pa = graph.FindNode(na);
+      const Node* pb = graph.FindNode(nb);
+      if (pa->class_id != pb->class_id || graph.FindEdge(na, nb)) continue;
+      if ((positions.at(live[a]) - positions.at(live[b])).norm() > radius_m) continue;
+      const NodeId survivor = std::min(na, nb), merged = std::max(na, nb);
+      OLTSM_RETURN_IF_ERROR(FuseInto(graph, layouts, survivor, merged, recorder));
+      out.emplace_back(merged, survivor);
+    }
+  }
+  return out;
+}
+
+Result<LoopClosureOutcome> ApplyLoopClosure(Graph& graph, ComponentLayouts& layouts, const PlaceQuery& query,
+                                            const PlaceMatch& match, DeltaRecorder& recorder, int min_hops) {
+  LoopClosureOutcome out;
+  if (match.outcome != PlaceOutcome::kLocalized) return out;
+  // Pairs of (source node, matched node), both live, same class, distinct.
+  std::vector<std::pair<NodeId, NodeId>> pairs;
+  for (auto [qi, m] : match.pairs) {
+    if (qi >= query.items.size()) return InvalidArgument("match pair names an unknown query item");
+    const NodeId s = graph.Resolve(query.items[qi].source);
+    m = graph.Resolve(m);
+    const Node* ns = graph.FindNode(s);
+    const Node* nm = graph.FindNode(m);
+    if (!ns || !nm || s == m || ns->class_id != nm->class_id) continue;
+    pairs.emplace_back(s, m);
+  }
+  if (pairs.empty()) return out;
+
+  // Cross-component: join the layouts first (p_m − p_s = 0 for one object).
+  for (auto [s, m] : pairs) {
+    const ComponentId cs = layouts.ComponentOf(s), cm = layouts.ComponentOf(m);
+    if (cs == cm) continue;
+    const auto ps = layouts.Position(s), pm = layouts.Position(m);
+    if (!ps || !pm) continue;
+    // Offset from all pairs between these two components: mean of p_m − p_s.
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    int n = 0;
+    for (auto [s2, m2] : pairs) {
+      if (layouts.ComponentOf(s2) != cs || layouts.ComponentOf(m2) != cm) continue;
+      sum += *layouts.Position(m2) - *layouts.Position(s2);
+      ++n;
+    }
+    layouts.Merge(cm, cs, sum / n);  // p_cm = p_cs + offset
+    out.components_merged = true;
+  }
+
+  for (auto [s, m] : pairs) {
+    s = graph.Resolve(s);
+    m = graph.Resolve(m);
+    if (!s.valid() || !m.valid() || s == m) continue;
+    // Same component and close in hops: the graph already relates them.
+    if (!out.components_merged && WithinHops(graph, s, m, min_hops)) continue;
+    const NodeId survivor = std::min(s, m), merged = std::max(s, m);
+    OLTSM_RETURN_IF_ERROR(FuseInto(graph, layouts, survivor, merged, recorder));
+    out.merged.emplace_back(merged, survivor);
+  }
+  return out;
+}
+
+}  // namespace oltsm::core

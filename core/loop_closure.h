@@ -1,0 +1,92 @@
+#pragma once
+// Loop closure and merging (DESIGN §3.6). Every N frames and on each
+// promotion, a session matches its STG against the long-term graph outside
+// its WG through a PlaceMatcher (the localization engine of DESIGN §5, or a
+// test double). A LOCALIZED answer in another component merges the two; one
+// more than 3 hops away in its own component fuses the duplicates. A merge
+// is one step of one frame (one transaction for storage); no node is lost
+// (every merged-away id becomes an alias of its survivor).
+
+#include <Eigen/Core>
+#include <string>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include "core/component_layout.h"
+#include "core/graph.h"
+#include "core/graph_delta.h"
+#include "core/ids.h"
+#include "core/status.h"
+
+namespace oltsm::core {
+
+// One object of a place query, in the query's heading-aligned frame Q (ENU
+// axes; for a session, its frame W).
+struct PlaceQueryItem {
+  ClassId class_id;
+  std::string colour;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  NodeId source;  // the map node this item already is (STG), or NodeId{}
+};
+
+struct PlaceQuery {
+  std::vector<PlaceQueryItem> items;
+  std::vector<NodeId> excluded;  // map nodes never matched (the session's WG)
+  Eigen::Vector3d robot_p = Eigen::Vector3d::Zero();  // the robot in Q
+  double robot_yaw_enu_rad = 0.0;
+};
+
+enum class PlaceOutcome { kLocalized, kAmbiguous, kNotLocalized };
+
+struct PlaceMatch {
+  PlaceOutcome outcome = PlaceOutcome::kNotLocalized;
+  ComponentId component;
+  // Verified correspondences (query item index, map node), ≥ 3 when localized.
+  std::vector<std::pair<std::size_t, NodeId>> pairs;
+  // Q → component frame: p_component = p_Q + q_to_component.
+  Eigen::Vector3d q_to_component = Eigen::Vector3d::Zero();
+  double score = 0.0;
+};
+
+// A global place matcher over the live long-term graph. Not thread-safe:
+// called on the map's writer.
+class PlaceMatcher {
+ public:
+  virtual ~PlaceMatcher() = default;
+  // Matches `query`; an unmatched query is kNotLocalized, not an error.
+  virtual Result<PlaceMatch> Match(const Graph& graph, const ComponentLayouts& layouts,
+                                   const PlaceQuery& query) = 0;
+  // Told after each frame what changed, so an index can follow the graph.
+  virtual void OnGraphChanged(const Graph& graph, const GraphDelta& delta) {
+    (void)graph;
+    (void)delta;
+  }
+};
+
+struct LoopClosureOutcome {
+  std::vector<std::pair<NodeId, NodeId>> merged;  // (merged-away, survivor)
+  bool components_merged = false;
+};
+
+// Applies a LOCALIZED `match` of a query whose items carry their `source`
+// nodes: each pair (item with source s, map node m) is one object seen twice.
+// Another component: the components merge (older frame kept) and every pair
+// fuses. Same component: a pair fuses only if m is more than `min_hops` hops
+// from s. Survivor = the older (smaller) id; the merged-away id becomes an
+// alias. Pairs whose classes differ are skipped. Records the changes.
+Result<LoopClosureOutcome> ApplyLoopClosure(Graph& graph, ComponentLayouts& layouts, const PlaceQuery& query,
+                                            const PlaceMatch& match, DeltaRecorder& recorder, int min_hops = 3);
+
+// After a merge, the two sides of one place overlap: fuses every pair of
+// active same-class `nodes` whose `positions` (one local layout) are within
+// `radius_m` and that share no edge (co-observed objects are distinct). Older
+// id survives. Returns the (merged-away, survivor) pairs, recorded.
+Result<std::vector<std::pair<NodeId, NodeId>>> FuseOverlappingDuplicates(
+    Graph& graph, ComponentLayouts& layouts, const std::vector<NodeId>& nodes,
+    const std::unordered_map<NodeId, Eigen::Vector3d>& positions, double radius_m, DeltaRecorder& recorder);
+
+// True if b is within `hops` edges of a (BFS bounded by `hops`).
+bool WithinHops(const Graph& graph, NodeId a, NodeId b, int hops);
+
+}  // namespace oltsm::core

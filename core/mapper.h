@@ -1,0 +1,155 @@
+#pragma once
+// The per-map mapping engine (DESIGN §3): owns the long-term graph and every
+// robot's session, and turns one validated frame into the frame's mapping
+// result — associations, new / refined / merged / retired / restored nodes,
+// the session state, the pose, and the GraphDelta storage writes in the same
+// transaction as the robot's (boot_id, seq).
+//
+// Not thread-safe: one Mapper per open map, driven by the map's writer
+// strand. Idempotency (a repeated (boot_id, seq)) is the API's job; a new
+// boot_id for a robot starts a new session.
+
+#include <Eigen/Core>
+#include <map>
+#include <memory>
+#include <optional>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/change_detection.h"
+#include "core/component_layout.h"
+#include "core/detection_model.h"
+#include "core/frame.h"
+#include "core/graph.h"
+#include "core/graph_delta.h"
+#include "core/loop_closure.h"
+#include "core/map_settings.h"
+#include "core/session.h"
+#include "core/status.h"
+
+namespace oltsm::core {
+
+struct MapperOptions {
+  SensorNoise noise;
+  double motion_gate_m = 0.5;         // base of the motion gate (§3.2)
+  double tentative_max_gap_s = 1.0;   // a tentative unseen this long is dropped
+  int relocalize_every = 5;           // frames between attempts while NEW / LOST
+  int restore_after = 2;              // sightings that restore a retired node
+  double promotion_gate_floor_m = 0.5;  // minimum radius of the pre-promotion check
+  double duplicate_radius_m = 0.6;      // same-class nodes this close after a merge are one
+  double untied_wait_s = 3.0;           // NEW/LOST: promote anyway after this long
+};
+
+struct MappingResult {
+  std::string robot_id;
+  std::string boot_id;
+  std::int64_t seq = 0;
+  bool new_session = false;  // this frame started a session (first frame, or a new boot_id)
+  // Detection index → node id (new nodes included), ascending by index.
+  std::vector<std::pair<std::size_t, NodeId>> associations;
+  std::vector<std::size_t> dynamic_detections;  // reported, never mapped
+  std::vector<NodeId> new_nodes;
+  std::vector<NodeId> refined_nodes;            // re-observed existing nodes
+  std::vector<std::pair<NodeId, NodeId>> refined_edges;
+  std::int64_t rejected_edge_observations = 0;  // 3σ rejections in this frame
+  std::vector<std::pair<NodeId, NodeId>> merged;  // (merged-away, survivor)
+  std::vector<NodeId> retired_nodes;
+  std::vector<NodeId> restored_nodes;
+  SessionState state = SessionState::kNew;
+  std::optional<RobotPose> pose;  // set iff state == kTracking
+  std::size_t wg_size = 0;
+  bool loop_closure_checked = false;
+  GraphDelta delta;
+};
+
+// What storage keeps per robot, to bring sessions back after a restart.
+struct RobotState {
+  std::string robot_id;
+  std::string boot_id;
+  std::int64_t last_seq = -1;
+};
+
+// A read-only view of one session.
+struct SessionInfo {
+  std::string robot_id;
+  std::string boot_id;
+  std::int64_t serial = 0;
+  SessionState state = SessionState::kNew;
+  std::int64_t last_seq = -1;
+  std::optional<RobotPose> pose;
+  std::size_t stg_size = 0;
+  std::size_t wg_size = 0;
+  std::size_t tentatives = 0;
+};
+
+class Mapper {
+ public:
+  // InvalidArgument if `settings` fail ValidateMapSettings.
+  static Result<std::unique_ptr<Mapper>> Create(MapSettings settings, MapperOptions options = {});
+
+  // Loop closure and relocalization go through `matcher`; without one the
+  // mapper never merges and NEW/LOST sessions start new components.
+  void SetPlaceMatcher(std::unique_ptr<PlaceMatcher> matcher) { matcher_ = std::move(matcher); }
+  PlaceMatcher* place_matcher() const { return matcher_.get(); }
+  // What `robot_id`'s detector reports and sees (DESIGN §3.7).
+  void SetDetectorProfile(const std::string& robot_id, DetectorProfile profile);
+
+  // Maps one frame (DESIGN §3 steps 1–7). InvalidArgument (naming the field)
+  // if the frame fails ValidateFrame, and then nothing changes; Internal if a
+  // layout solve fails.
+  Result<MappingResult> ProcessFrame(const Frame& frame);
+
+  // Ties `robot_id`'s session to the map after a relocalization answer: the
+  // robot is at anchor + anchor_p_robot (ENU). NotFound for an unknown robot
+  // or node; FailedPrecondition for a retired anchor.
+  Status ResumeSession(const std::string& robot_id, NodeId anchor, const Eigen::Vector3d& anchor_p_robot);
+
+  // Replaces the map after a restart: the graph as stored and each robot's
+  // last (boot_id, seq). Sessions come back LOST. Error if a layout fails.
+  Status LoadFrom(Graph graph, const std::vector<RobotState>& robots);
+
+  // The long-term graph (copy it for a snapshot; copies are cheap).
+  const Graph& graph() const { return graph_; }
+  const ComponentLayouts& layouts() const { return layouts_; }
+  ComponentLayouts& mutable_layouts() { return layouts_; }
+  const MapSettings& settings() const { return settings_; }
+  // The session of `robot_id`, if any.
+  std::optional<SessionInfo> FindSession(const std::string& robot_id) const;
+  std::vector<SessionInfo> Sessions() const;
+
+ private:
+  Mapper(MapSettings settings, MapperOptions options) : settings_(std::move(settings)), options_(options) {}
+
+  struct FrameWork;  // scratch of one ProcessFrame call (mapper.cc)
+
+  Session& SessionFor(const Frame& frame, FrameWork& w);
+  void EndSession(Session& s, FrameWork& w, bool judge_passes);
+  void ObserveNode(NodeId id, const Observation& o, const Frame& frame, Session& s, FrameWork& w);
+  Status RefreshWorkingGraph(Session& s);
+  Status Relocalize(Session& s, FrameWork& w);
+  Status Promote(Session& s, FrameWork& w);
+  Result<NodeId> AddPromotedNode(const Tentative& t, FrameWork& w);
+  Status AddEdgeBetween(NodeId a, NodeId b, const Eigen::Vector3d& d_ab, const Eigen::Matrix3d& cov, FrameWork& w);
+  Status LoopClosure(Session& s, FrameWork& w);
+  void ChangeDetection(Session& s, FrameWork& w);
+  void ApplyVerdicts(Session& s, const std::vector<std::pair<NodeId, PassVerdict>>& verdicts, FrameWork& w);
+  bool DetectorReports(const std::string& robot_id, ClassId c) const;
+  const DetectorProfile& ProfileOf(const std::string& robot_id) const;
+  std::optional<RobotPose> PoseOf(const Session& s) const;
+  static SessionInfo InfoOf(const Session& s);
+
+  MapSettings settings_;
+  MapperOptions options_;
+  Graph graph_;
+  ComponentLayouts layouts_;
+  std::unique_ptr<PlaceMatcher> matcher_;
+  std::map<std::string, Session> sessions_;
+  std::map<std::string, DetectorProfile> profiles_;
+  std::map<std::string, std::set<ClassId>> classes_sent_;  // per robot, when no profile is registered
+  std::map<NodeId, std::int64_t> miss_session_;            // node → last session serial reporting a miss
+  std::int64_t next_session_serial_ = 1;
+};
+
+}  // namespace oltsm::core

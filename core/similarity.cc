@@ -1,0 +1,90 @@
+#include "core/similarity.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace oltsm::core {
+
+double EdgeCosine(const Eigen::Vector3d& m, const Eigen::Vector3d& n) {
+  // S^θ(m, n) = m·n / (|m| |n|)   (eq. 4)
+  const double mn = m.norm() * n.norm();
+  if (!(mn > 0)) return 0.0;
+  return std::clamp(m.dot(n) / mn, -1.0, 1.0);
+}
+
+bool ColoursCompatible(const std::string& a, const std::string& b) {
+  return a.empty() || b.empty() || a == b;
+}
+
+WalkPairScore ScoreEdgeVectors(std::span<const Eigen::Vector3d> q,
+                               std::span<const Eigen::Vector3d> m, const SimilarityOptions& options) {
+  WalkPairScore out;
+  if (q.size() != m.size() || q.empty()) return out;
+  // Yaw aligning q onto m (2D Procrustes): ψ = atan2(Σ q × m, Σ q · m),
+  // clamped to the window the heading prior allows.
+  double cross = 0, dot = 0;
+  for (std::size_t e = 0; e < q.size(); ++e) {
+    cross += q[e].x() * m[e].y() - q[e].y() * m[e].x();
+    dot += q[e].x() * m[e].x() + q[e].y() * m[e].y();
+  }
+  double psi = (cross == 0 && dot == 0) ? 0.0 : std::atan2(cross, dot);
+  if (options.yaw_window_deg < 180.0) {
+    const double w = options.yaw_window_deg * std::numbers::pi / 180.0;
+    psi = std::clamp(psi, -w, w);
+  }
+  const double c = std::cos(psi), s = std::sin(psi);
+  out.yaw_rad = psi;
+  double sum_cos = 0, exponent = 0;
+  bool accepted = true;
+  for (std::size_t e = 0; e < q.size(); ++e) {
+    const Eigen::Vector3d rq(c * q[e].x() - s * q[e].y(), s * q[e].x() + c * q[e].y(), q[e].z());
+    const double cos_e = EdgeCosine(rq, m[e]);  // eq. 4
+    if (cos_e < 0) accepted = false;            // S^θ ≥ 0 on every edge
+    sum_cos += cos_e;
+    // σ_e² = σ_0² + (k_r |n_e|)²;  Σ_e |m_e − n_e|² / 2σ_e²
+    const double range_sigma = options.sigma_per_m * m[e].norm();
+    const double sigma2 = options.sigma0_m * options.sigma0_m + range_sigma * range_sigma;
+    exponent += (rq - m[e]).squaredNorm() / (2.0 * sigma2);
+  }
+  // S(M, N) = 1/(R−1) Σ_e S^θ   (eq. 5); × exp(−Σ |m_e − n_e|²/2σ_e²)
+  out.s_theta = sum_cos / static_cast<double>(q.size());
+  out.metric = std::exp(-exponent);
+  out.accepted = accepted;
+  out.score = accepted ? std::max(0.0, out.s_theta) * out.metric : 0.0;
+  return out;
+}
+
+WalkPairScore ScoreWalkPair(const Walk& query, const Walk& map, const SimilarityOptions& options) {
+  if (query.code != map.code || query.length < 2) return WalkPairScore{};
+  const auto n = static_cast<std::size_t>(query.edges());
+  return ScoreEdgeVectors(std::span<const Eigen::Vector3d>(query.vectors.data(), n),
+                          std::span<const Eigen::Vector3d>(map.vectors.data(), n), options);
+}
+
+NodeSimilarity ScoreNode(const std::vector<Walk>& query_walks, const std::vector<Walk>& map_walks,
+                         const SimilarityOptions& options) {
+  NodeSimilarity out;
+  if (query_walks.empty()) return out;
+  // S(q, m) = 1/|W_q| Σ_{w ∈ W_q} max_{w' : key(w') = key(w)} S_w(w, w')   (eq. 6)
+  double sum = 0, sum_theta = 0;
+  for (const Walk& w : query_walks) {
+    auto it = std::lower_bound(map_walks.begin(), map_walks.end(), w.code_hash,
+                               [](const Walk& a, std::uint64_t h) { return a.code_hash < h; });
+    WalkPairScore best;
+    for (; it != map_walks.end() && it->code_hash == w.code_hash; ++it) {
+      const WalkPairScore s = ScoreWalkPair(w, *it, options);
+      if (s.score > best.score) best = s;
+    }
+    if (best.score > 0) {
+      sum += best.score;
+      sum_theta += best.s_theta;
+      ++out.matched_walks;
+    }
+  }
+  out.score = sum / static_cast<double>(query_walks.size());
+  out.s_theta = out.matched_walks ? sum_theta / out.matched_walks : 0.0;
+  return out;
+}
+
+}  // namespace oltsm::core

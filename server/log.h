@@ -1,0 +1,40 @@
+#pragma once
+// JSON log lines on stdout, one object per line:
+//   {"ts":"2024-01-01T00:00:00.000000Z","level":"info","msg":"request",...}
+// Keys and values are escaped here, so a line is always valid JSON whatever a
+// client sent. Callers never pass tokens or the Authorization header.
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+namespace oltsm::server {
+
+// Installs the JSON stdout logger as spdlog's default; flushes every line so
+// that scripts reading the output see it at once. Call once, before logging.
+void InitLogging();
+
+// Appends `s` to `out` as a JSON string literal (quotes included). Bytes
+// outside printable ASCII are escaped (\u00XX), so the result is valid JSON
+// for any input bytes.
+void AppendJsonString(std::string& out, std::string_view s);
+
+// Builds one log line field by field; the line is written by Info()/Warn()/...
+// Not thread-safe (a value); writing is.
+class LogLine {
+ public:
+  explicit LogLine(std::string_view msg);
+
+  LogLine& Str(std::string_view key, std::string_view value);
+  LogLine& Int(std::string_view key, std::int64_t value);
+
+  void Debug() const;
+  void Info() const;
+  void Warn() const;
+  void Error() const;
+
+ private:
+  std::string fields_;  // "\"msg\":\"...\",\"key\":value..." without braces
+};
+
+}  // namespace oltsm::server

@@ -1,0 +1,79 @@
+#include "server/options.h"
+
+#include <CLI/CLI.hpp>
+
+#include <charconv>
+#include <chrono>
+
+namespace oltsm::server {
+
+namespace net = boost::asio;
+
+namespace {
+
+std::chrono::milliseconds Millis(double seconds) {
+  return std::chrono::milliseconds(static_cast<std::int64_t>(seconds * 1000.0 + 0.5));
+}
+
+}  // namespace
+
+CommandLine ParseCommandLine(int argc, char** argv) {
+  ServerOptions options;
+  double request_timeout_s = 10.0;
+  double idle_timeout_s = 30.0;
+  std::size_t max_connections = options.limits.max_connections;
+
+  CLI::App app{"oltsm-server: object-level topological semantic maps for robot fleets, over HTTP "
+               "and WebSocket (see docs/SERVER.md)",
+               "oltsm-server"};
+  app.add_option("--data-dir", options.data_dir, "directory of the catalog and the map files")
+      ->capture_default_str();
+  app.add_option("--listen", options.listen, "HOST:PORT to listen on; port 0 picks a free port")
+      ->capture_default_str();
+  app.add_option("--threads", options.threads, "I/O threads")->capture_default_str()->check(CLI::Range(1, 256));
+  app.add_option("--tokens", options.tokens_file, "bearer tokens file (none: access checks off)");
+  app.add_option("--max-connections", max_connections,
+                 "open connections; beyond them: 503 with Retry-After, then close")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{1}, std::size_t{1'000'000}));
+  app.add_option("--request-timeout", request_timeout_s,
+                 "seconds from a request's first byte to its whole body")
+      ->capture_default_str()
+      ->check(CLI::Range(0.05, 3600.0));
+  app.add_option("--idle-timeout", idle_timeout_s,
+                 "seconds a keep-alive connection (or WebSocket without traffic) may stay idle")
+      ->capture_default_str()
+      ->check(CLI::Range(0.05, 3600.0));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return CommandLine{std::nullopt, app.exit(e)};
+  }
+  options.limits.max_connections = max_connections;
+  options.limits.request_timeout = Millis(request_timeout_s);
+  options.limits.idle_timeout = Millis(idle_timeout_s);
+  options.limits.ws_idle_timeout = Millis(idle_timeout_s);
+  return CommandLine{std::move(options), 0};
+}
+
+core::Result<net::ip::tcp::endpoint> ParseListenAddress(const std::string& text) {
+  const std::size_t colon = text.rfind(':');
+  if (colon == std::string::npos || colon + 1 == text.size()) {
+    return core::InvalidArgument("--listen wants HOST:PORT, got \"" + text + "\"", "listen");
+  }
+  std::string host = text.substr(0, colon);
+  const std::string port_text = text.substr(colon + 1);
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
+  if (host == "localhost") host = "127.0.0.1";
+  unsigned port = 0;
+  const auto [end, err] = std::from_chars(port_text.data(), port_text.data() + port_text.size(), port);
+  if (err != std::errc() || end != port_text.data() + port_text.size() || port > 65535) {
+    return core::InvalidArgument("--listen: bad port \"" + port_text + "\"", "listen");
+  }
+  boost::system::error_code ec;
+  const net::ip::address address = net::ip::make_address(host, ec);
+  if (ec) return core::InvalidArgument("--listen: bad address \"" + host + "\"", "listen");
+  return net::ip::tcp::endpoint(address, static_cast<unsigned short>(port));
+}
+
+}  // namespace oltsm::server

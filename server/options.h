@@ -1,0 +1,38 @@
+#pragma once
+// The server's command line (CLI11): where the data lives, where to listen,
+// how many threads, the tokens file and the limits worth tuning.
+
+#include <boost/asio/ip/tcp.hpp>
+
+#include <optional>
+#include <string>
+
+#include "core/status.h"
+#include "server/shared_state.h"
+
+namespace oltsm::server {
+
+struct ServerOptions {
+  std::string data_dir = "./var";
+  std::string listen = "127.0.0.1:8080";  // HOST:PORT; port 0 = any free port
+  int threads = 2;                        // I/O threads running the handlers
+  std::string tokens_file;                // "" = access checks off (tests, `make run`)
+  ServerLimits limits;
+};
+
+// Either options to run with, or the exit code to leave with at once (0
+// after --help, non-zero after a bad argument, the reason already printed).
+struct CommandLine {
+  std::optional<ServerOptions> options;
+  int exit_code = 0;
+};
+
+// Parses argv. Prints help or the error itself.
+CommandLine ParseCommandLine(int argc, char** argv);
+
+// "127.0.0.1:8080", "localhost:0", "[::1]:8080" → an endpoint;
+// InvalidArgument (field "listen") for anything else. No name lookup beyond
+// "localhost".
+core::Result<boost::asio::ip::tcp::endpoint> ParseListenAddress(const std::string& text);
+
+}  // namespace oltsm::server

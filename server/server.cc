@@ -1,0 +1,131 @@
+#include "server/server.h"
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/signal_set.hpp>
+
+#include <chrono>
+#include <csignal>
+#include <future>
+#include <memory>
+#include <thread>
+#include <vector>
+
+#include "api/service.h"
+#include "server/listener.h"
+#include "server/log.h"
+#include "server/stream.h"
+
+namespace oltsm::server {
+
+namespace net = boost::asio;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+// From the signal, connections get this long to finish before the I/O
+// threads are stopped regardless (the process must be gone within 5 s).
+constexpr std::chrono::milliseconds kDrainBudget{4000};
+
+// What GET routes a person starting the server may try first; the full list
+// is the route table (api/routes.cc) and /openapi.json.
+constexpr const char* kRouteSummary =
+    "GET /healthz, GET /readyz, POST|GET /v1/maps, GET|DELETE /v1/maps/{map}, "
+    "/v1/maps/{map}/... (frames, localize, robots, nodes, edges), WS /v1/maps/{map}/stream|events";
+
+std::string EndpointText(const net::ip::tcp::endpoint& endpoint) {
+  // Appends rather than operator+ chains: GCC 12 warns falsely (-Wrestrict)
+  // on "[" + s + "]".
+  const auto address = endpoint.address();
+  std::string text;
+  if (address.is_v6()) text.push_back('[');
+  text.append(address.to_string());
+  if (address.is_v6()) text.push_back(']');
+  text.push_back(':');
+  text.append(std::to_string(endpoint.port()));
+  return text;
+}
+
+}  // namespace
+
+int RunServer(const ServerOptions& options) {
+  const auto endpoint = ParseListenAddress(options.listen);
+  if (!endpoint.ok()) {
+    LogLine("bad option").Str("error", endpoint.error().message()).Error();
+    return 2;
+  }
+
+  api::ServiceOptions service_options;
+  service_options.data_dir = options.data_dir;
+  service_options.tokens_file = options.tokens_file;
+  service_options.listen_address = options.listen;
+  auto opened = api::Service::Open(service_options);
+  if (!opened.ok()) {
+    LogLine("cannot open the service").Str("data_dir", options.data_dir).Str("error", opened.error().ToString()).Error();
+    return 1;
+  }
+  // Outlives the I/O context: handlers destroyed with it may still refer to it.
+  const std::unique_ptr<api::Service> service = std::move(opened).value();
+
+  int exit_code = 0;
+  {
+    net::io_context ioc(options.threads);
+    auto state = std::make_shared<SharedState>(*service, ServiceStreamOpener(*service), options.limits);
+    auto bound = Listener::Bind(ioc, *endpoint, state);
+    if (!bound.ok()) {
+      LogLine("cannot listen").Str("error", bound.error().message()).Error();
+      service->Shutdown();
+      return 1;
+    }
+    std::shared_ptr<Listener> listener = std::move(bound).value();
+
+    std::promise<int> signalled;
+    net::signal_set signals(ioc, SIGINT, SIGTERM);
+    signals.async_wait([&signalled](const boost::system::error_code& ec, int signal_number) {
+      signalled.set_value(ec ? 0 : signal_number);
+    });
+
+    listener->Run();
+    std::vector<std::thread> pool;
+    pool.reserve(static_cast<std::size_t>(options.threads));
+    for (int i = 0; i < options.threads; ++i) pool.emplace_back([&ioc] { ioc.run(); });
+
+    const std::string address = EndpointText(listener->local_endpoint());
+    LogLine("listening").Str("address", address).Info();
+    LogLine("serving")
+        .Str("url", "http://" + address)
+        .Str("data_dir", options.data_dir)
+        .Int("threads", options.threads)
+        .Int("max_connections", static_cast<std::int64_t>(options.limits.max_connections))
+        .Str("access", options.tokens_file.empty() ? "off (no --tokens)" : "bearer tokens")
+        .Str("routes", kRouteSummary)
+        .Info();
+
+    const int signal_number = signalled.get_future().get();
+    const auto stop_start = Clock::now();
+    LogLine("shutting down").Int("signal", signal_number).Int("connections", static_cast<std::int64_t>(state->connection_count())).Info();
+
+    listener->Stop();
+    state->ShutdownAll();
+    // Commits everything accepted; the answers it releases are written by
+    // the connections, which then close.
+    service->Shutdown();
+    while (state->connection_count() > 0 && Clock::now() - stop_start < kDrainBudget) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    const std::size_t left = state->connection_count();
+    ioc.stop();
+    for (std::thread& thread : pool) thread.join();
+    const auto millis = std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - stop_start).count();
+    LogLine("stopped").Int("shutdown_ms", millis).Int("connections_cut", static_cast<std::int64_t>(left)).Info();
+  }
+  return exit_code;
+}
+
+int Main(int argc, char** argv) {
+  InitLogging();
+  const CommandLine command_line = ParseCommandLine(argc, argv);
+  if (!command_line.options) return command_line.exit_code;
+  return RunServer(*command_line.options);
+}
+
+}  // namespace oltsm::server

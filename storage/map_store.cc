@@ -1,0 +1,808 @@
+#include "storage/map_store.h"
+
+#include <sqlite3.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <future>
+#include <mutex>
+#include <set>
+#include <thread>
+#include <utility>
+
+#include "storage/migrations.h"
+#include "storage/sqlite_util.h"
+
+namespace oltsm::storage {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using Done = std::function<void(core::Status, std::int64_t)>;
+
+// Retry hint sent with Unavailable once the map is read-only: a restart is
+// what brings it back, which takes seconds.
+constexpr int kReadOnlyRetryAfterMs = 5000;
+
+// One Submit (one batch) or one Apply (its batches, never split across
+// transactions).
+struct Job {
+  std::vector<WriteBatch> batches;
+  Done done;
+  Clock::time_point queued;
+};
+
+const char* SynchronousPragma(Durability d) {
+  switch (d) {
+    case Durability::kFull:
+      return "PRAGMA synchronous = FULL";
+    case Durability::kNormal:
+      return "PRAGMA synchronous = NORMAL";
+    case Durability::kOff:
+      return "PRAGMA synchronous = OFF";
+  }
+  return "PRAGMA synchronous = FULL";
+}
+
+std::int64_t FileBytes(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return 0;
+  return static_cast<std::int64_t>(st.st_size);
+}
+
+const char* StateName(std::int64_t state) { return state == 1 ? "retired" : "active"; }
+
+constexpr const char* kNodeColumns =
+    "id, class_id, colour, mean_score, observations, first_seen_sec, first_seen_nanosec, last_seen_sec, "
+    "last_seen_nanosec, first_robot, last_robot, existence_belief, miss_passes, miss_sessions, state, extra_json";
+
+// Reads a row selected with kNodeColumns.
+core::Node NodeFromRow(const Stmt& q) {
+  core::Node n;
+  n.id = core::NodeId{q.Int(0)};
+  n.class_id = core::ClassId{static_cast<std::int32_t>(q.Int(1))};
+  n.colour = q.Text(2);
+  n.mean_score = q.Double(3);
+  n.observations = q.Int(4);
+  n.first_seen = core::Stamp{q.Int(5), static_cast<std::uint32_t>(q.Int(6))};
+  n.last_seen = core::Stamp{q.Int(7), static_cast<std::uint32_t>(q.Int(8))};
+  n.first_robot = q.Text(9);
+  n.last_robot = q.Text(10);
+  n.existence_belief = q.Double(11);
+  n.miss_passes = q.Int(12);
+  n.miss_sessions = q.Int(13);
+  n.state = q.Int(14) == 1 ? core::NodeState::kRetired : core::NodeState::kActive;
+  n.extra_json = q.Text(15);
+  return n;
+}
+
+}  // namespace
+
+struct MapStore::Impl {
+  std::string path;
+  MapStoreOptions options;
+
+  // Connections. writer_db: the writer thread only (and Close after the join).
+  // ckpt_db: the checkpointer thread only. read_db: under read_mutex.
+  sqlite3* writer_db = nullptr;
+  sqlite3* ckpt_db = nullptr;
+  mutable std::mutex read_mutex;  // guards read_db
+  sqlite3* read_db = nullptr;
+
+  // Writer-thread state: prepared statements and the class table as committed.
+  Stmt upsert_node, upsert_edge, delete_edge, upsert_alias, delete_node, delete_edges_i, delete_edges_j,
+      upsert_robot, insert_class, upsert_layout, delete_layout, bump_revision;
+  std::set<std::string> class_names;
+  std::int64_t class_count = 0;
+
+  std::mutex queue_mutex;  // guards queue, queued_batches, closing
+  std::condition_variable queue_cv;
+  std::deque<Job> queue;
+  std::size_t queued_batches = 0;
+  bool closing = false;
+
+  std::mutex ckpt_mutex;  // guards commits, ckpt_stop
+  std::condition_variable ckpt_cv;
+  std::uint64_t commits = 0;
+  bool ckpt_stop = false;
+
+  std::atomic<bool> read_only{false};
+  std::atomic<std::int64_t> revision{0};
+
+  std::mutex close_mutex;  // serializes Close
+  bool closed = false;
+  std::thread writer;
+  std::thread checkpointer;
+
+  ~Impl() {
+    sqlite3_close_v2(writer_db);
+    sqlite3_close_v2(ckpt_db);
+    sqlite3_close_v2(read_db);
+  }
+
+  core::Status Prepare();
+  void Enqueue(Job job);
+  void WriterLoop();
+  void CommitGroup(std::vector<Job>& jobs);
+  core::Status Validate(const std::vector<WriteBatch>& batches, std::int64_t& class_count_io,
+                        std::set<std::string>& names_io) const;
+  core::Status WriteOne(const WriteBatch& b);
+  void CheckpointLoop();
+  void Fail(std::vector<Job>& jobs, const core::Status& s) {
+    for (Job& j : jobs)
+      if (j.done) j.done(s, revision.load());
+  }
+};
+
+core::Status MapStore::Impl::Prepare() {
+  auto prep = [&](Stmt& s, const char* sql) -> core::Status {
+    auto r = Stmt::Prepare(writer_db, sql, true);
+    if (!r.ok()) return r.status();
+    s = std::move(*r);
+    return core::Status::Ok();
+  };
+  OLTSM_RETURN_IF_ERROR(prep(upsert_node,
+                             "INSERT INTO nodes (id, class_id, colour, mean_score, observations, first_seen_sec, "
+                             "first_seen_nanosec, last_seen_sec, last_seen_nanosec, first_robot, last_robot, "
+                             "existence_belief, miss_passes, miss_sessions, state, extra_json) VALUES "
+                             "(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16) "
+                             "ON CONFLICT (id) DO UPDATE SET class_id = excluded.class_id, colour = excluded.colour, "
+                             "mean_score = excluded.mean_score, observations = excluded.observations, "
+                             "first_seen_sec = excluded.first_seen_sec, first_seen_nanosec = "
+                             "excluded.first_seen_nanosec, last_seen_sec = excluded.last_seen_sec, "
+                             "last_seen_nanosec = excluded.last_seen_nanosec, first_robot = excluded.first_robot, "
+                             "last_robot = excluded.last_robot, existence_belief = excluded.existence_belief, "
+                             "miss_passes = excluded.miss_passes, miss_sessions = excluded.miss_sessions, "
+                             "state = excluded.state, extra_json = excluded.extra_json"));
+  OLTSM_RETURN_IF_ERROR(prep(upsert_edge,
+                             "INSERT INTO edges (i, j, dx, dy, dz, cov_xx, cov_xy, cov_xz, cov_yy, cov_yz, cov_zz, "
+                             "n_obs, rejected) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13) "
+                             "ON CONFLICT (i, j) DO UPDATE SET dx = excluded.dx, dy = excluded.dy, dz = excluded.dz, "
+                             "cov_xx = excluded.cov_xx, cov_xy = excluded.cov_xy, cov_xz = excluded.cov_xz, "
+                             "cov_yy = excluded.cov_yy, cov_yz = excluded.cov_yz, cov_zz = excluded.cov_zz, "
+                             "n_obs = excluded.n_obs, rejected = excluded.rejected"));
+  OLTSM_RETURN_IF_ERROR(prep(delete_edge, "DELETE FROM edges WHERE i = ?1 AND j = ?2"));
+  OLTSM_RETURN_IF_ERROR(
+      prep(upsert_alias,
+           "INSERT INTO node_aliases (alias, survivor) VALUES (?1, ?2) "
+           "ON CONFLICT (alias) DO UPDATE SET survivor = excluded.survivor"));
+  OLTSM_RETURN_IF_ERROR(prep(delete_node, "DELETE FROM nodes WHERE id = ?1"));
+  OLTSM_RETURN_IF_ERROR(prep(delete_edges_i, "DELETE FROM edges WHERE i = ?1"));
+  OLTSM_RETURN_IF_ERROR(prep(delete_edges_j, "DELETE FROM edges WHERE j = ?1"));
+  OLTSM_RETURN_IF_ERROR(prep(upsert_robot,
+                             "INSERT INTO robots (robot_id, boot_id, last_seq, session_state, last_seen_sec, "
+                             "last_seen_nanosec, pose_json) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7) "
+                             "ON CONFLICT (robot_id) DO UPDATE SET boot_id = excluded.boot_id, "
+                             "last_seq = excluded.last_seq, session_state = excluded.session_state, "
+                             "last_seen_sec = excluded.last_seen_sec, last_seen_nanosec = excluded.last_seen_nanosec, "
+                             "pose_json = excluded.pose_json"));
+  OLTSM_RETURN_IF_ERROR(prep(insert_class, "INSERT INTO classes (id, name) VALUES (?1, ?2)"));
+  OLTSM_RETURN_IF_ERROR(prep(upsert_layout,
+                             "INSERT INTO layouts (component, version) VALUES (?1, ?2) "
+                             "ON CONFLICT (component) DO UPDATE SET version = excluded.version"));
+  OLTSM_RETURN_IF_ERROR(prep(delete_layout, "DELETE FROM layouts WHERE component = ?1"));
+  OLTSM_RETURN_IF_ERROR(
+      prep(bump_revision, "UPDATE meta SET value = value + 1 WHERE key = 'revision' RETURNING value"));
+  return core::Status::Ok();
+}
+
+core::Status MapStore::Impl::Validate(const std::vector<WriteBatch>& batches, std::int64_t& class_count_io,
+                                      std::set<std::string>& names_io) const {
+  std::int64_t count = class_count_io;
+  std::set<std::string> names = names_io;
+  for (const WriteBatch& b : batches) {
+    for (const std::string& c : b.new_classes) {
+      if (c.empty()) return core::InvalidArgument("class name is empty", "new_classes");
+      if (!names.insert(c).second) return core::InvalidArgument("class '" + c + "' is already in the class table");
+      ++count;
+    }
+    for (const core::Node& n : b.delta.upserted_nodes) {
+      if (!n.id.valid()) return core::InvalidArgument("node id must be > 0", "nodes/id");
+      if (!n.class_id.valid() || n.class_id.value >= count) {
+        return core::InvalidArgument("node " + std::to_string(n.id.value) + " has class " +
+                                         std::to_string(n.class_id.value) + " outside the class table",
+                                     "nodes/class_id");
+      }
+    }
+    for (const core::Edge& e : b.delta.upserted_edges) {
+      if (!e.i.valid() || !e.j.valid() || e.i == e.j) {
+        return core::InvalidArgument("edge endpoints must be distinct ids > 0", "edges");
+      }
+    }
+    for (const auto& [a, c] : b.delta.removed_edges) {
+      if (!a.valid() || !c.valid() || a == c) return core::InvalidArgument("removed edge ids invalid", "edges");
+    }
+    for (const auto& [alias, survivor] : b.delta.aliases) {
+      if (!alias.valid() || !survivor.valid() || alias == survivor) {
+        return core::InvalidArgument("alias and survivor must be distinct ids > 0", "aliases");
+      }
+    }
+    for (const RobotRecord& r : b.robots) {
+      if (r.robot_id.empty()) return core::InvalidArgument("robot_id is empty", "robots/robot_id");
+    }
+    for (const LayoutRecord& l : b.layouts) {
+      if (l.component.value <= 0 || l.version < 0) return core::InvalidArgument("bad layout record", "layouts");
+    }
+  }
+  class_count_io = count;
+  names_io = std::move(names);
+  return core::Status::Ok();
+}
+
+core::Status MapStore::Impl::WriteOne(const WriteBatch& b) {
+  sqlite3* db = writer_db;
+  for (const std::string& c : b.new_classes) {
+    insert_class.Bind(1, class_count);
+    insert_class.Bind(2, c);
+    OLTSM_RETURN_IF_ERROR(insert_class.Run(db, "insert class"));
+    ++class_count;
+    class_names.insert(c);
+  }
+  for (const core::Node& n : b.delta.upserted_nodes) {
+    Stmt& s = upsert_node;
+    s.Bind(1, n.id.value);
+    s.Bind(2, static_cast<std::int64_t>(n.class_id.value));
+    s.Bind(3, n.colour);
+    s.Bind(4, n.mean_score);
+    s.Bind(5, n.observations);
+    s.Bind(6, n.first_seen.sec);
+    s.Bind(7, static_cast<std::int64_t>(n.first_seen.nanosec));
+    s.Bind(8, n.last_seen.sec);
+    s.Bind(9, static_cast<std::int64_t>(n.last_seen.nanosec));
+    s.Bind(10, n.first_robot);
+    s.Bind(11, n.last_robot);
+    s.Bind(12, n.existence_belief);
+    s.Bind(13, n.miss_passes);
+    s.Bind(14, n.miss_sessions);
+    s.Bind(15, static_cast<int>(n.state));
+    s.Bind(16, n.extra_json);
+    OLTSM_RETURN_IF_ERROR(s.Run(db, "upsert node"));
+  }
+  for (auto [a, c] : b.delta.removed_edges) {
+    if (c < a) std::swap(a, c);
+    delete_edge.Bind(1, a.value);
+    delete_edge.Bind(2, c.value);
+    OLTSM_RETURN_IF_ERROR(delete_edge.Run(db, "delete edge"));
+  }
+  for (const core::Edge& e : b.delta.upserted_edges) {
+    // Stored once with i < j; a reversed edge is flipped (the covariance of
+    // −d is the covariance of d).
+    const bool flip = e.j < e.i;
+    const Eigen::Vector3d d = flip ? Eigen::Vector3d(-e.d) : e.d;
+    Stmt& s = upsert_edge;
+    s.Bind(1, (flip ? e.j : e.i).value);
+    s.Bind(2, (flip ? e.i : e.j).value);
+    s.Bind(3, d.x());
+    s.Bind(4, d.y());
+    s.Bind(5, d.z());
+    // The covariance is symmetric: its upper triangle is stored.
+    s.Bind(6, e.cov(0, 0));
+    s.Bind(7, e.cov(0, 1));
+    s.Bind(8, e.cov(0, 2));
+    s.Bind(9, e.cov(1, 1));
+    s.Bind(10, e.cov(1, 2));
+    s.Bind(11, e.cov(2, 2));
+    s.Bind(12, e.n_obs);
+    s.Bind(13, e.rejected);
+    OLTSM_RETURN_IF_ERROR(s.Run(db, "upsert edge"));
+  }
+  for (const auto& [alias, survivor] : b.delta.aliases) {
+    // The merged-away node's row and any edge still naming it go; the
+    // survivor's final state is in upserted_nodes / upserted_edges.
+    upsert_alias.Bind(1, alias.value);
+    upsert_alias.Bind(2, survivor.value);
+    OLTSM_RETURN_IF_ERROR(upsert_alias.Run(db, "upsert alias"));
+    delete_node.Bind(1, alias.value);
+    OLTSM_RETURN_IF_ERROR(delete_node.Run(db, "delete merged node"));
+    delete_edges_i.Bind(1, alias.value);
+    OLTSM_RETURN_IF_ERROR(delete_edges_i.Run(db, "delete merged node's edges"));
+    delete_edges_j.Bind(1, alias.value);
+    OLTSM_RETURN_IF_ERROR(delete_edges_j.Run(db, "delete merged node's edges"));
+  }
+  for (const RobotRecord& r : b.robots) {
+    Stmt& s = upsert_robot;
+    s.Bind(1, r.robot_id);
+    s.Bind(2, r.boot_id);
+    s.Bind(3, r.last_seq);
+    s.Bind(4, r.session_state);
+    s.Bind(5, r.last_seen.sec);
+    s.Bind(6, static_cast<std::int64_t>(r.last_seen.nanosec));
+    s.Bind(7, r.pose_json);
+    OLTSM_RETURN_IF_ERROR(s.Run(db, "upsert robot"));
+  }
+  for (const LayoutRecord& l : b.layouts) {
+    upsert_layout.Bind(1, l.component.value);
+    upsert_layout.Bind(2, l.version);
+    OLTSM_RETURN_IF_ERROR(upsert_layout.Run(db, "upsert layout"));
+  }
+  for (const core::ComponentId& c : b.removed_layouts) {
+    delete_layout.Bind(1, c.value);
+    OLTSM_RETURN_IF_ERROR(delete_layout.Run(db, "delete layout"));
+  }
+  return core::Status::Ok();
+}
+
+void MapStore::Impl::Enqueue(Job job) {
+  job.queued = Clock::now();
+  std::unique_lock<std::mutex> lock(queue_mutex);
+  if (closing) {
+    lock.unlock();
+    if (job.done) job.done(core::Unavailable("map store is closed", kReadOnlyRetryAfterMs), revision.load());
+    return;
+  }
+  const bool was_empty = queue.empty();
+  queued_batches += job.batches.size();
+  queue.push_back(std::move(job));
+  // The writer sleeps on an empty queue or on the group window; it needs a
+  // wake-up only to start a window or when the window is full.
+  if (was_empty || queued_batches >= static_cast<std::size_t>(options.max_batches_per_commit)) {
+    lock.unlock();
+    queue_cv.notify_one();
+  }
+}
+
+void MapStore::Impl::WriterLoop() {
+  const auto window = std::chrono::microseconds(options.group_commit_window_us);
+  const auto max_batches = static_cast<std::size_t>(std::max(1, options.max_batches_per_commit));
+  std::vector<Job> jobs;
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> lock(queue_mutex);
+      queue_cv.wait(lock, [&] { return closing || !queue.empty(); });
+      if (queue.empty()) return;  // closing, drained
+      // Group commit: the transaction waits until `window` after its first
+      // batch was queued (batches that queued during the previous commit
+      // waited already), or until it is full, or until Close.
+      const Clock::time_point deadline = queue.front().queued + window;
+      while (!closing && queued_batches < max_batches && Clock::now() < deadline) {
+        queue_cv.wait_until(lock, deadline);
+      }
+      std::size_t taken = 0;
+      while (!queue.empty() && (jobs.empty() || taken + queue.front().batches.size() <= max_batches)) {
+        taken += queue.front().batches.size();
+        jobs.push_back(std::move(queue.front()));
+        queue.pop_front();
+      }
+      queued_batches -= taken;
+    }
+    CommitGroup(jobs);
+    jobs.clear();
+  }
+}
+
+void MapStore::Impl::CommitGroup(std::vector<Job>& jobs) {
+  if (read_only.load()) {
+    Fail(jobs, core::Unavailable("map is read-only after a failed commit; restart the server to reload it",
+                                 kReadOnlyRetryAfterMs));
+    return;
+  }
+  // Malformed jobs are answered now and leave the transaction.
+  std::int64_t count = class_count;
+  std::set<std::string> names = class_names;
+  std::vector<Job> accepted;
+  accepted.reserve(jobs.size());
+  for (Job& j : jobs) {
+    core::Status s = Validate(j.batches, count, names);
+    if (!s.ok()) {
+      if (j.done) j.done(s, revision.load());
+      continue;
+    }
+    accepted.push_back(std::move(j));
+  }
+  if (accepted.empty()) return;
+
+  const std::int64_t class_count_before = class_count;
+  const std::set<std::string> class_names_before = class_names;
+  std::int64_t new_revision = 0;
+  core::Status s = Exec(writer_db, "BEGIN IMMEDIATE");
+  for (std::size_t k = 0; s.ok() && k < accepted.size(); ++k) {
+    for (const WriteBatch& b : accepted[k].batches) {
+      s = WriteOne(b);
+      if (!s.ok()) break;
+    }
+  }
+  if (s.ok()) {
+    const int rc = bump_revision.Step();
+    if (rc == SQLITE_ROW) {
+      new_revision = bump_revision.Int(0);
+      sqlite3_reset(bump_revision.get());
+    } else {
+      s = SqliteError(writer_db, rc, "bump revision");
+      sqlite3_reset(bump_revision.get());
+    }
+  }
+  if (s.ok()) s = Exec(writer_db, "COMMIT");
+  if (!s.ok()) {
+    // Never retried and acknowledged: the in-memory graph of the caller has
+    // diverged from the file, so the map turns read-only until a restart
+    // reloads what the file holds.
+    if (!sqlite3_get_autocommit(writer_db)) (void)Exec(writer_db, "ROLLBACK");
+    class_count = class_count_before;
+    class_names = class_names_before;
+    read_only.store(true);
+    Fail(accepted, core::Unavailable("commit failed, map is now read-only: " + s.message(), kReadOnlyRetryAfterMs));
+    return;
+  }
+  revision.store(new_revision);
+  {
+    std::lock_guard<std::mutex> lock(ckpt_mutex);
+    ++commits;
+  }
+  ckpt_cv.notify_one();
+  for (Job& j : accepted)
+    if (j.done) j.done(core::Status::Ok(), new_revision);
+}
+
+void MapStore::Impl::CheckpointLoop() {
+  std::uint64_t seen = 0;
+  bool truncated = true;
+  const auto idle = std::chrono::milliseconds(options.idle_truncate_ms);
+  std::unique_lock<std::mutex> lock(ckpt_mutex);
+  for (;;) {
+    ckpt_cv.wait_for(lock, idle, [&] { return ckpt_stop || commits != seen; });
+    if (ckpt_stop) return;
+    int mode;
+    if (commits != seen) {
+      seen = commits;
+      truncated = false;
+      if (options.checkpoint_wal_bytes > 0 && FileBytes(path + "-wal") < options.checkpoint_wal_bytes) continue;
+      mode = SQLITE_CHECKPOINT_PASSIVE;
+    } else if (!truncated) {
+      mode = SQLITE_CHECKPOINT_TRUNCATE;
+      truncated = true;
+    } else {
+      continue;
+    }
+    lock.unlock();
+    // Failures are harmless here: committed frames stay in the WAL until a
+    // later checkpoint (or recovery at the next open) copies them.
+    (void)sqlite3_wal_checkpoint_v2(ckpt_db, nullptr, mode, nullptr, nullptr);
+    lock.lock();
+  }
+}
+
+MapStore::MapStore(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+MapStore::~MapStore() { Close(); }
+
+core::Result<std::unique_ptr<MapStore>> MapStore::Open(const std::string& path, MapStoreOptions options) {
+  auto impl = std::make_unique<Impl>();
+  impl->path = path;
+  impl->options = options;
+  const std::string& vfs = options.vfs_name;
+
+  auto w = OpenDatabase(path, vfs);
+  if (!w.ok()) return w.status();
+  impl->writer_db = *w;
+  sqlite3* db = impl->writer_db;
+  OLTSM_RETURN_IF_ERROR(Exec(db, "PRAGMA busy_timeout = 10000"));
+  // Version check and migrations before anything writes to the file.
+  OLTSM_RETURN_IF_ERROR(ApplyMigrations(db, Schema::kMap));
+  {
+    auto mode = Stmt::Prepare(db, "PRAGMA journal_mode = WAL");
+    if (!mode.ok()) return mode.status();
+    const int rc = mode->Step();
+    if (rc != SQLITE_ROW) return SqliteError(db, rc, "PRAGMA journal_mode = WAL");
+    if (mode->Text(0) != "wal") return core::Internal("cannot switch " + path + " to WAL: " + mode->Text(0));
+  }
+  const std::string limit = "PRAGMA journal_size_limit = " + std::to_string(options.journal_size_limit);
+  OLTSM_RETURN_IF_ERROR(Exec(db, SynchronousPragma(options.durability)));
+  OLTSM_RETURN_IF_ERROR(Exec(db, "PRAGMA wal_autocheckpoint = 0"));
+  OLTSM_RETURN_IF_ERROR(Exec(db, limit.c_str()));
+  OLTSM_RETURN_IF_ERROR(Exec(db, "PRAGMA cache_size = -16000"));
+
+  auto rev = QueryInt(db, "SELECT value FROM meta WHERE key = 'revision'");
+  if (!rev.ok()) return rev.status();
+  impl->revision.store(*rev);
+  {
+    auto q = Stmt::Prepare(db, "SELECT id, name FROM classes ORDER BY id");
+    if (!q.ok()) return q.status();
+    int rc;
+    while ((rc = q->Step()) == SQLITE_ROW) {
+      if (q->Int(0) != impl->class_count) return core::DataLoss("class table of " + path + " has a gap");
+      impl->class_names.insert(q->Text(1));
+      ++impl->class_count;
+    }
+    if (rc != SQLITE_DONE) return SqliteError(db, rc, "read class table");
+  }
+  OLTSM_RETURN_IF_ERROR(impl->Prepare());
+
+  auto c = OpenDatabase(path, vfs, false);
+  if (!c.ok()) return c.status();
+  impl->ckpt_db = *c;
+  OLTSM_RETURN_IF_ERROR(Exec(impl->ckpt_db, "PRAGMA busy_timeout = 1000"));
+  OLTSM_RETURN_IF_ERROR(Exec(impl->ckpt_db, SynchronousPragma(options.durability)));
+  OLTSM_RETURN_IF_ERROR(Exec(impl->ckpt_db, "PRAGMA wal_autocheckpoint = 0"));
+  OLTSM_RETURN_IF_ERROR(Exec(impl->ckpt_db, limit.c_str()));
+
+  auto r = OpenDatabase(path, vfs, false);
+  if (!r.ok()) return r.status();
+  impl->read_db = *r;
+  OLTSM_RETURN_IF_ERROR(Exec(impl->read_db, "PRAGMA busy_timeout = 10000; PRAGMA query_only = 1"));
+
+  Impl* p = impl.get();
+  impl->writer = std::thread([p] { p->WriterLoop(); });
+  impl->checkpointer = std::thread([p] { p->CheckpointLoop(); });
+  return std::unique_ptr<MapStore>(new MapStore(std::move(impl)));
+}
+
+void MapStore::Close() {
+  Impl& m = *impl_;
+  std::lock_guard<std::mutex> close_lock(m.close_mutex);
+  if (m.closed) return;
+  m.closed = true;
+  {
+    std::lock_guard<std::mutex> lock(m.queue_mutex);
+    m.closing = true;
+  }
+  m.queue_cv.notify_all();
+  if (m.writer.joinable()) m.writer.join();
+  {
+    std::lock_guard<std::mutex> lock(m.ckpt_mutex);
+    m.ckpt_stop = true;
+  }
+  m.ckpt_cv.notify_all();
+  if (m.checkpointer.joinable()) m.checkpointer.join();
+  if (!m.read_only.load() && m.writer_db) {
+    (void)sqlite3_wal_checkpoint_v2(m.writer_db, nullptr, SQLITE_CHECKPOINT_TRUNCATE, nullptr, nullptr);
+  }
+  std::lock_guard<std::mutex> lock(m.read_mutex);
+  m.upsert_node = Stmt();
+  m.upsert_edge = Stmt();
+  m.delete_edge = Stmt();
+  m.upsert_alias = Stmt();
+  m.delete_node = Stmt();
+  m.delete_edges_i = Stmt();
+  m.delete_edges_j = Stmt();
+  m.upsert_robot = Stmt();
+  m.insert_class = Stmt();
+  m.upsert_layout = Stmt();
+  m.delete_layout = Stmt();
+  m.bump_revision = Stmt();
+  sqlite3_close_v2(m.read_db);
+  sqlite3_close_v2(m.ckpt_db);
+  sqlite3_close_v2(m.writer_db);
+  m.read_db = m.ckpt_db = m.writer_db = nullptr;
+}
+
+const std::string& MapStore::path() const { return impl_->path; }
+bool MapStore::read_only() const { return impl_->read_only.load(); }
+std::int64_t MapStore::revision() const { return impl_->revision.load(); }
+
+void MapStore::Submit(WriteBatch batch, std::function<void(core::Status, std::int64_t)> done) {
+  Job job;
+  job.batches.push_back(std::move(batch));
+  job.done = std::move(done);
+  impl_->Enqueue(std::move(job));
+}
+
+core::Result<std::int64_t> MapStore::Apply(const std::vector<WriteBatch>& batches) {
+  std::promise<std::pair<core::Status, std::int64_t>> promise;
+  std::future<std::pair<core::Status, std::int64_t>> result = promise.get_future();
+  Job job;
+  job.batches = batches;
+  job.done = [&promise](core::Status s, std::int64_t rev) { promise.set_value({std::move(s), rev}); };
+  impl_->Enqueue(std::move(job));
+  auto [status, rev] = result.get();
+  if (!status.ok()) return status;
+  return rev;
+}
+
+namespace {
+
+// A read transaction on `db` for the lifetime of the object, so every
+// statement inside sees one snapshot.
+class ReadTxn {
+ public:
+  explicit ReadTxn(sqlite3* db) : db_(db) { status_ = Exec(db_, "BEGIN"); }
+  ~ReadTxn() {
+    if (status_.ok()) (void)Exec(db_, "COMMIT");
+  }
+  ReadTxn(const ReadTxn&) = delete;
+  ReadTxn& operator=(const ReadTxn&) = delete;
+  const core::Status& status() const { return status_; }
+
+ private:
+  sqlite3* db_;
+  core::Status status_;
+};
+
+}  // namespace
+
+core::Result<LoadedMap> MapStore::Load() const {
+  std::lock_guard<std::mutex> lock(impl_->read_mutex);
+  sqlite3* db = impl_->read_db;
+  if (!db) return core::Unavailable("map store is closed");
+  ReadTxn txn(db);
+  OLTSM_RETURN_IF_ERROR(txn.status());
+  LoadedMap out;
+  int rc;
+  {
+    auto q = Stmt::Prepare(db, "SELECT value FROM meta WHERE key = 'revision'");
+    if (!q.ok()) return q.status();
+    if ((rc = q->Step()) != SQLITE_ROW) return SqliteError(db, rc, "read revision");
+    out.revision = q->Int(0);
+  }
+  {
+    auto q = Stmt::Prepare(db, "SELECT id, name FROM classes ORDER BY id");
+    if (!q.ok()) return q.status();
+    while ((rc = q->Step()) == SQLITE_ROW) {
+      if (q->Int(0) != static_cast<std::int64_t>(out.class_table.size())) {
+        return core::DataLoss("class table has a gap at id " + std::to_string(q->Int(0)));
+      }
+      out.class_table.push_back(q->Text(1));
+    }
+    if (rc != SQLITE_DONE) return SqliteError(db, rc, "read classes");
+  }
+  {
+    auto q = Stmt::Prepare(db, std::string("SELECT ") + kNodeColumns + " FROM nodes ORDER BY id");
+    if (!q.ok()) return q.status();
+    while ((rc = q->Step()) == SQLITE_ROW) {
+      core::Status s = out.graph.InsertNode(NodeFromRow(*q));
+      if (!s.ok()) return core::DataLoss("node row " + std::to_string(q->Int(0)) + ": " + s.message());
+    }
+    if (rc != SQLITE_DONE) return SqliteError(db, rc, "read nodes");
+  }
+  {
+    auto q = Stmt::Prepare(db, "SELECT alias, survivor FROM node_aliases ORDER BY alias");
+    if (!q.ok()) return q.status();
+    while ((rc = q->Step()) == SQLITE_ROW) {
+      core::Status s = out.graph.InsertAlias(core::NodeId{q->Int(0)}, core::NodeId{q->Int(1)});
+      if (!s.ok()) return core::DataLoss("alias row " + std::to_string(q->Int(0)) + ": " + s.message());
+    }
+    if (rc != SQLITE_DONE) return SqliteError(db, rc, "read aliases");
+  }
+  {
+    auto q = Stmt::Prepare(db,
+                           "SELECT i, j, dx, dy, dz, cov_xx, cov_xy, cov_xz, cov_yy, cov_yz, cov_zz, n_obs, "
+                           "rejected FROM edges ORDER BY i, j");
+    if (!q.ok()) return q.status();
+    while ((rc = q->Step()) == SQLITE_ROW) {
+      core::Edge e;
+      e.i = core::NodeId{q->Int(0)};
+      e.j = core::NodeId{q->Int(1)};
+      e.d = Eigen::Vector3d(q->Double(2), q->Double(3), q->Double(4));
+      e.cov << q->Double(5), q->Double(6), q->Double(7),  //
+          q->Double(6), q->Double(8), q->Double(9),       //
+          q->Double(7), q->Double(9), q->Double(10);
+      e.n_obs = q->Int(11);
+      e.rejected = q->Int(12);
+      core::Status s = out.graph.SetEdge(std::move(e));
+      if (!s.ok()) {
+        return core::DataLoss("edge row (" + std::to_string(q->Int(0)) + ", " + std::to_string(q->Int(1)) +
+                              "): " + s.message());
+      }
+    }
+    if (rc != SQLITE_DONE) return SqliteError(db, rc, "read edges");
+  }
+  {
+    auto q = Stmt::Prepare(db,
+                           "SELECT robot_id, boot_id, last_seq, session_state, last_seen_sec, last_seen_nanosec, "
+                           "pose_json FROM robots ORDER BY robot_id");
+    if (!q.ok()) return q.status();
+    while ((rc = q->Step()) == SQLITE_ROW) {
+      RobotRecord r;
+      r.robot_id = q->Text(0);
+      r.boot_id = q->Text(1);
+      r.last_seq = q->Int(2);
+      r.session_state = static_cast<int>(q->Int(3));
+      r.last_seen = core::Stamp{q->Int(4), static_cast<std::uint32_t>(q->Int(5))};
+      r.pose_json = q->Text(6);
+      out.robots.push_back(std::move(r));
+    }
+    if (rc != SQLITE_DONE) return SqliteError(db, rc, "read robots");
+  }
+  {
+    auto q = Stmt::Prepare(db, "SELECT component, version FROM layouts ORDER BY component");
+    if (!q.ok()) return q.status();
+    while ((rc = q->Step()) == SQLITE_ROW) {
+      out.layouts.push_back(LayoutRecord{core::ComponentId{q->Int(0)}, q->Int(1)});
+    }
+    if (rc != SQLITE_DONE) return SqliteError(db, rc, "read layouts");
+  }
+  return out;
+}
+
+core::Result<MapStats> MapStore::Stats() const {
+  std::lock_guard<std::mutex> lock(impl_->read_mutex);
+  sqlite3* db = impl_->read_db;
+  if (!db) return core::Unavailable("map store is closed");
+  MapStats st;
+  {
+    ReadTxn txn(db);
+    OLTSM_RETURN_IF_ERROR(txn.status());
+    auto q = Stmt::Prepare(db,
+                           "SELECT coalesce(c.name, '#' || n.class_id), n.state, count(*) FROM nodes n "
+                           "LEFT JOIN classes c ON c.id = n.class_id GROUP BY n.class_id, n.state");
+    if (!q.ok()) return q.status();
+    int rc;
+    while ((rc = q->Step()) == SQLITE_ROW) {
+      st.nodes_by_class_and_state[q->Text(0) + "/" + StateName(q->Int(1))] = q->Int(2);
+      st.nodes += q->Int(2);
+    }
+    if (rc != SQLITE_DONE) return SqliteError(db, rc, "count nodes");
+    auto count = [&](const char* sql, std::int64_t& out) -> core::Status {
+      auto v = QueryInt(db, sql);
+      if (!v.ok()) return v.status();
+      out = *v;
+      return core::Status::Ok();
+    };
+    OLTSM_RETURN_IF_ERROR(count("SELECT count(*) FROM edges", st.edges));
+    OLTSM_RETURN_IF_ERROR(count("SELECT count(*) FROM node_aliases", st.aliases));
+    OLTSM_RETURN_IF_ERROR(count("SELECT count(*) FROM robots", st.robots));
+    OLTSM_RETURN_IF_ERROR(count("SELECT value FROM meta WHERE key = 'revision'", st.revision));
+  }
+  st.file_bytes = FileBytes(impl_->path);
+  st.wal_bytes = FileBytes(impl_->path + "-wal");
+  return st;
+}
+
+core::Result<std::vector<core::Node>> MapStore::NodesByClass(std::optional<core::ClassId> class_id,
+                                                             std::optional<core::NodeState> state,
+                                                             core::NodeId after, int limit) const {
+  if (limit < 1 || limit > 10000) return core::InvalidArgument("limit must be in [1, 10000]", "limit");
+  std::lock_guard<std::mutex> lock(impl_->read_mutex);
+  sqlite3* db = impl_->read_db;
+  if (!db) return core::Unavailable("map store is closed");
+  // One statement per filter combination, so each uses nodes_by_class or
+  // the primary key instead of an OR that defeats both.
+  std::string sql = std::string("SELECT ") + kNodeColumns + " FROM nodes WHERE id > ?1";
+  if (class_id) sql += " AND class_id = ?2";
+  if (state) sql += " AND state = ?3";
+  sql += " ORDER BY id LIMIT ?4";
+  auto q = Stmt::Prepare(db, sql);
+  if (!q.ok()) return q.status();
+  q->Bind(1, after.value);
+  if (class_id) q->Bind(2, static_cast<std::int64_t>(class_id->value));
+  if (state) q->Bind(3, static_cast<int>(*state));
+  q->Bind(4, limit);
+  std::vector<core::Node> out;
+  int rc;
+  while ((rc = q->Step()) == SQLITE_ROW) out.push_back(NodeFromRow(*q));
+  if (rc != SQLITE_DONE) return SqliteError(db, rc, "nodes by class");
+  return out;
+}
+
+core::Status MapStore::Snapshot(const std::string& dest_path) const {
+  const std::string tmp = dest_path + ".tmp";
+  ::unlink(tmp.c_str());
+  {
+    std::lock_guard<std::mutex> lock(impl_->read_mutex);
+    sqlite3* db = impl_->read_db;
+    if (!db) return core::Unavailable("map store is closed");
+    // VACUUM INTO reads one snapshot and writes a compact copy; query_only
+    // must be lifted for it (it writes only the new file).
+    OLTSM_RETURN_IF_ERROR(Exec(db, "PRAGMA query_only = 0"));
+    auto q = Stmt::Prepare(db, "VACUUM INTO ?1");
+    core::Status s = q.status();
+    if (s.ok()) {
+      q->Bind(1, tmp);
+      s = q->Run(db, "VACUUM INTO " + tmp);
+    }
+    (void)Exec(db, "PRAGMA query_only = 1");
+    if (!s.ok()) {
+      ::unlink(tmp.c_str());
+      return s;
+    }
+  }
+  core::Status s = FsyncPath(tmp);
+  if (!s.ok()) {
+    ::unlink(tmp.c_str());
+    return s;
+  }
+  if (std::rename(tmp.c_str(), dest_path.c_str()) != 0) {
+    ::unlink(tmp.c_str());
+    return core::Internal("rename " + tmp + " to " + dest_path + " failed");
+  }
+  std::string dir = ".";
+  if (auto slash = dest_path.find_last_of('/'); slash != std::string::npos) dir = dest_path.substr(0, slash);
+  if (dir.empty()) dir = "/";
+  return FsyncPath(dir);
+}
+
+}  // namespace oltsm::storage

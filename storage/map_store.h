@@ -1,0 +1,177 @@
+#pragma once
+// One map's SQLite file (DESIGN §6): load the long-term graph, apply mapping
+// results with group commit, read pages and stats, take online snapshots.
+//
+// Threads and connections (docs/STORAGE.md):
+//   - one writer thread owns the write connection (WAL, synchronous per
+//     Durability, wal_autocheckpoint = 0, journal_size_limit); batches that
+//     arrive within group_commit_window_us of the first queued one share one
+//     transaction; each batch's callback runs after the COMMIT that holds it;
+//   - one checkpointer thread with its own connection runs PASSIVE checkpoints
+//     after commits, off the commit path, and TRUNCATE when the map is idle;
+//   - one read connection (guarded by a mutex) for Load, Stats, NodesByClass
+//     and Snapshot; WAL lets it read the last committed state while the
+//     writer's transaction is open.
+//
+// Data-loss rules: a batch is acknowledged (done(Ok, revision)) only after
+// the COMMIT holding it returned SQLITE_OK; after any failed transaction the
+// store is read-only (every later write fails with Unavailable and a
+// retry-after) and nothing is retried; a restart (Open + Load) reloads the
+// committed state from disk.
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/graph.h"
+#include "core/graph_delta.h"
+#include "core/ids.h"
+#include "core/status.h"
+
+namespace oltsm::storage {
+
+// A robot's row: what makes frames idempotent on (robot, boot_id, seq).
+struct RobotRecord {
+  std::string robot_id;
+  std::string boot_id;
+  std::int64_t last_seq = -1;  // last committed seq of boot_id; -1 = none
+  int session_state = 0;       // the API's session state enum, stored as is
+  core::Stamp last_seen;
+  std::string pose_json;       // opaque text the API writes ("" = none)
+};
+
+// A component's published layout version (DESIGN §1: every published layout
+// has a version; versions keep growing across restarts). Positions are
+// derived from the edges and not stored.
+struct LayoutRecord {
+  core::ComponentId component;
+  std::int64_t version = 0;
+};
+
+struct LoadedMap {
+  core::Graph graph;
+  std::vector<RobotRecord> robots;        // ordered by robot_id
+  std::int64_t revision = 0;              // 0 for a map never written
+  std::vector<std::string> class_table;   // index = ClassId
+  std::vector<LayoutRecord> layouts;      // ordered by component
+};
+
+// What one frame (or one import, one merge) wrote. Rows are final values
+// (upserts), so applying a batch twice gives the same file.
+struct WriteBatch {
+  core::GraphDelta delta;
+  std::vector<RobotRecord> robots;        // robots whose row changes (upsert)
+  std::vector<std::string> new_classes;   // appended to the class table, in order
+  std::vector<LayoutRecord> layouts;      // components whose layout version changes
+  std::vector<core::ComponentId> removed_layouts;  // components merged away
+};
+
+struct MapStats {
+  std::map<std::string, std::int64_t> nodes_by_class_and_state;  // key "door/active", "door/retired"
+  std::int64_t nodes = 0;
+  std::int64_t edges = 0;
+  std::int64_t aliases = 0;
+  std::int64_t robots = 0;
+  std::int64_t revision = 0;
+  std::int64_t file_bytes = 0;  // the main database file
+  std::int64_t wal_bytes = 0;   // its -wal file (0 if absent)
+};
+
+// Never renumber: maps to PRAGMA synchronous = FULL / NORMAL / OFF.
+enum class Durability { kFull, kNormal, kOff };
+
+struct MapStoreOptions {
+  Durability durability = Durability::kFull;
+  // A transaction waits this long after its first batch was queued for more
+  // batches to join it (0 = commit whatever is queued at once).
+  int group_commit_window_us = 2000;
+  // Most batches in one transaction.
+  int max_batches_per_commit = 1024;
+  // Bytes the WAL is truncated to when it is reset (PRAGMA journal_size_limit).
+  std::int64_t journal_size_limit = 64ll << 20;
+  // The checkpointer runs a PASSIVE checkpoint after a commit once the WAL
+  // holds at least this many bytes (0 = after every commit). Fewer
+  // checkpoints mean fewer fsyncs competing with the commits' own.
+  std::int64_t checkpoint_wal_bytes = 4ll << 20;
+  // Idle time after the last commit before the checkpointer runs TRUNCATE.
+  int idle_truncate_ms = 200;
+  // SQLite VFS to open every connection with ("" = default); tests plug a
+  // fault-injecting VFS in here.
+  std::string vfs_name;
+};
+
+// Thread-safe: every public method may be called from any thread.
+class MapStore {
+ public:
+  // Opens (creating if needed) the map file at `path`, migrates it and
+  // starts the writer and checkpointer threads. FailedPrecondition if the file
+  // is newer than this binary or not a map file; Internal on I/O errors.
+  static core::Result<std::unique_ptr<MapStore>> Open(const std::string& path, MapStoreOptions options = {});
+  // Close()s.
+  ~MapStore();
+  MapStore(const MapStore&) = delete;
+  MapStore& operator=(const MapStore&) = delete;
+
+  // Reads the whole committed map (graph with aliases, robots, revision,
+  // class table, layouts). DataLoss if rows contradict each other (an edge
+  // to a missing node, ...).
+  core::Result<LoadedMap> Load() const;
+
+  // Commits all `batches` in one transaction (which may also hold batches
+  // submitted concurrently) and bumps the revision once for that
+  // transaction; returns the new revision. Blocks until the COMMIT returned.
+  // InvalidArgument (nothing written) for a malformed batch: ids not > 0,
+  // an edge or alias joining an id to itself, a node of a class outside the
+  // class table, a new class already in it. An edge given with i > j is
+  // stored flipped (d negated). Unavailable (with retry-after) when read-only
+  // or closed. Endpoints are not checked against the nodes: deltas come from
+  // a core::Graph, and Load reports DataLoss for an edge to a missing node.
+  core::Result<std::int64_t> Apply(const std::vector<WriteBatch>& batches);
+
+  // Group commit: queues `batch`; `done(status, revision)` runs on the writer
+  // thread after the COMMIT that holds the batch returned (Ok and the new
+  // revision), or when the batch is rejected (InvalidArgument, nothing
+  // written) or its transaction failed (Unavailable; the store is then
+  // read-only). After Close(), `done` runs at once on the caller's thread
+  // with Unavailable. `done` must not call back into this MapStore's
+  // Apply/Close (it would deadlock the writer); Submit from `done` is fine.
+  void Submit(WriteBatch batch, std::function<void(core::Status, std::int64_t revision)> done);
+
+  // True after a failed transaction: writes are refused until a restart.
+  bool read_only() const;
+  // The revision of the last commit (what Load would return).
+  std::int64_t revision() const;
+
+  // Online snapshot of the committed state to `dest_path`: VACUUM INTO
+  // dest_path + ".tmp", fsync of that file, rename over dest_path, fsync of
+  // its directory. The copy is a compact, self-contained map file.
+  core::Status Snapshot(const std::string& dest_path) const;
+
+  // Counts by class and state, totals, file and WAL bytes.
+  core::Result<MapStats> Stats() const;
+
+  // Live nodes with id > `after`, ordered by id, of `class_id` and `state`
+  // when given, at most `limit` (1..10000, else InvalidArgument). The last
+  // id returned is the cursor of the next page: stable under inserts.
+  core::Result<std::vector<core::Node>> NodesByClass(std::optional<core::ClassId> class_id,
+                                                     std::optional<core::NodeState> state, core::NodeId after,
+                                                     int limit) const;
+
+  // Stops taking batches, commits everything queued, joins the threads,
+  // checkpoints with TRUNCATE (the -wal file is left empty) and closes the
+  // connections. Idempotent.
+  void Close();
+
+  const std::string& path() const;
+
+ private:
+  struct Impl;
+  explicit MapStore(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace oltsm::storage

@@ -1,0 +1,362 @@
+#include "core/mapper.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+
+#include "core/layout.h"
+#include "core/localizer_place_matcher.h"
+#include "tests/core/sim_world.h"
+
+namespace oltsm::core {
+namespace {
+
+using sim::Drive;
+using sim::MapScore;
+using sim::Renderer;
+using sim::Scorer;
+using sim::SimFrame;
+using sim::World;
+
+std::unique_ptr<Mapper> NewMapper(bool with_matcher = true);
+
+// The loop of LoopReenteredAfterHundredMetresIsFused.
+World LoopWorld() {
+  World world;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> jitter(-0.3, 0.3);
+  const std::vector<std::string> classes = DefaultLandmarkClasses();
+  // A 30 × 20 m rectangle (100 m), objects every 2.5 m on both walls.
+  auto wall = [&](Eigen::Vector2d a, Eigen::Vector2d b, Eigen::Vector2d out) {
+    const double len = (b - a).norm();
+    for (double s = 0; s < len; s += 2.5) {
+      const Eigen::Vector2d p = a + (b - a) * (s / len);
+      for (double side : {-1.0, 1.0}) {
+        const Eigen::Vector2d q = p + out * side * (2.0 + jitter(rng));
+        world.Add(classes[rng() % classes.size()], Eigen::Vector3d(q.x(), q.y(), 1.0));
+      }
+    }
+  };
+  wall({0, 0}, {30, 0}, {0, 1});
+  wall({30, 0}, {30, 20}, {1, 0});
+  wall({30, 20}, {0, 20}, {0, 1});
+  wall({0, 20}, {0, 0}, {1, 0});
+  return world;
+}
+
+std::unique_ptr<Mapper> NewMapper(bool with_matcher) {
+  Result<std::unique_ptr<Mapper>> m = Mapper::Create(sim::TestSettings());
+  EXPECT_TRUE(m.ok());
+  std::unique_ptr<Mapper> mapper = std::move(m).value();
+  if (with_matcher) mapper->SetPlaceMatcher(std::make_unique<sim::LayoutPlaceMatcher>());
+  return mapper;
+}
+
+// Random objects in a length × 8 m strip, same-class objects ≥ 2.5 m apart.
+World RandomWorld(std::uint32_t seed, int count = 40, double length_m = 40.0) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> ux(0, length_m), uy(-4, 4), uz(0.3, 1.8);
+  const std::vector<std::string> classes = DefaultLandmarkClasses();
+  World w;
+  for (int tries = 0; static_cast<int>(w.objects.size()) < count && tries < 10000; ++tries) {
+    const std::string cls = classes[rng() % classes.size()];
+    const Eigen::Vector3d p(ux(rng), uy(rng), uz(rng));
+    if (std::abs(p.y()) < 1.2) continue;  // keep the lanes clear
+    bool ok = true;
+    for (const auto& o : w.objects) ok = ok && (o.p - p).norm() > (o.cls == cls ? 2.5 : 0.8);
+    if (ok) w.Add(cls, p);
+  }
+  return w;
+}
+
+std::vector<SimFrame> RenderRun(Renderer& r, const std::vector<sim::SimPose>& poses, const std::string& robot,
+                                const std::string& boot, int session, std::int64_t seq0 = 0) {
+  std::vector<SimFrame> out;
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    out.push_back(r.Render(poses[k], robot, boot, seq0 + static_cast<std::int64_t>(k), session));
+  }
+  return out;
+}
+
+// Out along y = −0.6, back along y = +0.6: every object seen twice.
+std::vector<sim::SimPose> OutAndBack() {
+  return sim::Polyline({{-3, -0.6}, {43, -0.6}, {43, 0.6}, {-3, 0.6}}, 1.0, 10.0);
+}
+
+// Noise-free: exactly one node per object seen in ≥ m frames, and a layout
+// equal to the world up to the component frame.
+TEST(MapperTest, NoiseFreeWorldGivesOneNodePerObjectAndExactLayout) {
+  for (std::uint32_t seed : {1u, 2u, 3u}) {
+    World world = RandomWorld(seed);
+    Renderer r(world, sim::SensorModel{}, seed);
+    auto mapper = NewMapper();
+    Scorer scorer;
+    Drive(*mapper, RenderRun(r, OutAndBack(), "r1", "b1", 0), &scorer);
+    const MapScore s = scorer.Score(mapper->graph());
+    EXPECT_EQ(s.covered, s.qualifying) << "seed " << seed;
+    EXPECT_EQ(s.duplicates, 0) << "seed " << seed;
+    EXPECT_EQ(s.true_nodes, s.nodes) << "seed " << seed;
+    EXPECT_EQ(scorer.WrongAssociations(mapper->graph()), 0) << "seed " << seed;
+    // Layout: each component solved, compared to the world relative to its oldest node.
+    ComponentLayouts layouts = mapper->layouts();
+    for (ComponentId c : layouts.Components()) {
+      ASSERT_TRUE(layouts.Solve(mapper->graph(), c).ok());
+      const NodeId oldest{c.value};
+      const int o0 = scorer.ObjectOf(mapper->graph(), oldest);
+      ASSERT_GE(o0, 0);
+      for (NodeId n : layouts.Members(c)) {
+        const int obj = scorer.ObjectOf(mapper->graph(), n);
+        ASSERT_GE(obj, 0);
+        const Eigen::Vector3d expected = world.objects[obj].p - world.objects[o0].p;
+        EXPECT_LT((*layouts.Position(n) - expected).norm(), 0.01) << "seed " << seed << " node " << n.value;
+      }
+    }
+  }
+}
+
+// Realistic noise over 20 seeds: recall ≥ 95 %, precision ≥ 95 %, duplicates ≤ 3 %.
+TEST(MapperTest, RealisticNoiseOverTwentySeedsMeetsQualityBars) {
+  int qualifying = 0, covered = 0, nodes = 0, true_nodes = 0, duplicates = 0;
+  for (std::uint32_t seed = 100; seed < 120; ++seed) {
+    World world = RandomWorld(seed);
+    Renderer r(world, sim::RealisticSensor(), seed);
+    auto mapper = NewMapper();
+    Scorer scorer;
+    Drive(*mapper, RenderRun(r, OutAndBack(), "r1", "b1", 0), &scorer);
+    const MapScore s = scorer.Score(mapper->graph());
+    qualifying += s.qualifying;
+    covered += s.covered;
+    nodes += s.nodes;
+    true_nodes += s.true_nodes;
+    duplicates += s.duplicates;
+    EXPECT_GE(s.recall(), 0.90) << "seed " << seed;
+    if (s.duplicates > 0) std::printf("seed %u: %d duplicates of %d\n", seed, s.duplicates, s.covered);
+  }
+  const double recall = double(covered) / qualifying;
+  const double precision = double(true_nodes) / nodes;
+  const double dup = double(duplicates) / covered;
+  RecordProperty("recall", std::to_string(recall));
+  RecordProperty("precision", std::to_string(precision));
+  RecordProperty("duplicates", std::to_string(dup));
+  std::printf("realistic: recall %.3f precision %.3f duplicates %.3f (%d objects, %d nodes)\n", recall, precision,
+              dup, qualifying, nodes);
+  EXPECT_GE(recall, 0.95);
+  EXPECT_GE(precision, 0.95);
+  EXPECT_LE(dup, 0.03);
+}
+
+// A corridor of identical doors every 3 m, no odometry, 1 m/s, 1000 frames:
+// no association ever jumps by a door spacing.
+TEST(MapperTest, IdenticalDoorCorridorNeverJumpsByADoorSpacing) {
+  World world;
+  for (int k = 0; k <= 36; ++k) {
+    world.Add("door", Eigen::Vector3d(3.0 * k, 1.5, 1.0));
+    world.Add("door", Eigen::Vector3d(3.0 * k, -1.5, 1.0));
+  }
+  sim::SensorModel sensor = sim::RealisticSensor();
+  sensor.false_rate = 0.0;
+  Renderer r(world, sensor, 7);
+  auto mapper = NewMapper();
+  const auto poses = sim::Polyline({{-2, 0}, {108, 0}}, 1.0, 10.0);
+  ASSERT_GE(poses.size(), 1000u);
+  Scorer scorer;
+  std::vector<MappingResult> results;
+  std::vector<SimFrame> frames;
+  for (std::size_t k = 0; k < 1000; ++k) frames.push_back(r.Render(poses[k], "r1", "b1", k, 0));
+  Drive(*mapper, frames, &scorer, &results);
+  // Every association lands on the node of the door it saw.
+  EXPECT_EQ(scorer.WrongAssociations(mapper->graph()), 0);
+  const MapScore s = scorer.Score(mapper->graph());
+  EXPECT_LE(s.duplicate_rate(), 0.03);
+  EXPECT_EQ(mapper->layouts().component_count(), 1u);
+  // The pose never jumps: frame to frame it moves as the robot does, within
+  // half a door spacing, and drifts less than one spacing over the run.
+  int tracked = 0;
+  double worst_step = 0.0;
+  for (std::size_t k = 11; k < results.size(); ++k) {
+    if (!results[k].pose || !results[k - 1].pose) continue;
+    ++tracked;
+    const double step = (results[k].pose->position - results[k - 1].pose->position).x();
+    worst_step = std::max(worst_step, std::abs(step - (poses[k].p.x() - poses[k - 1].p.x())));
+  }
+  EXPECT_GE(tracked, 980);
+  EXPECT_LT(worst_step, 1.5);
+  const double drift = (results.back().pose->position - results[10].pose->position).x() -
+                       (poses[999].p.x() - poses[10].p.x());
+  std::printf("corridor: worst step error %.3f m, drift %.3f m over %.0f m, %d duplicates\n", worst_step, drift,
+              poses[999].p.x() - poses[10].p.x(), s.duplicates);
+  EXPECT_LT(std::abs(drift), 3.0);
+}
+
+// A loop of one component re-entered after 100 m is fused: duplicates ≤ 3 %.
+TEST(MapperTest, LoopReenteredAfterHundredMetresIsFused) {
+  World world = LoopWorld();
+  Renderer r(world, sim::RealisticSensor(), 12);
+  auto mapper = NewMapper();
+  const auto poses = sim::Polyline({{0, 0}, {30, 0}, {30, 20}, {0, 20}, {0, 0}, {30, 0}}, 1.0, 10.0);
+  Scorer scorer;
+  std::vector<MappingResult> results;
+  Drive(*mapper, RenderRun(r, poses, "r1", "b1", 0), &scorer, &results);
+  const MapScore s = scorer.Score(mapper->graph());
+  std::printf("loop: %d objects, %d nodes, %d duplicates, recall %.3f\n", s.covered, s.nodes, s.duplicates, s.recall());
+  EXPECT_LE(s.duplicate_rate(), 0.03);
+  EXPECT_GE(s.recall(), 0.95);
+  EXPECT_EQ(mapper->layouts().component_count(), 1u);
+}
+
+// The same loop with the real localization engine as the place matcher.
+TEST(MapperTest, LoopClosesThroughTheLocalizer) {
+  World world = LoopWorld();
+  Renderer r(world, sim::RealisticSensor(), 12);
+  auto mapper = NewMapper(false);
+  mapper->SetPlaceMatcher(std::make_unique<LocalizerPlaceMatcher>());
+  const auto poses = sim::Polyline({{0, 0}, {30, 0}, {30, 20}, {0, 20}, {0, 0}, {30, 0}}, 1.0, 10.0);
+  Scorer scorer;
+  Drive(*mapper, RenderRun(r, poses, "r1", "b1", 0), &scorer);
+  const MapScore s = scorer.Score(mapper->graph());
+  std::printf("loop (localizer): %d objects, %d nodes, %d duplicates, recall %.3f, precision %.3f\n", s.covered,
+              s.nodes, s.duplicates, s.recall(), s.precision());
+  EXPECT_LE(s.duplicate_rate(), 0.03);
+  EXPECT_GE(s.recall(), 0.95);
+  EXPECT_GE(s.precision(), 0.95);
+}
+
+// Two robots driving side by side create no duplicates.
+TEST(MapperTest, TwoRobotsSideBySideCreateNoDuplicates) {
+  World world = RandomWorld(21);
+  Renderer ra(world, sim::RealisticSensor(), 1), rb(world, sim::RealisticSensor(), 2);
+  auto mapper = NewMapper();
+  const auto pa = sim::Polyline({{-3, -0.6}, {43, -0.6}}, 1.0, 10.0);
+  const auto pb = sim::Polyline({{-3, 0.6}, {43, 0.6}}, 1.0, 10.0);
+  Scorer scorer;
+  for (std::size_t k = 0; k < std::min(pa.size(), pb.size()); ++k) {
+    const SimFrame fa = ra.Render(pa[k], "a", "boot-a", k, 0);
+    const SimFrame fb = rb.Render(pb[k], "b", "boot-b", k, 0);
+    for (const SimFrame* f : {&fa, &fb}) {
+      auto res = mapper->ProcessFrame(f->frame);
+      ASSERT_TRUE(res.ok()) << res.status().ToString();
+      scorer.Record(*f, *res);
+    }
+  }
+  const MapScore s = scorer.Score(mapper->graph());
+  EXPECT_EQ(s.duplicates, 0);
+  EXPECT_GE(s.recall(), 0.95);
+  EXPECT_EQ(mapper->layouts().component_count(), 1u);
+}
+
+// Two components seen to overlap merge into one with no node lost.
+TEST(MapperTest, OverlappingComponentsMergeWithNoNodeLost) {
+  World world = RandomWorld(31, 80, 80.0);
+  Renderer ra(world, sim::RealisticSensor(), 3), rb(world, sim::RealisticSensor(), 4);
+  auto mapper = NewMapper();
+  // Robot a maps the west end (sees x ≤ 30); robot b starts alone at the east
+  // end facing west (sees x ≥ 35), then drives into a's part.
+  Drive(*mapper, RenderRun(ra, sim::Polyline({{-3, -0.6}, {15, -0.6}}, 1.0, 10.0), "a", "boot-a", 0), nullptr);
+  const std::size_t after_a = mapper->graph().max_id().value;
+  std::vector<MappingResult> results;
+  Drive(*mapper, RenderRun(rb, sim::Polyline({{83, 0.6}, {50, 0.6}}, 1.0, 10.0), "b", "boot-b", 0), nullptr);
+  EXPECT_EQ(mapper->layouts().component_count(), 2u);
+  Drive(*mapper, RenderRun(rb, sim::Polyline({{50, 0.6}, {2, 0.6}}, 1.0, 10.0, 33.0), "b", "boot-b", 1000), nullptr,
+        &results);
+  EXPECT_EQ(mapper->layouts().component_count(), 1u);
+  // No node lost: every id ever handed out resolves to a live node.
+  const Graph& g = mapper->graph();
+  for (std::int64_t id = 1; id <= g.max_id().value; ++id) {
+    EXPECT_TRUE(g.Resolve(NodeId{id}).valid()) << "node " << id;
+  }
+  EXPECT_GT(g.alias_count(), 0u);
+  EXPECT_EQ(g.node_count() + g.alias_count(), static_cast<std::size_t>(g.max_id().value));
+  bool merged = false;
+  for (const MappingResult& r : results) merged = merged || !r.merged.empty();
+  EXPECT_TRUE(merged);
+  EXPECT_GT(static_cast<std::size_t>(g.max_id().value), after_a);
+}
+
+// A revisit re-associates instead of duplicating, and the session exposes its pose.
+TEST(MapperTest, RevisitReassociatesAndSessionReportsPose) {
+  World world = RandomWorld(41);
+  Renderer r(world, sim::SensorModel{}, 5);
+  auto mapper = NewMapper();
+  Drive(*mapper, RenderRun(r, sim::Polyline({{-3, 0}, {43, 0}}, 1.0, 10.0), "r1", "b1", 0), nullptr);
+  const std::size_t nodes = mapper->graph().node_count();
+  // The same robot drives the same lane again in a new session.
+  Drive(*mapper, RenderRun(r, sim::Polyline({{-3, 0}, {35, 0}}, 1.0, 10.0, 100.0), "r1", "b2", 0), nullptr);
+  EXPECT_EQ(mapper->graph().node_count(), nodes);
+  const auto info = mapper->FindSession("r1");
+  ASSERT_TRUE(info.has_value());
+  EXPECT_EQ(info->boot_id, "b2");
+  EXPECT_EQ(info->state, SessionState::kTracking);
+  ASSERT_TRUE(info->pose.has_value());
+  EXPECT_LE(info->stg_size, kShortTermSize);
+}
+
+// After a restart sessions come back LOST; ResumeSession ties one again.
+TEST(MapperTest, LoadFromRestoresLostSessionsAndResumeTiesThem) {
+  World world = RandomWorld(51);
+  Renderer r(world, sim::SensorModel{}, 6);
+  auto mapper = NewMapper();
+  Drive(*mapper, RenderRun(r, sim::Polyline({{-3, 0}, {20, 0}}, 1.0, 10.0), "r1", "b1", 0), nullptr);
+  Graph copy = mapper->graph();
+  auto restarted = NewMapper();
+  ASSERT_TRUE(restarted->LoadFrom(copy, {RobotState{"r1", "b1", 229}}).ok());
+  auto info = restarted->FindSession("r1");
+  ASSERT_TRUE(info.has_value());
+  EXPECT_EQ(info->state, SessionState::kLost);
+  EXPECT_EQ(info->last_seq, 229);
+  EXPECT_EQ(restarted->graph().node_count(), copy.node_count());
+  EXPECT_FALSE(restarted->ResumeSession("nobody", NodeId{1}, Eigen::Vector3d::Zero()).ok());
+  ASSERT_TRUE(restarted->ResumeSession("r1", NodeId{1}, Eigen::Vector3d(1, 0, 0)).ok());
+  info = restarted->FindSession("r1");
+  EXPECT_EQ(info->state, SessionState::kTracking);
+  ASSERT_TRUE(info->pose.has_value());
+  EXPECT_EQ(info->pose->anchor, NodeId{1});
+  EXPECT_NEAR(info->pose->position.x(), 1.0, 1e-9);
+}
+
+// A frame that fails validation changes nothing and names the field.
+TEST(MapperTest, InvalidFrameIsRefusedAndChangesNothing) {
+  auto mapper = NewMapper();
+  Frame f;
+  f.robot_id = "r1";
+  f.boot_id = "b1";
+  f.attitude.compass_heading_deg = 0.0;
+  Detection d;
+  d.class_name = "door";
+  d.score = 1.5;
+  d.centre = Eigen::Vector3d(0, 0, 3);
+  f.detections.push_back(d);
+  auto r = mapper->ProcessFrame(f);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().field(), "/detections/0/score");
+  EXPECT_FALSE(mapper->FindSession("r1").has_value());
+}
+
+// Dynamic classes are reported, never mapped; the frame's delta lists what changed.
+TEST(MapperTest, DynamicClassesAreReportedAndDeltaListsNewNodes) {
+  World world;
+  world.Add("person", Eigen::Vector3d(4, 0.5, 1));
+  world.Add("door", Eigen::Vector3d(5, 1.5, 1));
+  world.Add("sign", Eigen::Vector3d(6, -1.5, 1));
+  world.Add("plant", Eigen::Vector3d(7, 1.0, 0.5));
+  Renderer r(world, sim::SensorModel{}, 8);
+  auto mapper = NewMapper();
+  std::vector<MappingResult> results;
+  Drive(*mapper, RenderRun(r, sim::Polyline({{0, 0}, {1, 0}}, 1.0, 10.0), "r1", "b1", 0), nullptr, &results);
+  EXPECT_EQ(mapper->graph().node_count(), 3u);
+  std::size_t delta_nodes = 0, dynamic = 0;
+  for (const MappingResult& res : results) {
+    delta_nodes += res.new_nodes.size();
+    dynamic += res.dynamic_detections.size();
+    for (NodeId id : res.new_nodes) {
+      const bool in_delta = std::any_of(res.delta.upserted_nodes.begin(), res.delta.upserted_nodes.end(),
+                                        [&](const Node& n) { return n.id == id; });
+      EXPECT_TRUE(in_delta);
+    }
+  }
+  EXPECT_EQ(delta_nodes, 3u);
+  EXPECT_EQ(dynamic, results.size());
+}
+
+}  // namespace
+}  // namespace oltsm::core

@@ -1,0 +1,132 @@
+#include "core/walk_index.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+
+#include "tests/core/test_worlds.h"
+
+namespace oltsm::core {
+namespace {
+
+// The postings of every key of a node's indexed walks, from `index`.
+std::vector<std::vector<NodeId>> PostingsOf(const WalkIndex& index, const Graph& g, NodeId id) {
+  WalkGraph wg = WalkGraph::OverMap(g);
+  std::vector<std::vector<NodeId>> out;
+  const int v = wg.VertexOf(id);
+  if (v < 0) return out;
+  const auto walks = EnumerateWalks(wg, v, index.options().walks);
+  for (std::size_t w = 0; w < walks.size() && w < static_cast<std::size_t>(index.options().indexed_walks_per_node); ++w) {
+    std::vector<NodeId> hits;
+    (void)index.Lookup(WalkIndexKey(walks[w]), &hits);
+    std::sort(hits.begin(), hits.end());
+    out.push_back(hits);
+  }
+  return out;
+}
+
+// A node's own walks find it in the index.
+TEST(WalkIndexTest, NodesAreFoundByTheirOwnWalks) {
+  testing::World w = testing::RandomWorld(500, 11);
+  Result<WalkIndex> index = WalkIndex::Build(w.graph);
+  ASSERT_TRUE(index.ok());
+  EXPECT_EQ(index->indexed_nodes(), 500u);
+  for (int k = 0; k < 500; k += 37) {
+    const auto postings = PostingsOf(*index, w.graph, w.ids[static_cast<std::size_t>(k)]);
+    ASSERT_FALSE(postings.empty());
+    for (const auto& p : postings) EXPECT_TRUE(std::binary_search(p.begin(), p.end(), w.ids[static_cast<std::size_t>(k)]));
+  }
+  EXPECT_EQ(index->ComponentOf(w.ids[10]), ComponentId{1});
+}
+
+// Incremental updates (adds, a merge, a retirement) leave the index answering
+// exactly like one rebuilt from scratch.
+TEST(WalkIndexTest, IncrementalUpdateMatchesRebuild) {
+  testing::World w = testing::RandomWorld(400, 12);
+  Result<WalkIndex> index = WalkIndex::Build(w.graph);
+  ASSERT_TRUE(index.ok());
+  Graph& g = w.graph;
+  // Add a node connected to two neighbours.
+  Node n;
+  n.class_id = ClassId{3};
+  const NodeId added = g.AddNode(n);
+  ASSERT_TRUE(g.SetEdge(Edge{w.ids[5], added, {1.0, 0.5, 0}, Eigen::Matrix3d::Identity() * 0.01, 1, 0}).ok());
+  ASSERT_TRUE(g.SetEdge(Edge{w.ids[6], added, {-0.5, 1.0, 0}, Eigen::Matrix3d::Identity() * 0.01, 1, 0}).ok());
+  ASSERT_TRUE(index->Update(g, {added, w.ids[5], w.ids[6]}).ok());
+  EXPECT_GT(index->last_update_recomputed(), 0u);
+  // Merge two nodes; retire one.
+  ASSERT_TRUE(g.MergeNodes(w.ids[20], w.ids[21]).ok());
+  ASSERT_TRUE(index->Update(g, {w.ids[20], w.ids[21]}).ok());
+  g.MutableNode(w.ids[40])->state = NodeState::kRetired;
+  ASSERT_TRUE(index->Update(g, {w.ids[40]}).ok());
+  Result<WalkIndex> rebuilt = WalkIndex::Build(g);
+  ASSERT_TRUE(rebuilt.ok());
+  EXPECT_EQ(index->indexed_nodes(), rebuilt->indexed_nodes());
+  for (NodeId id : g.NodeIds()) {
+    EXPECT_EQ(PostingsOf(*index, g, id), PostingsOf(*rebuilt, g, id)) << id.value;
+  }
+  std::vector<NodeId> hits;
+  for (const auto& p : PostingsOf(*index, g, w.ids[20]))
+    EXPECT_FALSE(std::binary_search(p.begin(), p.end(), w.ids[21]));
+  EXPECT_EQ(index->ComponentOf(added), index->ComponentOf(w.ids[5]));
+}
+
+// A refinement that keeps every bearing sector does not touch the index; one
+// that moves an edge into another sector does.
+TEST(WalkIndexTest, RefinementTouchesIndexOnlyOnSectorChange) {
+  testing::World w = testing::RandomWorld(300, 13);
+  Result<WalkIndex> index = WalkIndex::Build(w.graph);
+  ASSERT_TRUE(index.ok());
+  const NodeId a = w.ids[30];
+  const NodeId b = w.graph.Neighbours(a).front();
+  Edge e = *w.graph.FindEdge(a, b);
+  const double bearing = CompassBearingDeg(e.d);
+  // Small refinement: rotate the vector 0.1° away from the nearest border.
+  const double border = std::round(bearing / 45.0) * 45.0;
+  const double away = bearing > border ? -0.1 : 0.1;  // towards the sector centre
+  e.d = testing::RotZDeg(-away, e.d) * 1.01;           // RotZ is counter-clockwise; bearing is clockwise
+  ASSERT_EQ(BearingSector(e.d), BearingSector(w.graph.FindEdge(a, b)->d));
+  ASSERT_TRUE(w.graph.SetEdge(e).ok());
+  ASSERT_TRUE(index->Update(w.graph, {a, b}).ok());
+  EXPECT_EQ(index->last_update_recomputed(), 0u);
+  // Large refinement: move the bearing by 90° (another sector).
+  e.d = testing::RotZDeg(90, e.d);
+  ASSERT_TRUE(w.graph.SetEdge(e).ok());
+  ASSERT_TRUE(index->Update(w.graph, {a, b}).ok());
+  EXPECT_GT(index->last_update_recomputed(), 0u);
+}
+
+// Over-long posting lists are skipped like stop words and read nothing.
+TEST(WalkIndexTest, StopWordsReadNothing) {
+  // One class everywhere on a regular grid: every node posts the same keys.
+  testing::World w;
+  for (int x = 0; x < 30; ++x)
+    for (int y = 0; y < 30; ++y) w.objects.push_back({Eigen::Vector3d(3.0 * x, 3.0 * y, 0), ClassId{0}, ""});
+  testing::MapWorld(w);
+  WalkIndexOptions o;
+  o.stop_posting_length = 50;
+  Result<WalkIndex> index = WalkIndex::Build(w.graph, o);
+  ASSERT_TRUE(index.ok());
+  WalkGraph wg = WalkGraph::OverMap(w.graph);
+  const auto walks = EnumerateWalks(wg, wg.VertexOf(w.ids[465]), o.walks);
+  ASSERT_FALSE(walks.empty());
+  const std::uint64_t key = WalkIndexKey(walks.front());
+  EXPECT_GT(index->DocumentFrequency(key), 50u);
+  std::vector<NodeId> hits;
+  bool stop = false;
+  EXPECT_EQ(index->Lookup(key, &hits, &stop), 0u);
+  EXPECT_TRUE(stop);
+  EXPECT_TRUE(hits.empty());
+}
+
+// Bad options are refused.
+TEST(WalkIndexTest, RejectsBadWalkLength) {
+  Graph g;
+  WalkIndexOptions o;
+  o.walks.length = 12;
+  EXPECT_FALSE(WalkIndex::Build(g, o).ok());
+}
+
+}  // namespace
+}  // namespace oltsm::core

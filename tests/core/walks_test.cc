@@ -1,0 +1,87 @@
+#include "core/walks.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+#include <set>
+
+#include "tests/core/test_worlds.h"
+
+namespace oltsm::core {
+namespace {
+
+// Every walk visits R distinct nodes joined by edges, R − 1 vectors.
+TEST(WalksTest, WalksAreSimplePathsOfRNodes) {
+  testing::World w = testing::RandomWorld(200, 3);
+  WalkGraph g = WalkGraph::OverMap(w.graph);
+  WalkOptions o;
+  const std::vector<Walk> walks = EnumerateWalks(g, g.VertexOf(w.ids[50]), o);
+  ASSERT_FALSE(walks.empty());
+  for (const Walk& walk : walks) {
+    ASSERT_EQ(walk.length, 5);
+    std::set<int> distinct(walk.vertices.begin(), walk.vertices.begin() + 5);
+    EXPECT_EQ(distinct.size(), 5u);
+    for (int e = 0; e < 4; ++e) {
+      const NodeId a = g.NodeOf(walk.vertices[static_cast<std::size_t>(e)]);
+      const NodeId b = g.NodeOf(walk.vertices[static_cast<std::size_t>(e) + 1]);
+      const auto d = w.graph.Vector(a, b);
+      ASSERT_TRUE(d.has_value());
+      EXPECT_TRUE(d->isApprox(walk.vectors[static_cast<std::size_t>(e)]));
+    }
+  }
+}
+
+// The cap keeps the smallest hashes, and the same place gives the same walks
+// whatever the node ids (a query of the same objects in another order).
+TEST(WalksTest, CappedSampleIsTheSameForTheSamePlace) {
+  testing::World w = testing::RandomWorld(300, 5);
+  WalkGraph g = WalkGraph::OverMap(w.graph);
+  WalkOptions o;
+  o.cap = 40;
+  const int root = 120;
+  const std::vector<Walk> map_walks = EnumerateWalks(g, g.VertexOf(w.ids[root]), o);
+  ASSERT_EQ(map_walks.size(), 40u);
+  // All walks of the node, uncapped, must all hash ≥ the kept ones.
+  WalkOptions all = o;
+  all.cap = 1 << 20;
+  const std::vector<Walk> every = EnumerateWalks(g, g.VertexOf(w.ids[root]), all);
+  ASSERT_GT(every.size(), 40u);
+  for (std::size_t k = 40; k < every.size(); ++k) EXPECT_GE(every[k].code_hash, map_walks.back().code_hash);
+  // Same objects, shuffled into a query graph with the same edge rule.
+  std::vector<int> order(w.objects.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+  std::mt19937_64 rng(9);
+  std::shuffle(order.begin(), order.end(), rng);
+  std::vector<QueryNode> nodes;
+  int q_root = -1;
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    nodes.push_back(QueryNode{w.objects[static_cast<std::size_t>(order[k])].class_id, "", w.objects[static_cast<std::size_t>(order[k])].p, NodeId{}});
+    if (order[k] == root) q_root = static_cast<int>(k);
+  }
+  Result<QueryGraph> q = QueryGraph::Build(nodes);
+  ASSERT_TRUE(q.ok());
+  WalkGraph qg = WalkGraph::FromQuery(*q);
+  const std::vector<Walk> query_walks = EnumerateWalks(qg, q_root, o);
+  ASSERT_EQ(query_walks.size(), map_walks.size());
+  std::multiset<std::pair<std::uint64_t, std::uint64_t>> a, b;
+  for (const Walk& x : map_walks) a.insert({x.code_hash, x.sector_hash});
+  for (const Walk& x : query_walks) b.insert({x.code_hash, x.sector_hash});
+  EXPECT_EQ(a, b);
+  // Deterministic: a second run is identical.
+  const std::vector<Walk> again = EnumerateWalks(g, g.VertexOf(w.ids[root]), o);
+  for (std::size_t k = 0; k < again.size(); ++k) EXPECT_EQ(again[k].vertices, map_walks[k].vertices);
+}
+
+// Bearing sectors: 8 of 45°, clockwise from north.
+TEST(WalksTest, BearingSectorsFollowTheCompass) {
+  EXPECT_EQ(BearingSector(Eigen::Vector3d(0, 1, 0)), 0);    // north
+  EXPECT_EQ(BearingSector(Eigen::Vector3d(1, 0, 0)), 2);    // east
+  EXPECT_EQ(BearingSector(Eigen::Vector3d(0, -1, 0)), 4);   // south
+  EXPECT_EQ(BearingSector(Eigen::Vector3d(-1, 0.01, 0)), 6);  // just north of west
+  EXPECT_EQ(BearingSector(Eigen::Vector3d(-1, 1.1, 0)), 7);   // north-west
+  EXPECT_EQ(BearingSector(Eigen::Vector3d(0, 1, 0), 50.0), 1);
+}
+
+}  // namespace
+}  // namespace oltsm::core

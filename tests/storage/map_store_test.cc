@@ -1,0 +1,341 @@
+#include "storage/map_store.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <filesystem>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include "storage/catalog.h"
+#include "tests/storage/test_util.h"
+
+namespace oltsm::storage {
+namespace {
+
+using testing::MakeEdge;
+using testing::MakeNode;
+
+// A map file created the way the service creates one (catalog, 3 classes).
+std::string NewMap(const std::string& dir) {
+  auto cat = Catalog::Open(dir);
+  EXPECT_TRUE(cat.ok());
+  core::MapSettings s;
+  s.name = "m";
+  s.landmark_classes = {"door", "sign", "pillar"};
+  auto rec = (*cat)->CreateMap(s, 1);
+  EXPECT_TRUE(rec.ok()) << rec.status().ToString();
+  return rec->file_path;
+}
+
+void ExpectNodeEq(const core::Node& a, const core::Node& b) {
+  EXPECT_EQ(a.id, b.id);
+  EXPECT_EQ(a.class_id, b.class_id);
+  EXPECT_EQ(a.colour, b.colour);
+  EXPECT_EQ(a.mean_score, b.mean_score);
+  EXPECT_EQ(a.observations, b.observations);
+  EXPECT_EQ(a.first_seen, b.first_seen);
+  EXPECT_EQ(a.last_seen, b.last_seen);
+  EXPECT_EQ(a.first_robot, b.first_robot);
+  EXPECT_EQ(a.last_robot, b.last_robot);
+  EXPECT_EQ(a.existence_belief, b.existence_belief);
+  EXPECT_EQ(a.miss_passes, b.miss_passes);
+  EXPECT_EQ(a.miss_sessions, b.miss_sessions);
+  EXPECT_EQ(a.state, b.state);
+  EXPECT_EQ(a.extra_json, b.extra_json);
+}
+
+// A map with every kind of row (nodes with every field, edges with full
+// covariance, a merge alias, robots, new classes, layouts) reads back equal
+// after a restart, with the revision counting commits.
+TEST(MapStoreTest, RoundTripEveryField) {
+  const std::string path = NewMap(testing::FreshDir());
+  core::Graph expected;
+  {
+    auto store = MapStore::Open(path);
+    ASSERT_TRUE(store.ok()) << store.status().ToString();
+    WriteBatch b1;
+    b1.new_classes = {"bench", "billboard"};
+    for (int id = 1; id <= 8; ++id) b1.delta.upserted_nodes.push_back(MakeNode(id, id % 5));
+    for (int id = 1; id < 8; ++id) b1.delta.upserted_edges.push_back(MakeEdge(id, id + 1));
+    b1.delta.upserted_edges.push_back(MakeEdge(1, 8));
+    RobotRecord r1{"robot-a", "boot-7", 17, 2, core::Stamp{1700000500, 123456789}, R"({"x":1.5})"};
+    RobotRecord r2{"robot-b", "boot-1", 3, 1, core::Stamp{1700000400, 1}, ""};
+    b1.robots = {r1, r2};
+    b1.layouts = {LayoutRecord{core::ComponentId{1}, 4}, LayoutRecord{core::ComponentId{9}, 1}};
+    auto rev1 = (*store)->Apply({b1});
+    ASSERT_TRUE(rev1.ok()) << rev1.status().ToString();
+    EXPECT_EQ(*rev1, 1);
+
+    // Merge 8 into 1: 8 becomes an alias, its edge to 7 moves to 1, 1–8 drops.
+    WriteBatch b2;
+    core::Node n1 = MakeNode(1, 1);
+    n1.observations = 99;
+    b2.delta.upserted_nodes.push_back(n1);
+    b2.delta.removed_edges = {{core::NodeId{7}, core::NodeId{8}}, {core::NodeId{1}, core::NodeId{8}}};
+    core::Edge moved = MakeEdge(1, 7);
+    b2.delta.upserted_edges.push_back(moved);
+    b2.delta.aliases.push_back({core::NodeId{8}, core::NodeId{1}});
+    b2.robots = {RobotRecord{"robot-a", "boot-7", 18, 2, core::Stamp{1700000501, 5}, "{}"}};
+    b2.removed_layouts = {core::ComponentId{9}};
+    // Given reversed, stored flipped.
+    core::Edge reversed = MakeEdge(2, 5);
+    std::swap(reversed.i, reversed.j);
+    reversed.d = -reversed.d;
+    b2.delta.upserted_edges.push_back(reversed);
+    auto rev2 = (*store)->Apply({b2});
+    ASSERT_TRUE(rev2.ok()) << rev2.status().ToString();
+    EXPECT_EQ(*rev2, 2);
+
+    for (int id = 1; id <= 8; ++id) ASSERT_TRUE(expected.InsertNode(MakeNode(id, id % 5)).ok());
+    for (int id = 1; id < 8; ++id) ASSERT_TRUE(expected.SetEdge(MakeEdge(id, id + 1)).ok());
+    ASSERT_TRUE(expected.SetEdge(MakeEdge(1, 8)).ok());
+    *expected.MutableNode(core::NodeId{1}) = n1;
+    ASSERT_TRUE(expected.RemoveEdge(core::NodeId{7}, core::NodeId{8}).ok());
+    ASSERT_TRUE(expected.RemoveEdge(core::NodeId{1}, core::NodeId{8}).ok());
+    ASSERT_TRUE(expected.SetEdge(moved).ok());
+    ASSERT_TRUE(expected.SetEdge(MakeEdge(2, 5)).ok());
+    (*store)->Close();
+  }
+  auto store = MapStore::Open(path);
+  ASSERT_TRUE(store.ok());
+  auto map = (*store)->Load();
+  ASSERT_TRUE(map.ok()) << map.status().ToString();
+  EXPECT_EQ(map->revision, 2);
+  EXPECT_EQ((*store)->revision(), 2);
+  EXPECT_EQ(map->class_table, (std::vector<std::string>{"door", "sign", "pillar", "bench", "billboard"}));
+  ASSERT_EQ(map->graph.node_count(), 7u);
+  EXPECT_EQ(map->graph.alias_count(), 1u);
+  EXPECT_TRUE(map->graph.IsAlias(core::NodeId{8}));
+  EXPECT_EQ(map->graph.Resolve(core::NodeId{8}), core::NodeId{1});
+  for (core::NodeId id : expected.NodeIds()) {
+    if (id == core::NodeId{8}) continue;  // merged away (the expected graph keeps it)
+    const core::Node* got = map->graph.FindNode(id);
+    ASSERT_NE(got, nullptr) << id.value;
+    ExpectNodeEq(*got, *expected.FindNode(id));
+  }
+  ASSERT_EQ(map->graph.edge_count(), expected.edge_count());
+  for (const core::Edge& e : expected.Edges()) {
+    const core::Edge* got = map->graph.FindEdge(e.i, e.j);
+    ASSERT_NE(got, nullptr) << e.i.value << "-" << e.j.value;
+    EXPECT_EQ(got->i, e.i);
+    EXPECT_EQ(got->j, e.j);
+    EXPECT_EQ(got->d, e.d);
+    EXPECT_EQ(got->cov, e.cov);
+    EXPECT_EQ(got->n_obs, e.n_obs);
+    EXPECT_EQ(got->rejected, e.rejected);
+  }
+  ASSERT_EQ(map->robots.size(), 2u);
+  EXPECT_EQ(map->robots[0].robot_id, "robot-a");
+  EXPECT_EQ(map->robots[0].boot_id, "boot-7");
+  EXPECT_EQ(map->robots[0].last_seq, 18);
+  EXPECT_EQ(map->robots[0].session_state, 2);
+  EXPECT_EQ(map->robots[0].last_seen, (core::Stamp{1700000501, 5}));
+  EXPECT_EQ(map->robots[0].pose_json, "{}");
+  EXPECT_EQ(map->robots[1].last_seen, (core::Stamp{1700000400, 1}));
+  EXPECT_EQ(map->robots[1].pose_json, "");
+  ASSERT_EQ(map->layouts.size(), 1u);
+  EXPECT_EQ(map->layouts[0].component, core::ComponentId{1});
+  EXPECT_EQ(map->layouts[0].version, 4);
+  EXPECT_EQ(testing::IntegrityCheck(path), "ok");
+}
+
+// Malformed batches are refused without writing anything and without
+// turning the store read-only.
+TEST(MapStoreTest, MalformedBatchIsRejectedAndNothingWritten) {
+  auto store = MapStore::Open(NewMap(testing::FreshDir()));
+  ASSERT_TRUE(store.ok());
+  WriteBatch bad_class;
+  bad_class.delta.upserted_nodes.push_back(MakeNode(1, 3));  // only 0..2 exist
+  EXPECT_EQ((*store)->Apply({bad_class}).status().code(), core::StatusCode::kInvalidArgument);
+  WriteBatch self_loop;
+  self_loop.delta.upserted_edges.push_back(MakeEdge(2, 2));
+  WriteBatch good;
+  good.delta.upserted_nodes.push_back(MakeNode(1, 0));
+  // One bad batch in an Apply fails the whole call.
+  EXPECT_EQ((*store)->Apply({good, self_loop}).status().code(), core::StatusCode::kInvalidArgument);
+  WriteBatch dup_class;
+  dup_class.new_classes = {"door"};
+  EXPECT_EQ((*store)->Apply({dup_class}).status().code(), core::StatusCode::kInvalidArgument);
+  EXPECT_FALSE((*store)->read_only());
+  EXPECT_EQ((*store)->Load()->graph.node_count(), 0u);
+  EXPECT_EQ((*store)->revision(), 0);
+  // A batch may use a class it adds itself.
+  WriteBatch with_class;
+  with_class.new_classes = {"bench"};
+  with_class.delta.upserted_nodes.push_back(MakeNode(1, 3));
+  EXPECT_TRUE((*store)->Apply({with_class}).ok());
+}
+
+// Pages by class and state follow the id cursor and see every matching node
+// exactly once even when nodes are added between pages.
+TEST(MapStoreTest, NodesByClassPagesWithStableCursor) {
+  auto store = MapStore::Open(NewMap(testing::FreshDir()));
+  ASSERT_TRUE(store.ok());
+  WriteBatch b;
+  for (int id = 1; id <= 50; ++id) b.delta.upserted_nodes.push_back(MakeNode(id, id % 3));
+  ASSERT_TRUE((*store)->Apply({b}).ok());
+  std::vector<std::int64_t> seen;
+  core::NodeId cursor;
+  bool added = false;
+  for (;;) {
+    auto page = (*store)->NodesByClass(core::ClassId{1}, core::NodeState::kActive, cursor, 4);
+    ASSERT_TRUE(page.ok());
+    if (page->empty()) break;
+    for (const core::Node& n : *page) {
+      EXPECT_EQ(n.class_id, core::ClassId{1});
+      EXPECT_EQ(n.state, core::NodeState::kActive);
+      seen.push_back(n.id.value);
+    }
+    cursor = page->back().id;
+    if (!added) {
+      WriteBatch more;
+      more.delta.upserted_nodes.push_back(MakeNode(52, 1));
+      ASSERT_TRUE((*store)->Apply({more}).ok());
+      added = true;
+    }
+  }
+  std::vector<std::int64_t> want;
+  for (int id = 1; id <= 52; ++id) {
+    if (id == 51) continue;
+    if (id % 3 == 1 && id % 7 != 0) want.push_back(id);
+  }
+  EXPECT_EQ(seen, want);
+  auto all = (*store)->NodesByClass(std::nullopt, std::nullopt, core::NodeId{}, 10000);
+  ASSERT_TRUE(all.ok());
+  EXPECT_EQ(all->size(), 51u);
+  auto retired = (*store)->NodesByClass(std::nullopt, core::NodeState::kRetired, core::NodeId{}, 100);
+  ASSERT_TRUE(retired.ok());
+  EXPECT_EQ(retired->size(), 7u);  // 7, 14, ..., 49
+  EXPECT_EQ((*store)->NodesByClass(std::nullopt, std::nullopt, core::NodeId{}, 0).status().code(),
+            core::StatusCode::kInvalidArgument);
+}
+
+// Stats count nodes by class name and state, edges, aliases, robots, and
+// report the file's and the WAL's bytes.
+TEST(MapStoreTest, StatsCountByClassAndState) {
+  auto store = MapStore::Open(NewMap(testing::FreshDir()));
+  ASSERT_TRUE(store.ok());
+  WriteBatch b;
+  for (int id = 1; id <= 14; ++id) b.delta.upserted_nodes.push_back(MakeNode(id, id % 2));
+  b.delta.upserted_edges = {MakeEdge(1, 2), MakeEdge(2, 3)};
+  b.delta.aliases = {{core::NodeId{14}, core::NodeId{2}}};
+  b.robots = {RobotRecord{"r", "b", 1, 0, {}, ""}};
+  ASSERT_TRUE((*store)->Apply({b}).ok());
+  auto st = (*store)->Stats();
+  ASSERT_TRUE(st.ok());
+  EXPECT_EQ(st->nodes, 13);  // 14 merged away
+  EXPECT_EQ(st->edges, 2);
+  EXPECT_EQ(st->aliases, 1);
+  EXPECT_EQ(st->robots, 1);
+  EXPECT_EQ(st->revision, 1);
+  // Ids 1..13: odd → sign (class 1), even → door; 7 is retired.
+  EXPECT_EQ(st->nodes_by_class_and_state["sign/active"], 6);
+  EXPECT_EQ(st->nodes_by_class_and_state["sign/retired"], 1);
+  EXPECT_EQ(st->nodes_by_class_and_state["door/active"], 6);
+  EXPECT_EQ(st->nodes_by_class_and_state.count("door/retired"), 0u);
+  EXPECT_GT(st->file_bytes, 0);
+  EXPECT_GT(st->file_bytes + st->wal_bytes, 4096);
+}
+
+// Many threads submitting at once: every callback runs after a commit with
+// a revision, batches share transactions, and all rows are there after a
+// restart.
+TEST(MapStoreTest, GroupCommitUnderConcurrentSubmitters) {
+  const std::string path = NewMap(testing::FreshDir());
+  constexpr int kThreads = 8;
+  constexpr int kPerThread = 60;
+  std::mutex mu;
+  std::set<std::int64_t> revisions;
+  std::atomic<int> acked{0};
+  {
+    MapStoreOptions opt;
+    opt.group_commit_window_us = 1000;
+    auto store = MapStore::Open(path, opt);
+    ASSERT_TRUE(store.ok());
+    std::vector<std::thread> threads;
+    for (int t = 0; t < kThreads; ++t) {
+      threads.emplace_back([&, t] {
+        for (int k = 0; k < kPerThread; ++k) {
+          const std::int64_t id = 1 + t * kPerThread + k;
+          WriteBatch b;
+          b.delta.upserted_nodes.push_back(MakeNode(id, 0));
+          b.robots.push_back(RobotRecord{"robot-" + std::to_string(t), "boot", k, 1, {}, ""});
+          (*store)->Submit(std::move(b), [&](core::Status s, std::int64_t rev) {
+            EXPECT_TRUE(s.ok()) << s.ToString();
+            std::lock_guard<std::mutex> lock(mu);
+            revisions.insert(rev);
+            acked.fetch_add(1);
+          });
+          if (k % 10 == 0) std::this_thread::sleep_for(std::chrono::microseconds(300));
+        }
+      });
+    }
+    for (auto& th : threads) th.join();
+    (*store)->Close();  // drains and commits the queue
+    EXPECT_EQ(acked.load(), kThreads * kPerThread);
+    // Each commit bumps the revision once; batches shared commits.
+    EXPECT_LT(static_cast<int>(revisions.size()), kThreads * kPerThread);
+    EXPECT_EQ(*revisions.rbegin(), static_cast<std::int64_t>(revisions.size()));
+  }
+  auto store = MapStore::Open(path);
+  ASSERT_TRUE(store.ok());
+  auto map = (*store)->Load();
+  ASSERT_TRUE(map.ok());
+  EXPECT_EQ(map->graph.node_count(), static_cast<std::size_t>(kThreads * kPerThread));
+  ASSERT_EQ(map->robots.size(), static_cast<std::size_t>(kThreads));
+  for (const RobotRecord& r : map->robots) EXPECT_EQ(r.last_seq, kPerThread - 1);
+  EXPECT_EQ(map->revision, static_cast<std::int64_t>(revisions.size()));
+  // Close checkpointed with TRUNCATE: the WAL is empty.
+  EXPECT_EQ(std::filesystem::file_size(path + "-wal"), 0u);
+}
+
+// Submit after Close answers Unavailable at once on the caller's thread.
+TEST(MapStoreTest, SubmitAfterCloseIsUnavailable) {
+  auto store = MapStore::Open(NewMap(testing::FreshDir()));
+  ASSERT_TRUE(store.ok());
+  (*store)->Close();
+  bool called = false;
+  WriteBatch b;
+  b.delta.upserted_nodes.push_back(MakeNode(1, 0));
+  (*store)->Submit(b, [&](core::Status s, std::int64_t) {
+    called = true;
+    EXPECT_EQ(s.code(), core::StatusCode::kUnavailable);
+    EXPECT_GT(s.retry_after_ms(), 0);
+  });
+  EXPECT_TRUE(called);
+  EXPECT_EQ((*store)->Load().status().code(), core::StatusCode::kUnavailable);
+}
+
+// A snapshot is a complete, compact map file holding the committed state,
+// with no .tmp left behind.
+TEST(MapStoreTest, SnapshotIsACompleteCopy) {
+  const std::string dir = testing::FreshDir();
+  auto store = MapStore::Open(NewMap(dir));
+  ASSERT_TRUE(store.ok());
+  WriteBatch b;
+  for (int id = 1; id <= 20; ++id) b.delta.upserted_nodes.push_back(MakeNode(id, 2));
+  b.delta.upserted_edges = {MakeEdge(3, 4)};
+  ASSERT_TRUE((*store)->Apply({b}).ok());
+  const std::string snap = dir + "/snap.oltsm";
+  ASSERT_TRUE((*store)->Snapshot(snap).ok());
+  EXPECT_FALSE(std::filesystem::exists(snap + ".tmp"));
+  // Writes after the snapshot are not in it.
+  WriteBatch later;
+  later.delta.upserted_nodes.push_back(MakeNode(21, 0));
+  ASSERT_TRUE((*store)->Apply({later}).ok());
+  EXPECT_EQ(testing::IntegrityCheck(snap), "ok");
+  auto copy = MapStore::Open(snap);
+  ASSERT_TRUE(copy.ok()) << copy.status().ToString();
+  auto map = (*copy)->Load();
+  ASSERT_TRUE(map.ok());
+  EXPECT_EQ(map->graph.node_count(), 20u);
+  EXPECT_EQ(map->graph.edge_count(), 1u);
+  EXPECT_EQ(map->revision, 1);
+  // Snapshotting over an existing file replaces it.
+  ASSERT_TRUE((*store)->Snapshot(snap).ok());
+}
+
+}  // namespace
+}  // namespace oltsm::storage

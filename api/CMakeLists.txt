@@ -10,6 +10,10 @@ add_library(oltsm_api
   map_json.cc
   map_runtime.cc
   events.cc
+  exchange_handlers.cc
+  export.cc
+  metrics.cc
+  ${CMAKE_CURRENT_BINARY_DIR}/openapi_doc.cc
   streams.cc
   problem.cc
   result_json.cc
@@ -20,4 +24,15 @@ add_library(oltsm_api
 add_library(oltsm::api ALIAS oltsm_api)
 target_include_directories(oltsm_api PUBLIC ${OLTSM_SOURCE_ROOT})
 target_link_libraries(oltsm_api PUBLIC oltsm::core oltsm::storage nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE oltsm_warnings)
+  PRIVATE oltsm_warnings prometheus-cpp::core)
+
+# The OpenAPI document, embedded at build time as a raw string literal
+# (served verbatim at GET /openapi.json).
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/openapi_doc.cc
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_CURRENT_SOURCE_DIR}/openapi.json
+          -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/openapi_doc.cc -DFUNCTION=OpenApiDocument
+          -DHEADER=api/openapi_doc.h -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_text.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/openapi.json ${CMAKE_CURRENT_SOURCE_DIR}/embed_text.cmake
+  COMMENT "Embedding api/openapi.json"
+  VERBATIM)

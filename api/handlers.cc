@@ -38,12 +38,18 @@ App::App(ServiceOptions options, std::unique_ptr<storage::Catalog> catalog, std:
 
 App::~App() { CloseAll(); }
 
+MapRuntimeOptions App::RuntimeOptions() const {
+  MapRuntimeOptions o;
+  o.loop_closure = options_.loop_closure;
+  return o;
+}
+
 core::Status App::OpenAllMaps() {
   auto maps = catalog_->ListMaps();
   if (!maps.ok()) return maps.status();
   core::Status first;
   for (const storage::MapRecord& record : *maps) {
-    auto runtime = MapRuntime::Open(record);
+    auto runtime = MapRuntime::Open(record, RuntimeOptions());
     if (!runtime.ok()) {
       if (first.ok()) first = runtime.status();
       continue;
@@ -91,7 +97,7 @@ void App::CreateMap(RequestContext ctx, Respond respond) {
   std::lock_guard lock(maps_mutex_);  // creation and opening are one step for readers
   auto record = catalog_->CreateMap(*settings, NowUnixMs());
   if (!record.ok()) return respond(ProblemResponse(record.status()));
-  auto runtime = MapRuntime::Open(*record);
+  auto runtime = MapRuntime::Open(*record, RuntimeOptions());
   if (!runtime.ok()) return respond(ProblemResponse(runtime.status()));
   std::shared_ptr<MapRuntime> shared(std::move(*runtime));
   maps_[record->settings.name] = shared;

@@ -18,6 +18,7 @@
 namespace oltsm::api {
 
 class MapRuntime;
+struct MapRuntimeOptions;
 
 // State shared by the handlers: the catalog, the open maps, access rules.
 class App {
@@ -53,6 +54,19 @@ class App {
   void GetNeighbours(RequestContext ctx, Respond respond);
   void ListEdges(RequestContext ctx, Respond respond);
 
+  // Data exchange and operations (api/exchange_handlers.cc):
+  // GET /v1/maps/{map}/export?format=json|graphml|geojson
+  void Export(RequestContext ctx, Respond respond);
+  // POST /v1/maps/{map}/import
+  void Import(RequestContext ctx, Respond respond);
+  // POST /v1/maps/{map}/snapshot
+  void Snapshot(RequestContext ctx, Respond respond);
+  // GET /v1/maps/{map}/stats
+  void Stats(RequestContext ctx, Respond respond);
+  // GET /metrics (Prometheus text), GET /openapi.json
+  void Metrics(RequestContext ctx, Respond respond);
+  void OpenApi(RequestContext ctx, Respond respond);
+
   // WebSocket upgrades (api/streams.cc).
   core::Result<std::unique_ptr<StreamHandler>> OpenStream(const HttpRequest& upgrade,
                                                           std::shared_ptr<StreamSink> sink);
@@ -64,6 +78,8 @@ class App {
   void set_shutting_down() { shutting_down_.store(true); }
 
  private:
+  MapRuntimeOptions RuntimeOptions() const;
+
   const ServiceOptions options_;
   std::unique_ptr<storage::Catalog> catalog_;
   std::unique_ptr<Authenticator> auth_;

@@ -27,17 +27,23 @@ core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRec
   for (const storage::RobotRecord& r : loaded->robots) robots.push_back({r.robot_id, r.boot_id, r.last_seq});
   if (core::Status st = (*mapper)->LoadFrom(loaded->graph, robots); !st.ok()) return st;
 
+  auto matcher = std::make_unique<core::LocalizerPlaceMatcher>();
+  core::LocalizerPlaceMatcher* matcher_raw = matcher.get();
+  std::unique_ptr<core::LocalizerPlaceMatcher> own;
+  if (options.loop_closure) (*mapper)->SetPlaceMatcher(std::move(matcher));
+  else own = std::move(matcher);
   std::unique_ptr<MapRuntime> rt(new MapRuntime(record, options, std::move(*store), std::move(*mapper)));
-  auto index = core::WalkIndex::Build(rt->mapper_->graph());
+  rt->matcher_ = matcher_raw;
+  rt->own_matcher_ = std::move(own);
+  auto index = rt->matcher_->Index(rt->mapper_->graph());
   if (!index.ok()) return index.status();
-  rt->index_ = std::move(*index);
   for (const storage::RobotRecord& r : loaded->robots) {
     rt->applied_[r.robot_id] = {r.boot_id, r.last_seq};
     rt->committed_[r.robot_id] = {r.boot_id, r.last_seq};
   }
   auto snap = std::make_shared<MapSnapshot>();
   snap->graph = rt->mapper_->graph();
-  snap->index = std::make_shared<const core::WalkIndex>(rt->index_);
+  snap->index = rt->IndexCopy();
   snap->revision = loaded->revision;
   snap->robots = rt->RobotViews();
   rt->published_revision_ = loaded->revision;
@@ -60,6 +66,12 @@ void MapRuntime::Publish(std::shared_ptr<const MapSnapshot> snapshot) {
   if (snapshot->revision < published_revision_) return;
   published_revision_ = snapshot->revision;
   std::atomic_store(&snapshot_, std::move(snapshot));
+}
+
+std::shared_ptr<const core::WalkIndex> MapRuntime::IndexCopy() {
+  auto index = matcher_->Index(mapper_->graph());
+  if (!index.ok()) return std::make_shared<const core::WalkIndex>();
+  return std::make_shared<const core::WalkIndex>(**index);
 }
 
 std::map<std::string, RobotView> MapRuntime::RobotViews() const {
@@ -85,6 +97,36 @@ core::Status MapRuntime::Post(std::function<void(core::Mapper&)> task) {
   queue_.push_back([this, task = std::move(task)] { task(*mapper_); });
   queue_cv_.notify_one();
   return core::Status::Ok();
+}
+
+void MapRuntime::EditGraph(GraphEdit edit, std::function<void(core::Result<std::int64_t>)> done) {
+  if (store_->read_only()) {
+    return done(core::Unavailable("map is read-only after a failed commit; restart the server", 5000));
+  }
+  auto shared_done = std::make_shared<std::function<void(core::Result<std::int64_t>)>>(std::move(done));
+  core::Status posted = Post([this, edit = std::move(edit), shared_done](core::Mapper& mapper) {
+    core::Graph graph = mapper.graph();
+    auto delta = edit(graph);
+    if (!delta.ok()) return (*shared_done)(delta.status());
+    std::vector<core::RobotState> robots;
+    for (const auto& [robot, seq] : applied_) robots.push_back({robot, seq.boot_id, seq.applied_seq});
+    if (core::Status st = mapper.LoadFrom(graph, robots); !st.ok()) return (*shared_done)(st);
+    matcher_->Reset();
+    auto snap = std::make_shared<MapSnapshot>();
+    snap->graph = mapper.graph();
+    snap->index = IndexCopy();
+    snap->robots = RobotViews();
+    storage::WriteBatch batch;
+    batch.delta = std::move(*delta);
+    store_->Submit(std::move(batch), [this, snap, shared_done](core::Status st, std::int64_t revision) {
+      if (!st.ok()) return (*shared_done)(st);
+      snap->revision = revision;
+      Publish(snap);
+      events_.PublishRaw("graph_edited", revision);
+      (*shared_done)(revision);
+    });
+  });
+  if (!posted.ok()) (*shared_done)(posted);
 }
 
 void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) {
@@ -129,7 +171,6 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
   auto outcomes = std::make_shared<std::vector<FrameOutcome>>();
   storage::WriteBatch batch;
   std::map<std::string, storage::RobotRecord> robot_rows;
-  std::vector<core::NodeId> changed;
   // Duplicates that must wait for their original's commit.
   std::vector<std::size_t> waiting_dups;
   core::Status failure;
@@ -155,19 +196,7 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
     applied = {frame.boot_id, frame.seq};
     out.state = result->state;
     const core::GraphDelta& d = result->delta;
-    for (const core::Node& n : d.upserted_nodes) changed.push_back(n.id);
-    for (const core::Edge& e : d.upserted_edges) {
-      changed.push_back(e.i);
-      changed.push_back(e.j);
-    }
-    for (auto [a, b] : d.removed_edges) {
-      changed.push_back(a);
-      changed.push_back(b);
-    }
-    for (auto [m, s] : d.aliases) {
-      changed.push_back(m);
-      changed.push_back(s);
-    }
+    if (own_matcher_ && !d.empty()) own_matcher_->OnGraphChanged(mapper_->graph(), d);
     batch.delta.upserted_nodes.insert(batch.delta.upserted_nodes.end(), d.upserted_nodes.begin(),
                                       d.upserted_nodes.end());
     batch.delta.upserted_edges.insert(batch.delta.upserted_edges.end(), d.upserted_edges.begin(),
@@ -188,9 +217,7 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
   }
   if (!failure.ok() && outcomes->empty()) return pending->done(failure);
 
-  if (!changed.empty()) {
-    if (core::Status st = index_.Update(mapper_->graph(), changed); !st.ok()) failure = st;
-  }
+  // The matcher's walk index followed the graph inside ProcessFrame.
   for (auto& [_, row] : robot_rows) batch.robots.push_back(std::move(row));
 
   // The snapshot this batch makes visible once committed. Taken only when no
@@ -204,7 +231,7 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
   if (idle && !robot_rows.empty()) {
     snap = std::make_shared<MapSnapshot>();
     snap->graph = mapper_->graph();
-    snap->index = std::make_shared<const core::WalkIndex>(index_);
+    snap->index = IndexCopy();
     snap->robots = RobotViews();
   }
 

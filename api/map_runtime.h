@@ -28,6 +28,7 @@
 #include "core/frame.h"
 #include "core/graph.h"
 #include "core/map_settings.h"
+#include "core/localizer_place_matcher.h"
 #include "core/mapper.h"
 #include "core/status.h"
 #include "core/walk_index.h"
@@ -69,6 +70,11 @@ using FramesDone = std::function<void(core::Result<std::vector<FrameOutcome>>)>;
 
 struct MapRuntimeOptions {
   std::size_t max_queued_frames = 4096;  // beyond: Unavailable (503) at once
+  // Loop closure and relocalization through the localizer (DESIGN §3.5–3.6).
+  // Off by default until the matcher stops fusing look-alike places of a
+  // repetitive corridor (docs/MAPPING.md "Known gaps"); the walk index is
+  // kept for readers either way.
+  bool loop_closure = false;
   storage::MapStoreOptions store;
 };
 
@@ -95,6 +101,15 @@ class MapRuntime {
   // when the queue is full, the store is read-only or the map is closing.
   void SubmitFrames(std::vector<core::Frame> frames, FramesDone done);
 
+  // Edits the long-term graph outside mapping (import): on the strand, `edit`
+  // changes a copy of the graph and returns the delta it made (use
+  // core::DeltaRecorder); the copy replaces the mapper's graph (sessions come
+  // back LOST), the index is rebuilt, the delta is committed as one batch and
+  // the snapshot published; `done` gets the new revision. An error from
+  // `edit` changes nothing.
+  using GraphEdit = std::function<core::Result<core::GraphDelta>(core::Graph& graph)>;
+  void EditGraph(GraphEdit edit, std::function<void(core::Result<std::int64_t>)> done);
+
   // Runs `task` on the strand (serialized with mapping), e.g. resuming a
   // session. Unavailable if closing.
   core::Status Post(std::function<void(core::Mapper&)> task);
@@ -119,7 +134,13 @@ class MapRuntime {
 
   // Strand state: touched only by the strand thread.
   std::unique_ptr<core::Mapper> mapper_;
-  core::WalkIndex index_;
+  // Owned by mapper_: loop closure's matcher, whose walk index readers share.
+  core::LocalizerPlaceMatcher* matcher_ = nullptr;
+  // Set when loop closure is off: the runtime keeps the matcher (and so the
+  // index) itself and feeds it each frame's delta.
+  std::unique_ptr<core::LocalizerPlaceMatcher> own_matcher_;
+  // A copy of the matcher's index for the next snapshot (strand only).
+  std::shared_ptr<const core::WalkIndex> IndexCopy();
   struct RobotSeq {
     std::string boot_id;
     std::int64_t applied_seq = -1;

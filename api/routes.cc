@@ -25,6 +25,12 @@ void AddRoutes(Router& router, App& app) {
   router.Add({"GET", "/v1/maps/{map}/nodes/{id}", Access::kOperator, bind(&App::GetNode)});
   router.Add({"GET", "/v1/maps/{map}/nodes/{id}/neighbors", Access::kOperator, bind(&App::GetNeighbours)});
   router.Add({"GET", "/v1/maps/{map}/edges", Access::kOperator, bind(&App::ListEdges)});
+  router.Add({"GET", "/v1/maps/{map}/export", Access::kOperator, bind(&App::Export)});
+  router.Add({"POST", "/v1/maps/{map}/import", Access::kAdmin, bind(&App::Import)});
+  router.Add({"POST", "/v1/maps/{map}/snapshot", Access::kAdmin, bind(&App::Snapshot)});
+  router.Add({"GET", "/v1/maps/{map}/stats", Access::kOperator, bind(&App::Stats)});
+  router.Add({"GET", "/metrics", Access::kPublic, bind(&App::Metrics)});
+  router.Add({"GET", "/openapi.json", Access::kPublic, bind(&App::OpenApi)});
 }
 
 }  // namespace oltsm::api

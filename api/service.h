@@ -22,6 +22,7 @@ struct ServiceOptions {
   std::string data_dir = "./var";
   std::string tokens_file;     // "" = no file: auth disabled (tests, `make run`)
   std::string listen_address;  // shown by /v1 (informational)
+  bool loop_closure = false;   // MapRuntimeOptions::loop_closure for every map
 };
 
 class Service {

@@ -68,8 +68,19 @@ class PairScorer {
         query_graph_(WalkGraph::FromQuery(query)),
         map_graph_(WalkGraph::OverMap(graph)) {
     walks_.resize(query.size());
-    for (std::size_t i = 0; i < query.size(); ++i)
-      for (const WalkOptions& wo : lengths_) walks_[i].push_back(EnumerateWalks(query_graph_, static_cast<int>(i), wo));
+    for (std::size_t i = 0; i < query.size(); ++i) {
+      auto& codes = codes_[query.nodes()[i].class_id.value];
+      codes.resize(lengths_.size());
+      for (std::size_t l = 0; l < lengths_.size(); ++l) {
+        walks_[i].push_back(EnumerateWalks(query_graph_, static_cast<int>(i), lengths_[l]));
+        for (const Walk& w : walks_[i].back()) codes[l].push_back(w.code.value);
+      }
+    }
+    for (auto& [cls, per_length] : codes_)
+      for (std::vector<std::uint64_t>& c : per_length) {
+        std::sort(c.begin(), c.end());
+        c.erase(std::unique(c.begin(), c.end()), c.end());
+      }
   }
   // walks[l]: node i's walks of the l-th length (bottom-k order).
   const std::vector<std::vector<Walk>>& QueryWalks(int i) const { return walks_[static_cast<std::size_t>(i)]; }
@@ -79,9 +90,15 @@ class PairScorer {
   NodeSimilarity Score(int i, NodeId node) {
     auto it = map_walks_.find(node);
     if (it == map_walks_.end()) {
-      std::vector<std::vector<Walk>> all;
+      // Only the map walks whose class code some query walk of a node of
+      // this class has (a candidate always shares its query node's class).
+      std::vector<std::vector<Walk>> all(lengths_.size());
       const int v = map_graph_.VertexOf(node);
-      for (const WalkOptions& wo : lengths_) all.push_back(EnumerateWalks(map_graph_, v, wo));
+      auto codes = v < 0 ? codes_.end() : codes_.find(map_graph_.ClassOf(v).value);
+      if (codes != codes_.end()) {
+        for (std::size_t l = 0; l < lengths_.size(); ++l)
+          all[l] = EnumerateMatchingWalks(map_graph_, v, lengths_[l], codes->second[l]);
+      }
       it = map_walks_.emplace(node, std::move(all)).first;
     }
     const auto& qw = walks_[static_cast<std::size_t>(i)];
@@ -107,6 +124,8 @@ class PairScorer {
   WalkGraph map_graph_;
   std::vector<std::vector<std::vector<Walk>>> walks_;
   std::unordered_map<NodeId, std::vector<std::vector<Walk>>> map_walks_;
+  // Per query class, per length: the class codes of that class's query walks.
+  std::unordered_map<std::int64_t, std::vector<std::vector<std::uint64_t>>> codes_;
 };
 
 const char* LocalizationStatusName(LocalizationStatus status) {
@@ -246,7 +265,7 @@ Result<std::vector<RankedCandidate>> Localizer::Rank(const QueryGraph& query,
     const auto& walks = probe_walks[static_cast<std::size_t>(i)];
     for (std::size_t w = 0; w < walks.size(); ++w) {
       keys.clear();
-      for (double o : offsets) keys.push_back(WalkIndexKey(walks[w], o));
+      WalkIndexKeys(walks[w], offsets, &keys);
       std::sort(keys.begin(), keys.end());
       keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
       for (std::uint64_t key : keys) {
@@ -426,6 +445,7 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
   // 4. Verification per place: the region around a seed candidate.
   std::vector<Place> places;
   std::unordered_set<NodeId> covered;
+  std::unordered_set<std::uint64_t> verified_sets;
   for (const RankedCandidate& seed : scored) {
     if (static_cast<int>(result.hypotheses) >= options_.max_places) break;
     if (covered.count(seed.node)) continue;
@@ -444,6 +464,12 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
                                      query.nodes()[static_cast<std::size_t>(c.query_index)].position,
                                      p->second, c.similarity.score});
     }
+    // A region holding exactly the candidate pairs of one already verified
+    // (a small map, or a corridor inside one region) finds the same places.
+    std::uint64_t signature = MixHash(corrs.size());
+    for (const Correspondence& c : corrs)
+      signature = MixHash(signature ^ MixHash(static_cast<std::uint64_t>(c.node.value) * 1024 + static_cast<std::uint64_t>(c.query_index)));
+    if (!verified_sets.insert(signature).second) continue;
     result.candidates_verified += static_cast<std::int64_t>(corrs.size());
     const RegionIndex idx = index_of(*layout);
     // Up to places_per_region places per region: the best set, then the

@@ -50,6 +50,15 @@ Result<PlaceMatch> LocalizerPlaceMatcher::Match(const Graph& graph, const Compon
   return m;
 }
 
+Result<const WalkIndex*> LocalizerPlaceMatcher::Index(const Graph& graph) {
+  if (!index_) {
+    Result<WalkIndex> built = WalkIndex::Build(graph, index_options_);
+    if (!built.ok()) return built.status();
+    index_ = std::move(built).value();
+  }
+  return &*index_;
+}
+
 void LocalizerPlaceMatcher::OnGraphChanged(const Graph& graph, const GraphDelta& delta) {
   if (!index_) return;  // built on first use, from the graph as it is then
   std::vector<NodeId> changed;

@@ -26,6 +26,12 @@ class LocalizerPlaceMatcher : public PlaceMatcher {
   // Updates the walk index for the nodes the delta touched.
   void OnGraphChanged(const Graph& graph, const GraphDelta& delta) override;
 
+  // The walk index kept over `graph`, built now if not yet. The map's
+  // readers publish copies of it, so a map holds one index, not two.
+  Result<const WalkIndex*> Index(const Graph& graph);
+  // Forgets the index (after the graph was replaced wholesale).
+  void Reset() { index_.reset(); }
+
  private:
   LocalizerOptions options_;
   WalkIndexOptions index_options_;

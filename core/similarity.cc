@@ -62,6 +62,19 @@ WalkPairScore ScoreWalkPair(const Walk& query, const Walk& map, const Similarity
                           std::span<const Eigen::Vector3d>(map.vectors.data(), n), options);
 }
 
+namespace {
+
+// Every edge's sector (3 bits each) equal or adjacent on the circle.
+bool SectorsWithinOne(std::uint32_t a, std::uint32_t b, std::size_t edges) {
+  for (std::size_t e = 0; e < edges; ++e, a >>= 3, b >>= 3) {
+    const std::uint32_t d = ((a & 7u) - (b & 7u)) & 7u;
+    if (d > 1u && d < 7u) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
 NodeSimilarity ScoreNode(const std::vector<Walk>& query_walks, const std::vector<Walk>& map_walks,
                          const SimilarityOptions& options) {
   NodeSimilarity out;
@@ -72,7 +85,25 @@ NodeSimilarity ScoreNode(const std::vector<Walk>& query_walks, const std::vector
     auto it = std::lower_bound(map_walks.begin(), map_walks.end(), w.code_hash,
                                [](const Walk& a, std::uint64_t h) { return a.code_hash < h; });
     WalkPairScore best;
+    const auto edges = static_cast<std::size_t>(w.edges());
+    const bool sector_gate = options.yaw_window_deg <= 20.0;
     for (; it != map_walks.end() && it->code_hash == w.code_hash; ++it) {
+      // With the heading known (window ≤ 20°), a rotation within the window
+      // plus edge noise moves a bearing by less than one 45° sector: a map
+      // walk with an edge two or more sectors away is not scored.
+      if (sector_gate && !SectorsWithinOne(w.sectors, it->sectors, edges)) continue;
+      // Any rotation leaves |q_e| unchanged, so |Rz q_e − m_e| ≥ ||q_e| − |m_e||
+      // and S_w ≤ exp(−Σ_e (|q_e| − |m_e|)² / 2σ_e²): a map walk whose bound
+      // cannot beat the best so far is not scored.
+      if (best.score > 0) {
+        double bound = 0;
+        for (std::size_t e = 0; e < edges; ++e) {
+          const double mn = it->vectors[e].norm(), dn = w.vectors[e].norm() - mn;
+          const double range_sigma = options.sigma_per_m * mn;
+          bound += dn * dn / (2.0 * (options.sigma0_m * options.sigma0_m + range_sigma * range_sigma));
+        }
+        if (std::exp(-bound) <= best.score) continue;
+      }
       const WalkPairScore s = ScoreWalkPair(w, *it, options);
       if (s.score > best.score) best = s;
     }

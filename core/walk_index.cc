@@ -1,11 +1,20 @@
 #include "core/walk_index.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "core/layout.h"
 
 namespace oltsm::core {
+
+namespace {
+
+std::uint64_t KeyOfSectors(const Walk& walk, std::uint64_t sectors) {
+  return MixHash(walk.code_hash ^ MixHash(sectors + (static_cast<std::uint64_t>(walk.length) << 32)));
+}
+
+}  // namespace
 
 std::uint64_t WalkIndexKey(const Walk& walk, double offset_deg) {
   // key = MixHash(L, S^C, sector(e_1), …, sector(e_{L−1}))
@@ -14,7 +23,19 @@ std::uint64_t WalkIndexKey(const Walk& walk, double offset_deg) {
     sectors = sectors * kBearingSectors +
               static_cast<std::uint64_t>(BearingSector(walk.vectors[static_cast<std::size_t>(e)], offset_deg));
   }
-  return MixHash(walk.code_hash ^ MixHash(sectors + (static_cast<std::uint64_t>(walk.length) << 32)));
+  return KeyOfSectors(walk, sectors);
+}
+
+void WalkIndexKeys(const Walk& walk, const std::vector<double>& offsets_deg, std::vector<std::uint64_t>* out) {
+  std::array<double, kMaxWalkLength - 1> bearing{};
+  for (int e = 0; e < walk.edges(); ++e)
+    bearing[static_cast<std::size_t>(e)] = CompassBearingDeg(walk.vectors[static_cast<std::size_t>(e)]);
+  for (double o : offsets_deg) {
+    std::uint64_t sectors = 0;
+    for (int e = 0; e < walk.edges(); ++e)
+      sectors = sectors * kBearingSectors + static_cast<std::uint64_t>(SectorOfBearing(bearing[static_cast<std::size_t>(e)], o));
+    out->push_back(KeyOfSectors(walk, sectors));
+  }
 }
 
 std::vector<WalkOptions> DescriptorWalkOptions(const WalkIndexOptions& options) {

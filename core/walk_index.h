@@ -49,6 +49,9 @@ std::vector<WalkOptions> DescriptorWalkOptions(const WalkIndexOptions& options);
 
 // Posting-list key of a walk with its bearings rotated by offset_deg.
 std::uint64_t WalkIndexKey(const Walk& walk, double offset_deg = 0.0);
+// The keys of `walk` under each of `offsets_deg` (same values as
+// WalkIndexKey, bearings computed once), appended to `out`.
+void WalkIndexKeys(const Walk& walk, const std::vector<double>& offsets_deg, std::vector<std::uint64_t>* out);
 
 class WalkIndex {
  public:

@@ -6,7 +6,11 @@
 namespace oltsm::core {
 
 int BearingSector(const Eigen::Vector3d& d, double offset_deg) {
-  double b = std::fmod(CompassBearingDeg(d) + offset_deg, 360.0);
+  return SectorOfBearing(CompassBearingDeg(d), offset_deg);
+}
+
+int SectorOfBearing(double bearing_deg, double offset_deg) {
+  double b = std::fmod(bearing_deg + offset_deg, 360.0);
   if (b < 0) b += 360.0;
   const int s = static_cast<int>(b / (360.0 / kBearingSectors));
   return std::clamp(s, 0, kBearingSectors - 1);
@@ -77,6 +81,7 @@ namespace {
 struct Candidate {
   std::uint64_t code_hash;
   std::uint64_t sector_hash;
+  std::uint32_t sectors;
   std::uint32_t order;
   std::uint64_t code;
   std::array<int, kMaxWalkLength> v;
@@ -89,7 +94,12 @@ std::uint64_t CodeHash(int length, std::uint64_t code) {
 
 }  // namespace
 
-std::vector<Walk> EnumerateWalks(WalkGraph& graph, int root, const WalkOptions& options) {
+namespace {
+
+// Shared by EnumerateWalks and EnumerateMatchingWalks: `codes` (sorted, or
+// null = all) filters the class codes followed, `capped` keeps the bottom-k.
+std::vector<Walk> Enumerate(WalkGraph& graph, int root, const WalkOptions& options,
+                            const std::vector<std::uint64_t>* codes, bool capped) {
   std::vector<Walk> out;
   const int R = options.length;
   if (root < 0 || static_cast<std::size_t>(root) >= graph.size() || R < 2 || R > kMaxWalkLength ||
@@ -97,7 +107,19 @@ std::vector<Walk> EnumerateWalks(WalkGraph& graph, int root, const WalkOptions& 
     return out;
   }
   // Depth-first over simple paths of R nodes; each level keeps the Horner
-  // prefix of S^C and the packed sectors (3 bits per edge).
+  // prefix of S^C and the packed sectors (3 bits per edge). With a code
+  // filter, a prefix P of k digits is followed only when some code S lies in
+  // [P·B^(R−k), (P+1)·B^(R−k)), i.e. S's first k digits are P.
+  std::array<std::uint64_t, kMaxWalkLength + 1> power{};
+  power[0] = 1;
+  for (int k = 1; k <= R; ++k) power[static_cast<std::size_t>(k)] = power[static_cast<std::size_t>(k - 1)] * options.radix;
+  auto feasible = [&](std::uint64_t prefix, int nodes) {
+    if (!codes) return true;
+    const std::uint64_t scale = power[static_cast<std::size_t>(R - nodes)];
+    auto it = std::lower_bound(codes->begin(), codes->end(), prefix * scale);
+    return it != codes->end() && *it < (prefix + 1) * scale;
+  };
+  if (codes && codes->empty()) return out;
   std::vector<Candidate> all;
   all.reserve(static_cast<std::size_t>(options.cap) * 4);
   Candidate cur{};
@@ -105,6 +127,7 @@ std::vector<Walk> EnumerateWalks(WalkGraph& graph, int root, const WalkOptions& 
   std::array<std::uint64_t, kMaxWalkLength> code{};
   std::array<std::uint64_t, kMaxWalkLength> sectors{};
   code[0] = ExtendClassCode(0, graph.ClassOf(root), options.radix);
+  if (!feasible(code[0], 1)) return out;
   std::array<std::size_t, kMaxWalkLength> next{};
   int depth = 0;  // index of the last vertex in cur.v
   std::uint32_t order = 0;
@@ -114,6 +137,7 @@ std::vector<Walk> EnumerateWalks(WalkGraph& graph, int root, const WalkOptions& 
       cur.code = code[d];
       cur.code_hash = CodeHash(R, cur.code);
       cur.sector_hash = MixHash(sectors[d] ^ (std::uint64_t{0x5ec} << 40));
+      cur.sectors = static_cast<std::uint32_t>(sectors[d]);
       cur.order = order++;
       all.push_back(cur);
       --depth;
@@ -129,9 +153,10 @@ std::vector<Walk> EnumerateWalks(WalkGraph& graph, int root, const WalkOptions& 
     bool visited = false;
     for (std::size_t k = 0; k <= d; ++k) visited = visited || cur.v[k] == s.to;
     if (visited) continue;
+    code[d + 1] = ExtendClassCode(code[d], graph.ClassOf(s.to), options.radix);
+    if (!feasible(code[d + 1], depth + 2)) continue;
     cur.step[d] = static_cast<std::uint16_t>(si);
     cur.v[d + 1] = s.to;
-    code[d + 1] = ExtendClassCode(code[d], graph.ClassOf(s.to), options.radix);
     sectors[d + 1] = sectors[d] * kBearingSectors + static_cast<std::uint64_t>(s.sector);
     ++depth;
     next[d + 1] = 0;
@@ -141,7 +166,10 @@ std::vector<Walk> EnumerateWalks(WalkGraph& graph, int root, const WalkOptions& 
     if (a.sector_hash != b.sector_hash) return a.sector_hash < b.sector_hash;
     return a.order < b.order;
   };
-  const std::size_t keep = std::min<std::size_t>(all.size(), static_cast<std::size_t>(options.cap));
+  // Matching walks keep a wider bottom-k (4 × cap): a place of one class
+  // repeated (a corridor of doors) must not make a node's list unbounded.
+  const std::size_t limit = static_cast<std::size_t>(options.cap) * (capped ? 1 : 4);
+  const std::size_t keep = std::min<std::size_t>(all.size(), limit);
   std::partial_sort(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(keep), all.end(), less);
   out.reserve(keep);
   for (std::size_t w = 0; w < keep; ++w) {
@@ -151,6 +179,7 @@ std::vector<Walk> EnumerateWalks(WalkGraph& graph, int root, const WalkOptions& 
     walk.code = ClassCode{R, c.code};
     walk.code_hash = c.code_hash;
     walk.sector_hash = c.sector_hash;
+    walk.sectors = c.sectors;
     for (int k = 0; k < R; ++k) walk.vertices[static_cast<std::size_t>(k)] = c.v[static_cast<std::size_t>(k)];
     for (int e = 0; e + 1 < R; ++e) {
       const auto& steps = graph.Steps(c.v[static_cast<std::size_t>(e)]);
@@ -159,6 +188,17 @@ std::vector<Walk> EnumerateWalks(WalkGraph& graph, int root, const WalkOptions& 
     out.push_back(walk);
   }
   return out;
+}
+
+}  // namespace
+
+std::vector<Walk> EnumerateWalks(WalkGraph& graph, int root, const WalkOptions& options) {
+  return Enumerate(graph, root, options, nullptr, /*capped=*/true);
+}
+
+std::vector<Walk> EnumerateMatchingWalks(WalkGraph& graph, int root, const WalkOptions& options,
+                                         const std::vector<std::uint64_t>& codes) {
+  return Enumerate(graph, root, options, &codes, /*capped=*/false);
 }
 
 }  // namespace oltsm::core

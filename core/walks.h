@@ -33,6 +33,9 @@ struct WalkOptions {
 // Sector of the compass bearing of d rotated by offset_deg (clockwise):
 // floor(((yaw(d) + offset) mod 360) / (360 / kBearingSectors)).
 int BearingSector(const Eigen::Vector3d& d, double offset_deg = 0.0);
+// The same from a compass bearing already computed (CompassBearingDeg(d)),
+// for probing one walk under many offsets.
+int SectorOfBearing(double bearing_deg, double offset_deg = 0.0);
 
 struct WalkStep {
   int to = -1;                                  // vertex index
@@ -77,11 +80,22 @@ struct Walk {
   ClassCode code;                // S^C, keyed with L
   std::uint64_t code_hash = 0;   // MixHash of (L, S^C): the sampling order
   std::uint64_t sector_hash = 0; // MixHash of the bearing sectors: tie-break
+  std::uint32_t sectors = 0;     // BearingSector of each edge, 3 bits, first edge highest
   int edges() const { return length - 1; }
 };
 
 // The walks of R nodes rooted at `root`, at most `cap`, sorted by
 // (code_hash, sector_hash, enumeration order). Empty for an invalid root.
 std::vector<Walk> EnumerateWalks(WalkGraph& graph, int root, const WalkOptions& options);
+
+// The walks of R nodes rooted at `root` whose class code S^C is one of
+// `codes` (values for length R, sorted ascending), at most 4 × cap of them
+// in the same bottom-k order as EnumerateWalks. The search follows only
+// prefixes of those codes, so scoring a map node against a query node's
+// walks reads a fraction of the map node's paths. Every walk with a listed
+// code that EnumerateWalks keeps is among them (eq. 6 then takes the best
+// over a superset): the cap binds on EnumerateWalks' set first.
+std::vector<Walk> EnumerateMatchingWalks(WalkGraph& graph, int root, const WalkOptions& options,
+                                         const std::vector<std::uint64_t>& codes);
 
 }  // namespace oltsm::core

@@ -32,6 +32,8 @@ CommandLine ParseCommandLine(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--threads", options.threads, "I/O threads")->capture_default_str()->check(CLI::Range(1, 256));
   app.add_option("--tokens", options.tokens_file, "bearer tokens file (none: access checks off)");
+  app.add_flag("--loop-closure", options.loop_closure,
+               "merge and relocalize through the localizer (off by default: docs/MAPPING.md)");
   app.add_option("--max-connections", max_connections,
                  "open connections; beyond them: 503 with Retry-After, then close")
       ->capture_default_str()

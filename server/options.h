@@ -17,6 +17,7 @@ struct ServerOptions {
   std::string listen = "127.0.0.1:8080";  // HOST:PORT; port 0 = any free port
   int threads = 2;                        // I/O threads running the handlers
   std::string tokens_file;                // "" = access checks off (tests, `make run`)
+  bool loop_closure = false;              // --loop-closure
   ServerLimits limits;
 };
 

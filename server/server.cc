@@ -57,6 +57,7 @@ int RunServer(const ServerOptions& options) {
   api::ServiceOptions service_options;
   service_options.data_dir = options.data_dir;
   service_options.tokens_file = options.tokens_file;
+  service_options.loop_closure = options.loop_closure;
   service_options.listen_address = options.listen;
   auto opened = api::Service::Open(service_options);
   if (!opened.ok()) {

@@ -327,7 +327,7 @@ class Runner {
       if (method == kXView) recognizer = xview_.get();
       if (method == kHistogram) recognizer = histogram_.get();
     }
-    if ((method == kOurs || method == kOursNoHeading) && (split_counter_++ % kSplitEvery) == 0) {
+    if ((method == kOurs || method == kOursNoHeading) && (split_counter_[method]++ % kSplitEvery) == 0) {
       // Every kSplitEvery-th query of ours is also timed stage by stage
       // (that costs a second pass over stages 1–3); descriptor: the query's walks (both lengths); matching: candidates
       // and scoring (stages 1–3 minus the walks); verification: the rest.
@@ -382,7 +382,7 @@ class Runner {
   }
 
   static constexpr int kSplitEvery = 4;
-  int split_counter_ = 0;
+  std::map<std::string, int> split_counter_;  // per method
   const WorldTruth& world_;
   const core::MapSettings& settings_;
   const EvalOptions& options_;

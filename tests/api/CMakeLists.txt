@@ -2,6 +2,7 @@
 # request values, no socket, over real SQLite files in the build tree.
 add_executable(oltsm_api_tests
   auth_test.cc
+  exchange_test.cc
   maps_api_test.cc
   router_test.cc
 )

@@ -69,8 +69,7 @@ TEST(LocalizerTest, NoiseFreePoseErrorBelowOneCentimetre) {
 }
 
 // On a 10k-node map, the true node is among the top 10 candidates of the
-// query node nearest the robot for ≥ 99 % of noise-free queries (100 of the
-// issue's 200, to keep the suite fast; the benchmark runs more).
+// query node nearest the robot for ≥ 99 % of 200 noise-free queries.
 TEST(LocalizerTest, TrueNodeInTopTenOnTenThousandNodeMap) {
   const std::unique_ptr<Fixture> f = Make(testing::RandomWorld(10000, 202));
   LocalizerOptions o;
@@ -78,7 +77,7 @@ TEST(LocalizerTest, TrueNodeInTopTenOnTenThousandNodeMap) {
   Localizer loc(f->world.graph, f->index, &f->world.layout, o);
   std::mt19937_64 rng(2);
   int found = 0;
-  const int queries = 100;
+  const int queries = 200;
   for (int k = 0; k < queries; ++k) {
     const QuerySample s = MakeQuery(f->world, rng, QueryNoise{});
     Result<std::vector<RankedCandidate>> c = loc.RankCandidates(s.query, LocalizeOptions{});
@@ -98,6 +97,7 @@ TEST(LocalizerTest, TrueNodeInTopTenOnTenThousandNodeMap) {
 
 struct Tally {
   int localized_right = 0, localized_wrong = 0, ambiguous = 0, not_localized = 0, total = 0;
+  int ambiguous_truth_listed = 0;  // AMBIGUOUS with the true place among best + alternatives
 };
 
 Tally RunQueries(const Fixture& f, std::mt19937_64& rng, const QueryNoise& noise, int queries,
@@ -118,12 +118,17 @@ Tally RunQueries(const Fixture& f, std::mt19937_64& rng, const QueryNoise& noise
       }
     } else if (r->status == LocalizationStatus::kAmbiguous) {
       ++t.ambiguous;
+      bool listed = PositionError(f, s, *r) <= 2.0;
+      for (const PlaceHypothesis& h : r->alternatives)
+        listed = listed || (h.position - testing::TruthInLayout(f.world, s, h.anchor)).norm() <= 2.0;
+      t.ambiguous_truth_listed += listed ? 1 : 0;
     } else {
       ++t.not_localized;
     }
   }
-  std::printf("[ localize ] right %d wrong %d ambiguous %d none %d of %d\n", t.localized_right,
-              t.localized_wrong, t.ambiguous, t.not_localized, t.total);
+  std::printf("[ localize ] right %d wrong %d ambiguous %d (truth listed %d) none %d of %d\n",
+              t.localized_right, t.localized_wrong, t.ambiguous, t.ambiguous_truth_listed,
+              t.not_localized, t.total);
   return t;
 }
 
@@ -154,6 +159,8 @@ TEST(LocalizerTest, RepetitiveCorridorIsRarelyWrong) {
   const Tally t = RunQueries(*f, rng, n, 100, LocalizeOptions{}, /*corridor=*/true);
   EXPECT_LE(t.localized_wrong, t.total * 2 / 100);
   EXPECT_GT(t.ambiguous, 0);  // repeated places are reported, not guessed
+  // An honest AMBIGUOUS: the true place is among the hypotheses reported.
+  EXPECT_GE(t.ambiguous_truth_listed, t.ambiguous * 90 / 100);
 }
 
 // With a heading bias of +15° and −20°, still LOCALIZED, and the reported

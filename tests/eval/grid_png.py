@@ -18,8 +18,9 @@ if "bounds" in world:
 else:
     # No declared floor plan (the converters): the static objects of the base
     # session (an AV2 dataset holds logs from different cities).
-    pts = [(o["position"]["x"], o["position"]["y"]) for o in world["objects"]
-           if not o.get("dynamic") and (not o.get("sessions") or report["base"] in o["sessions"])]
+    static = [o for o in world["objects"] if not o.get("dynamic")]
+    of_base = [o for o in static if report["base"] in o.get("sessions", [])]
+    pts = [(o["position"]["x"], o["position"]["y"]) for o in (of_base or static)]
     lo = (min(p[0] for p in pts), min(p[1] for p in pts))
     hi = (max(p[0] for p in pts), max(p[1] for p in pts))
 x0, y0 = lo[0] - 1.0, lo[1] - 1.0

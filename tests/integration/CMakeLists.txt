@@ -9,3 +9,20 @@ add_test(NAME integration.map_life
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/map_life_test.sh $<TARGET_FILE:oltsm-server>
           $<TARGET_FILE:oltsm-dataset> ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(integration.map_life PROPERTIES TIMEOUT 300)
+add_test(NAME integration.streams
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/streams_test.sh $<TARGET_FILE:oltsm-server>
+          $<TARGET_FILE:oltsm-dataset> ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(integration.streams PROPERTIES TIMEOUT 300)
+# Data exchange and operations (issue 7): export/import, GraphML via networkx,
+# metrics, stats, snapshot; and the OpenAPI document (routes covered; redocly
+# lint, skipped when npm cannot install it).
+add_test(NAME integration.exchange
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/exchange_test.sh $<TARGET_FILE:oltsm-server>
+          $<TARGET_FILE:oltsm-dataset> ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(integration.exchange PROPERTIES TIMEOUT 300)
+add_test(NAME integration.openapi_routes
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/openapi_test.sh routes ${OLTSM_SOURCE_ROOT} ${CMAKE_BINARY_DIR})
+add_test(NAME integration.openapi_lint
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/openapi_test.sh lint ${OLTSM_SOURCE_ROOT} ${CMAKE_BINARY_DIR})
+set_tests_properties(integration.openapi_routes integration.openapi_lint PROPERTIES TIMEOUT 300)
+set_tests_properties(integration.openapi_lint PROPERTIES SKIP_RETURN_CODE 77)

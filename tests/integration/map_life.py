@@ -70,6 +70,11 @@ for start in range(0, len(frames), 8):
                 node_objects.setdefault(a["node"], {}).setdefault(obj, 0)
                 node_objects[a["node"]][obj] += 1
 tracking = sum(1 for a in answers if a["state"] == "tracking")
+merges = sum(len(a.get("merged", [])) for a in answers)
+states = {}
+for a in answers:
+    states[a["state"]] = states.get(a["state"], 0) + 1
+print("merges", merges, "states", states)
 _, info = call("GET", "/v1/maps/hall", expect=200)
 ok(f"{len(frames)} frames pushed: {info['nodes']} nodes, {info['edges']} edges, revision {info['revision']}, "
    f"{tracking} answers tracking")

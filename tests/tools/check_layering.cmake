@@ -6,7 +6,7 @@
 # core:    the C++ standard library (no threads, mutexes, atomics or clocks),
 #          Eigen, core's own headers.
 # storage: std (threads allowed), core/, storage/, sqlite3.h.
-# api:     std, core/, storage/, api/, nlohmann/json, fmt.
+# api:     std, core/, storage/, api/, nlohmann/json, fmt, prometheus-cpp (api/metrics.cc).
 
 if(NOT DEFINED ROOT)
   message(FATAL_ERROR "pass -DROOT=<source tree>")
@@ -52,7 +52,7 @@ function(allowed layer header out)
     endif()
   elseif(layer STREQUAL "api")
     if(header MATCHES "^\"(core|storage|api)/" OR header MATCHES "^<nlohmann/"
-       OR header MATCHES "^<fmt/" OR header MATCHES "^[<\"]Eigen/")
+       OR header MATCHES "^<fmt/" OR header MATCHES "^<prometheus/" OR header MATCHES "^[<\"]Eigen/")
       set(ok TRUE)
     endif()
   endif()

@@ -1,0 +1,211 @@
+// Data exchange and operations (DESIGN §6): export, import, snapshot, stats,
+// metrics and the OpenAPI document. Codecs live in api/export.h; the metric
+// families in api/metrics.h. Every read works on the published snapshot.
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <system_error>
+
+#include "api/export.h"
+#include "api/handlers.h"
+#include "api/json_util.h"
+#include "api/map_runtime.h"
+#include "api/metrics.h"
+#include "api/openapi_doc.h"
+#include "api/problem.h"
+#include "core/session.h"
+
+namespace oltsm::api {
+
+using nlohmann::json;
+
+namespace {
+
+// The App's metrics once App owns a ServiceMetrics and exposes it as a
+// public `ServiceMetrics& metrics()` (the lead's api/handlers.h); nullptr
+// until then, and /metrics serves the snapshot gauges only.
+template <typename A>
+ServiceMetrics* MetricsOf(A& app) {
+  if constexpr (requires { app.metrics(); }) {
+    return &app.metrics();
+  } else {
+    return nullptr;
+  }
+}
+
+core::Status OnlyQueryParams(const RequestContext& ctx, std::initializer_list<const char*> allowed) {
+  for (const auto& [key, _] : ctx.query) {
+    bool ok = false;
+    for (const char* a : allowed) ok = ok || key == a;
+    if (!ok) return core::InvalidArgument("unknown query parameter", key.substr(0, 64));
+  }
+  return core::Status::Ok();
+}
+
+HttpResponse TextResponse(int status, std::string content_type, std::string body) {
+  HttpResponse r;
+  r.status = status;
+  r.content_type = std::move(content_type);
+  r.body = std::move(body);
+  return r;
+}
+
+}  // namespace
+
+void App::Export(RequestContext ctx, Respond respond) {
+  auto runtime = GetMap(ctx.params["map"]);
+  if (!runtime.ok()) return respond(ProblemResponse(runtime.status()));
+  if (core::Status st = OnlyQueryParams(ctx, {"format"}); !st.ok()) return respond(ProblemResponse(st));
+  const std::string format = ctx.query.count("format") ? ctx.query.at("format") : "json";
+  auto snap = (*runtime)->snapshot();
+  const ExportInput in{&(*runtime)->settings(), &snap->graph, snap->revision};
+  core::Result<std::string> body = core::InvalidArgument("must be json, graphml or geojson", "format");
+  std::string content_type;
+  if (format == "json") {
+    body = ExportJson(in);
+    content_type = "application/json";
+  } else if (format == "graphml") {
+    body = ExportGraphMl(in);
+    content_type = "application/graphml+xml";
+  } else if (format == "geojson") {
+    body = ExportGeoJson(in);
+    content_type = "application/geo+json";
+  }
+  if (!body.ok()) return respond(ProblemResponse(body.status()));
+  HttpResponse r = TextResponse(200, content_type, std::move(*body));
+  r.headers.emplace_back("X-OLTSM-Revision", std::to_string(snap->revision));
+  respond(std::move(r));
+}
+
+void App::Import(RequestContext ctx, Respond respond) {
+  if (shutting_down()) return respond(ProblemResponse(core::Unavailable("shutting down", 1000)));
+  auto runtime = GetMap(ctx.params["map"]);
+  if (!runtime.ok()) return respond(ProblemResponse(runtime.status()));
+  if (core::Status st = OnlyQueryParams(ctx, {}); !st.ok()) return respond(ProblemResponse(st));
+  if (core::Status st = CheckJsonContentType(ctx.request.Header("content-type")); !st.ok()) {
+    return respond(ProblemResponse(st));
+  }
+  // The whole body (bounded to 16 MB by the server) is parsed at once, not
+  // as it streams: docs/API.md "Import".
+  auto body = ParseJsonBody(ctx.request.body);
+  if (!body.ok()) return respond(ProblemResponse(body.status()));
+  auto plan = ImportPlanFromJson(*body, (*runtime)->settings());
+  if (!plan.ok()) return respond(ProblemResponse(plan.status()));
+  if (plan->nodes.empty()) return respond(ProblemResponse(core::InvalidArgument("no nodes to import", "/nodes")));
+
+  auto shared_plan = std::make_shared<const ImportPlan>(std::move(*plan));
+  auto outcome = std::make_shared<ImportOutcome>();
+  (*runtime)->EditGraph(
+      [shared_plan, outcome](core::Graph& graph) -> core::Result<core::GraphDelta> {
+        auto applied = ApplyImport(*shared_plan, graph);
+        if (!applied.ok()) return applied.status();
+        *outcome = std::move(*applied);
+        return outcome->delta;
+      },
+      [respond, shared_plan, outcome](core::Result<std::int64_t> revision) {
+        if (!revision.ok()) return respond(ProblemResponse(revision.status()));
+        json id_map = json::object();
+        for (const auto& [file_id, id] : outcome->id_map) id_map[std::to_string(file_id)] = id.value;
+        respond(JsonResponse(200, {{"revision", *revision},
+                                   {"imported_nodes", shared_plan->nodes.size()},
+                                   {"imported_edges", outcome->edges},
+                                   {"rule_edges", shared_plan->rule_edges},
+                                   {"id_map", std::move(id_map)}}));
+      });
+}
+
+void App::Snapshot(RequestContext ctx, Respond respond) {
+  auto runtime = GetMap(ctx.params["map"]);
+  if (!runtime.ok()) return respond(ProblemResponse(runtime.status()));
+  if (core::Status st = OnlyQueryParams(ctx, {}); !st.ok()) return respond(ProblemResponse(st));
+  if (!ctx.request.body.empty()) {  // no options yet: an empty body or {}
+    if (core::Status st = CheckJsonContentType(ctx.request.Header("content-type")); !st.ok()) {
+      return respond(ProblemResponse(st));
+    }
+    auto body = ParseJsonBody(ctx.request.body);
+    if (!body.ok()) return respond(ProblemResponse(body.status()));
+    ObjectReader r(*body, "");
+    if (core::Status st = r.Finish(); !st.ok()) return respond(ProblemResponse(st));
+  }
+  storage::MapStore& store = (*runtime)->store();
+  const std::filesystem::path dir = std::filesystem::path(catalog_->data_dir()) / "snapshots";
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return respond(ProblemResponse(core::Internal("cannot create the snapshots directory: " + ec.message())));
+  // The file is named by the revision committed when the copy starts; a
+  // commit landing during the copy may be in it too (revision_max says so).
+  const std::int64_t revision = store.revision();
+  const std::string map = ctx.params["map"];
+  const std::filesystem::path path = dir / (map + "-" + std::to_string(revision) + ".oltsm");
+  if (core::Status st = store.Snapshot(path.string()); !st.ok()) return respond(ProblemResponse(st));
+  const std::int64_t revision_after = store.revision();
+  const auto bytes = std::filesystem::file_size(path, ec);
+  if (ec) return respond(ProblemResponse(core::Internal("snapshot written but unreadable: " + ec.message())));
+  json out = {{"map", map}, {"path", path.string()}, {"bytes", bytes}, {"revision", revision}};
+  if (revision_after != revision) out["revision_max"] = revision_after;
+  respond(JsonResponse(201, out));
+}
+
+void App::Stats(RequestContext ctx, Respond respond) {
+  auto runtime = GetMap(ctx.params["map"]);
+  if (!runtime.ok()) return respond(ProblemResponse(runtime.status()));
+  if (core::Status st = OnlyQueryParams(ctx, {}); !st.ok()) return respond(ProblemResponse(st));
+  auto stats = (*runtime)->store().Stats();
+  if (!stats.ok()) return respond(ProblemResponse(stats.status()));
+  auto snap = (*runtime)->snapshot();
+  json by_class = json::object();
+  json by_state = {{"active", 0}, {"retired", 0}};
+  for (const auto& [key, count] : stats->nodes_by_class_and_state) {
+    const auto slash = key.rfind('/');
+    const std::string cls = key.substr(0, slash);
+    const std::string state = slash == std::string::npos ? "active" : key.substr(slash + 1);
+    by_class[cls][state] = by_class[cls].value(state, 0) + count;
+    by_state[state] = by_state.value(state, 0) + count;
+  }
+  json robots_by_state = json::object();
+  for (const auto& [_, robot] : snap->robots) {
+    const std::string state = core::SessionStateName(robot.state);
+    robots_by_state[state] = robots_by_state.value(state, 0) + 1;
+  }
+  respond(JsonResponse(200, {{"map", ctx.params["map"]},
+                             {"revision", stats->revision},
+                             {"snapshot_revision", snap->revision},
+                             {"nodes", snap->graph.node_count()},
+                             {"edges", snap->graph.edge_count()},
+                             {"aliases", snap->graph.alias_count()},
+                             {"stored", {{"nodes", stats->nodes}, {"edges", stats->edges}, {"aliases", stats->aliases}}},
+                             {"nodes_by_class", by_class},
+                             {"nodes_by_state", by_state},
+                             {"robots", snap->robots.size()},
+                             {"robots_by_state", robots_by_state},
+                             {"file_bytes", stats->file_bytes},
+                             {"wal_bytes", stats->wal_bytes},
+                             {"read_only", (*runtime)->store().read_only()}}));
+}
+
+void App::Metrics(RequestContext, Respond respond) {
+  ServiceMetrics* metrics = MetricsOf(*this);
+  std::unique_ptr<ServiceMetrics> local;
+  if (!metrics) {
+    local = std::make_unique<ServiceMetrics>();
+    metrics = local.get();
+  }
+  std::map<std::string, std::shared_ptr<MapRuntime>> maps;
+  {
+    std::lock_guard lock(maps_mutex_);
+    maps = maps_;
+  }
+  for (const auto& [name, runtime] : maps) {
+    auto snap = runtime->snapshot();
+    metrics->SetMapGauges(name, snap->revision, static_cast<std::int64_t>(snap->graph.node_count()),
+                          static_cast<std::int64_t>(snap->graph.edge_count()),
+                          static_cast<std::int64_t>(snap->robots.size()));
+  }
+  respond(TextResponse(200, MetricsContentType(), metrics->Text()));
+}
+
+void App::OpenApi(RequestContext, Respond respond) {
+  respond(TextResponse(200, "application/json", std::string(OpenApiDocument())));
+}
+
+}  // namespace oltsm::api

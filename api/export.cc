@@ -1,0 +1,620 @@
+#include "api/export.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <deque>
+#include <numbers>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <unordered_set>
+
+#include "api/json_util.h"
+#include "api/map_json.h"
+#include "api/result_json.h"
+#include "core/edge_rule.h"
+#include "core/layout.h"
+
+namespace oltsm::api {
+
+using nlohmann::json;
+
+namespace {
+
+constexpr const char* kFormatName = "oltsm-map-export";
+constexpr double kMaxCoordinateM = 1e6;
+constexpr double kMaxEdgeM = 1e4;
+constexpr std::size_t kMaxExtraBytes = 4096;
+
+const char* StateName(core::NodeState s) { return s == core::NodeState::kActive ? "active" : "retired"; }
+
+// Positions rounded to 1 nm: the solver's last bits depend on the order its
+// edges were inserted, which a restart may change; the export should not.
+double RoundNm(double v) { return std::round(v * 1e9) / 1e9; }
+
+std::string Num(double v) {
+  char buf[64];
+  auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  if (ec != std::errc()) return "0";
+  return std::string(buf, end);
+}
+
+std::string XmlEscape(const std::string& s) {
+  std::string out;
+  out.reserve(s.size());
+  for (char c : s) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      case '\'': out += "&apos;"; break;
+      default:
+        // XML 1.0 refuses most control characters even escaped.
+        if (static_cast<unsigned char>(c) < 0x20 && c != '\t' && c != '\n' && c != '\r') out += ' ';
+        else out += c;
+    }
+  }
+  return out;
+}
+
+std::string ClassName(const core::MapSettings& settings, core::ClassId id) {
+  const auto k = static_cast<std::size_t>(id.value);
+  return k < settings.landmark_classes.size() ? settings.landmark_classes[k] : std::string("?");
+}
+
+json Seen(const core::Stamp& t, const std::string& robot) {
+  return {{"sec", t.sec}, {"nanosec", t.nanosec}, {"robot", robot}};
+}
+
+json CovarianceJson(const Eigen::Matrix3d& cov) {
+  json out = json::array();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) out.push_back(cov(r, c));
+  return out;
+}
+
+core::Status CheckInput(const ExportInput& in) {
+  if (!in.settings || !in.graph) return core::Internal("export input without settings or graph");
+  return core::Status::Ok();
+}
+
+}  // namespace
+
+core::Result<Placements> PlaceComponents(const core::Graph& graph) {
+  Placements out;
+  // Components by BFS in id order: the first node reached of a component is
+  // its smallest id, which names it and is pinned at its origin (DESIGN §1).
+  std::unordered_set<core::NodeId> seen;
+  for (core::NodeId root : graph.NodeIds()) {
+    if (seen.count(root)) continue;
+    std::vector<core::NodeId> members;
+    std::deque<core::NodeId> queue{root};
+    seen.insert(root);
+    while (!queue.empty()) {
+      const core::NodeId n = queue.front();
+      queue.pop_front();
+      members.push_back(n);
+      for (core::NodeId k : graph.Neighbours(n)) {
+        if (seen.insert(k).second) queue.push_back(k);
+      }
+    }
+    const core::ComponentId component{root.value};
+    if (members.size() == 1) {
+      out[root] = Placement{component, Eigen::Vector3d::Zero()};
+      continue;
+    }
+    std::sort(members.begin(), members.end());
+    auto solved = core::SolveLayout(graph, members, {core::LayoutAnchor{root, Eigen::Vector3d::Zero()}});
+    if (!solved.ok()) return solved.status();
+    for (core::NodeId n : members) {
+      auto it = solved->find(n);
+      const Eigen::Vector3d p = it == solved->end() ? Eigen::Vector3d::Zero() : it->second;
+      out[n] = Placement{component, Eigen::Vector3d(RoundNm(p.x()), RoundNm(p.y()), RoundNm(p.z()))};
+    }
+  }
+  return out;
+}
+
+core::Result<std::string> ExportJson(const ExportInput& in) {
+  OLTSM_RETURN_IF_ERROR(CheckInput(in));
+  const core::Graph& g = *in.graph;
+  const core::MapSettings& settings = *in.settings;
+  auto placements = PlaceComponents(g);
+  if (!placements.ok()) return placements.status();
+
+  std::map<std::int64_t, std::int64_t> component_sizes;
+  json nodes = json::array();
+  for (core::NodeId id : g.NodeIds()) {
+    const core::Node& n = *g.FindNode(id);
+    const Placement& p = placements->at(id);
+    ++component_sizes[p.component.value];
+    json node = {
+        {"id", id.value},
+        {"class", ClassName(settings, n.class_id)},
+        {"state", StateName(n.state)},
+        {"colour", n.colour},
+        {"mean_score", n.mean_score},
+        {"observations", n.observations},
+        {"first_seen", Seen(n.first_seen, n.first_robot)},
+        {"last_seen", Seen(n.last_seen, n.last_robot)},
+        {"existence_belief", n.existence_belief},
+        {"miss_passes", n.miss_passes},
+        {"miss_sessions", n.miss_sessions},
+        {"position",
+         {{"component", p.component.value},
+          {"frame_id", ComponentFrameId(settings.name, p.component)},
+          {"x", p.position.x()},
+          {"y", p.position.y()},
+          {"z", p.position.z()}}},
+    };
+    if (!n.extra_json.empty()) {
+      json extra = json::parse(n.extra_json, nullptr, false);
+      if (!extra.is_discarded()) node["extra"] = std::move(extra);
+    }
+    nodes.push_back(std::move(node));
+  }
+  json edges = json::array();
+  for (const core::Edge& e : g.Edges()) {
+    edges.push_back({{"i", e.i.value},
+                     {"j", e.j.value},
+                     {"d", {{"x", e.d.x()}, {"y", e.d.y()}, {"z", e.d.z()}}},
+                     {"covariance", CovarianceJson(e.cov)},
+                     {"n_obs", e.n_obs},
+                     {"rejected", e.rejected}});
+  }
+  json aliases = json::array();
+  for (std::int64_t id = 1; id <= g.max_id().value; ++id) {
+    const core::NodeId nid{id};
+    if (g.IsAlias(nid)) aliases.push_back({{"alias", id}, {"survivor", g.Resolve(nid).value}});
+  }
+  json components = json::array();
+  for (const auto& [c, size] : component_sizes) {
+    components.push_back(
+        {{"id", c}, {"frame_id", ComponentFrameId(settings.name, core::ComponentId{c})}, {"nodes", size}});
+  }
+  json out = {
+      {"format", kFormatName},
+      {"format_version", kExportFormatVersion},
+      {"map", MapSettingsToJson(settings)},
+      {"revision", in.revision},
+      {"classes", settings.landmark_classes},
+      {"components", components},
+      {"nodes", std::move(nodes)},
+      {"edges", std::move(edges)},
+      {"aliases", std::move(aliases)},
+  };
+  return out.dump();
+}
+
+core::Result<std::string> ExportGraphMl(const ExportInput& in) {
+  OLTSM_RETURN_IF_ERROR(CheckInput(in));
+  const core::Graph& g = *in.graph;
+  const core::MapSettings& settings = *in.settings;
+  auto placements = PlaceComponents(g);
+  if (!placements.ok()) return placements.status();
+  std::string x;
+  x.reserve(256 * (g.node_count() + g.edge_count()) + 2048);
+  x += "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
+  x += "<graphml xmlns=\"http://graphml.graphdrawing.org/xmlns\" "
+       "xmlns:xsi=\"http://www.w3.org/2001/XMLSchema-instance\" "
+       "xsi:schemaLocation=\"http://graphml.graphdrawing.org/xmlns "
+       "http://graphml.graphdrawing.org/xmlns/1.0/graphml.xsd\">\n";
+  struct Key {
+    const char* id;
+    const char* domain;
+    const char* type;
+  };
+  const Key keys[] = {
+      {"class", "node", "string"},  {"state", "node", "string"}, {"colour", "node", "string"},
+      {"component", "node", "long"}, {"frame_id", "node", "string"}, {"x", "node", "double"},
+      {"y", "node", "double"},      {"z", "node", "double"},     {"observations", "node", "long"},
+      {"dx", "edge", "double"},     {"dy", "edge", "double"},    {"dz", "edge", "double"},
+      {"n_obs", "edge", "long"},
+  };
+  for (const Key& k : keys) {
+    x += "  <key id=\"";
+    x += k.id;
+    x += "\" for=\"";
+    x += k.domain;
+    x += "\" attr.name=\"";
+    x += k.id;
+    x += "\" attr.type=\"";
+    x += k.type;
+    x += "\"/>\n";
+  }
+  x += "  <graph id=\"" + XmlEscape(settings.name) + "\" edgedefault=\"directed\">\n";
+  x += "    <desc>OLTSM map " + XmlEscape(settings.name) + " revision " + std::to_string(in.revision) +
+       "; an edge i -&gt; j carries d = p_j - p_i (metres, ENU)</desc>\n";
+  auto data = [&x](const char* key, const std::string& value) {
+    x += "      <data key=\"";
+    x += key;
+    x += "\">";
+    x += value;
+    x += "</data>\n";
+  };
+  for (core::NodeId id : g.NodeIds()) {
+    const core::Node& n = *g.FindNode(id);
+    const Placement& p = placements->at(id);
+    x += "    <node id=\"n" + std::to_string(id.value) + "\">\n";
+    data("class", XmlEscape(ClassName(settings, n.class_id)));
+    data("state", StateName(n.state));
+    data("colour", XmlEscape(n.colour));
+    data("component", std::to_string(p.component.value));
+    data("frame_id", XmlEscape(ComponentFrameId(settings.name, p.component)));
+    data("x", Num(p.position.x()));
+    data("y", Num(p.position.y()));
+    data("z", Num(p.position.z()));
+    data("observations", std::to_string(n.observations));
+    x += "    </node>\n";
+  }
+  for (const core::Edge& e : g.Edges()) {
+    x += "    <edge source=\"n" + std::to_string(e.i.value) + "\" target=\"n" + std::to_string(e.j.value) + "\">\n";
+    data("dx", Num(e.d.x()));
+    data("dy", Num(e.d.y()));
+    data("dz", Num(e.d.z()));
+    data("n_obs", std::to_string(e.n_obs));
+    x += "    </edge>\n";
+  }
+  x += "  </graph>\n</graphml>\n";
+  return x;
+}
+
+core::Result<std::string> ExportGeoJson(const ExportInput& in) {
+  OLTSM_RETURN_IF_ERROR(CheckInput(in));
+  const core::Graph& g = *in.graph;
+  const core::MapSettings& settings = *in.settings;
+  if (!settings.geo_anchor) {
+    return core::FailedPrecondition(
+        "map '" + settings.name +
+        "' has no geo_anchor: GeoJSON needs one node fixed to the Earth (settings.geo_anchor: node, lat, lon, "
+        "declination); export json or graphml instead");
+  }
+  const core::GeoAnchor& anchor = *settings.geo_anchor;
+  const core::NodeId anchor_id = g.Resolve(anchor.node);
+  if (!anchor_id.valid() || !g.FindNode(anchor_id)) {
+    return core::FailedPrecondition("the geo_anchor node " + std::to_string(anchor.node.value) +
+                                    " is not in map '" + settings.name + "' (yet): nothing can be georeferenced");
+  }
+  auto placements = PlaceComponents(g);
+  if (!placements.ok()) return placements.status();
+  const Placement& ap = placements->at(anchor_id);
+
+  // Local tangent plane at the anchor (WGS84). With x east, y north in the
+  // map's reference (magnetic unless north_reference is true), the true-north
+  // components rotate by the declination D (true bearing = magnetic + D):
+  //   e_t = e_m cos D + n_m sin D,   n_t = −e_m sin D + n_m cos D
+  // then  lat = lat0 + n_t / R_N,  lon = lon0 + e_t / (R_E cos lat0), with
+  //   R_N = a (1 − e²) / (1 − e² sin² lat0)^(3/2),  R_E = a / √(1 − e² sin² lat0).
+  constexpr double kA = 6378137.0;
+  constexpr double kE2 = 6.69437999014e-3;
+  constexpr double kDegPerRad = 180.0 / std::numbers::pi;
+  const double lat0 = anchor.lat_deg / kDegPerRad;
+  const double s = std::sin(lat0);
+  const double w = 1.0 - kE2 * s * s;
+  const double r_n = kA * (1.0 - kE2) / (w * std::sqrt(w));
+  const double r_e = kA / std::sqrt(w);
+  const double cos_lat0 = std::cos(lat0);
+  if (cos_lat0 < 1e-6) return core::FailedPrecondition("the geo_anchor is at a pole: longitudes are undefined there");
+  const double decl = settings.north_reference == core::NorthReference::kMagnetic ? anchor.declination_deg / kDegPerRad
+                                                                                   : 0.0;
+  auto lon_lat = [&](const Eigen::Vector3d& p) {
+    const Eigen::Vector3d rel = p - ap.position;
+    const double e_t = rel.x() * std::cos(decl) + rel.y() * std::sin(decl);
+    const double n_t = -rel.x() * std::sin(decl) + rel.y() * std::cos(decl);
+    return json::array({anchor.lon_deg + e_t / (r_e * cos_lat0) * kDegPerRad, anchor.lat_deg + n_t / r_n * kDegPerRad});
+  };
+
+  json features = json::array();
+  std::size_t unplaced = 0;
+  for (core::NodeId id : g.NodeIds()) {
+    const Placement& p = placements->at(id);
+    if (p.component != ap.component) {
+      ++unplaced;
+      continue;
+    }
+    const core::Node& n = *g.FindNode(id);
+    features.push_back({{"type", "Feature"},
+                        {"id", id.value},
+                        {"geometry", {{"type", "Point"}, {"coordinates", lon_lat(p.position)}}},
+                        {"properties",
+                         {{"kind", "node"},
+                          {"id", id.value},
+                          {"class", ClassName(settings, n.class_id)},
+                          {"state", StateName(n.state)},
+                          {"colour", n.colour},
+                          {"observations", n.observations},
+                          {"z_m", p.position.z() - ap.position.z()}}}});
+  }
+  for (const core::Edge& e : g.Edges()) {
+    const Placement& pi = placements->at(e.i);
+    if (pi.component != ap.component) continue;
+    const Placement& pj = placements->at(e.j);
+    features.push_back(
+        {{"type", "Feature"},
+         {"geometry", {{"type", "LineString"}, {"coordinates", {lon_lat(pi.position), lon_lat(pj.position)}}}},
+         {"properties",
+          {{"kind", "edge"}, {"i", e.i.value}, {"j", e.j.value}, {"dis_m", e.d.norm()}, {"n_obs", e.n_obs}}}});
+  }
+  json out = {{"type", "FeatureCollection"},
+              {"features", std::move(features)},
+              {"oltsm",
+               {{"map", settings.name},
+                {"revision", in.revision},
+                {"component", ap.component.value},
+                {"frame_id", ComponentFrameId(settings.name, ap.component)},
+                {"geo_anchor",
+                 {{"node", anchor_id.value},
+                  {"lat", anchor.lat_deg},
+                  {"lon", anchor.lon_deg},
+                  {"declination", anchor.declination_deg}}},
+                {"north_reference", settings.north_reference == core::NorthReference::kTrue ? "true" : "magnetic"},
+                {"nodes_in_other_components", unplaced}}}};
+  return out.dump();
+}
+
+namespace {
+
+std::optional<Eigen::Vector3d> ReadVec3(ObjectReader& parent, const std::string& key, bool required, double max_abs,
+                                        std::optional<std::int64_t>* component = nullptr) {
+  const json* v = parent.Object(key, required);
+  if (!v) return std::nullopt;
+  ObjectReader r(*v, parent.Pointer(key));
+  Eigen::Vector3d p(r.Number("x"), r.Number("y"), r.Number("z"));
+  if (component) {
+    *component = r.OptInt("component", 0, INT64_MAX);
+    r.OptString("frame_id", 160);  // informational: the component names the frame
+  }
+  if (core::Status st = r.Finish(); !st.ok()) {
+    parent.Fail(st);
+    return std::nullopt;
+  }
+  if (p.cwiseAbs().maxCoeff() > max_abs) {
+    parent.Fail(core::InvalidArgument("a coordinate is larger than " + Num(max_abs) + " m", parent.Pointer(key)));
+    return std::nullopt;
+  }
+  return p;
+}
+
+void ReadSeen(ObjectReader& parent, const std::string& key, core::Stamp* stamp, std::string* robot) {
+  const json* v = parent.Object(key, false);
+  if (!v) return;
+  ObjectReader r(*v, parent.Pointer(key));
+  stamp->sec = r.Int("sec", 0, 100000000000ll);
+  stamp->nanosec = static_cast<std::uint32_t>(r.OptInt("nanosec", 0, 999999999).value_or(0));
+  *robot = r.OptString("robot", 128).value_or("");
+  if (core::Status st = r.Finish(); !st.ok()) parent.Fail(st);
+}
+
+std::optional<Eigen::Matrix3d> ReadCovariance(ObjectReader& parent, const std::string& key) {
+  const json* v = parent.Array(key, false, 9);
+  if (!v) return std::nullopt;
+  const std::string at = parent.Pointer(key);
+  if (v->size() != 9) {
+    parent.Fail(core::InvalidArgument("must hold 9 numbers (3×3, row-major)", at));
+    return std::nullopt;
+  }
+  Eigen::Matrix3d cov;
+  for (int k = 0; k < 9; ++k) {
+    const json& x = (*v)[static_cast<std::size_t>(k)];
+    if (!x.is_number() || !std::isfinite(x.get<double>())) {
+      parent.Fail(core::InvalidArgument("must be a finite number", at + "/" + std::to_string(k)));
+      return std::nullopt;
+    }
+    cov(k / 3, k % 3) = x.get<double>();
+  }
+  const double scale = std::max(1e-12, cov.diagonal().cwiseAbs().maxCoeff());
+  if ((cov - cov.transpose()).cwiseAbs().maxCoeff() > 1e-9 * scale) {
+    parent.Fail(core::InvalidArgument("must be symmetric", at));
+    return std::nullopt;
+  }
+  if (cov.diagonal().minCoeff() <= 0) {
+    parent.Fail(core::InvalidArgument("variances (the diagonal) must be > 0", at));
+    return std::nullopt;
+  }
+  return cov;
+}
+
+Eigen::Matrix3d RuleCovariance(const Eigen::Vector3d& d) {
+  // σ = 5 cm + 1 % of the range on each axis: an imported survey's vectors
+  // are trusted less than repeated co-observations, more than one sighting.
+  const double sigma = 0.05 + 0.01 * d.norm();
+  return Eigen::Matrix3d::Identity() * sigma * sigma;
+}
+
+}  // namespace
+
+core::Result<ImportPlan> ImportPlanFromJson(const json& body, const core::MapSettings& settings) {
+  ObjectReader r(body, "");
+  if (auto format = r.OptString("format", 64); format && *format != kFormatName) {
+    r.Fail(core::InvalidArgument(std::string("must be \"") + kFormatName + "\"", "/format"));
+  }
+  if (auto v = r.OptInt("format_version", 0, INT32_MAX); v && *v != kExportFormatVersion) {
+    r.Fail(core::InvalidArgument("unsupported format version (this server reads " +
+                                     std::to_string(kExportFormatVersion) + ")",
+                                 "/format_version"));
+  }
+  // Informational members of an export: the source map's settings, revision,
+  // class table and components. Read (so they are known) but not applied:
+  // the target map's own settings decide.
+  r.Object("map", false);
+  r.OptInt("revision", 0, INT64_MAX);
+  r.StringArray("classes", false, 4096, 64);
+  r.Array("components", false, kMaxImportNodes);
+  const json* nodes = r.Array("nodes", true, kMaxImportNodes);
+  const json* edges = r.Array("edges", false, kMaxImportEdges);
+  const json* aliases = r.Array("aliases", false, kMaxImportNodes);
+  OLTSM_RETURN_IF_ERROR(r.Finish());
+
+  ImportPlan plan;
+  std::unordered_map<std::int64_t, std::size_t> index_of;  // file id → index in plan.nodes
+  for (std::size_t k = 0; k < nodes->size(); ++k) {
+    const std::string at = "/nodes/" + std::to_string(k);
+    ObjectReader nr((*nodes)[k], at);
+    ImportNode in;
+    in.file_id = nr.Int("id", 1, INT64_MAX);
+    const std::string cls = nr.String("class", 64);
+    if (nr.ok()) {
+      in.node.class_id = settings.Classify(cls);
+      if (!in.node.class_id.valid()) {
+        nr.Fail(core::InvalidArgument("'" + cls + "' is not a landmark class of map '" + settings.name + "'",
+                                      at + "/class"));
+      }
+    }
+    if (auto state = nr.OptString("state", 16)) {
+      if (*state == "active") in.node.state = core::NodeState::kActive;
+      else if (*state == "retired") in.node.state = core::NodeState::kRetired;
+      else nr.Fail(core::InvalidArgument("must be \"active\" or \"retired\"", at + "/state"));
+    }
+    in.node.colour = nr.OptString("colour", 32).value_or("");
+    in.node.mean_score = nr.OptNumber("mean_score").value_or(1.0);
+    if (nr.ok() && (in.node.mean_score < 0 || in.node.mean_score > 1)) {
+      nr.Fail(core::InvalidArgument("must be in [0, 1]", at + "/mean_score"));
+    }
+    in.node.observations = nr.OptInt("observations", 0, INT32_MAX).value_or(1);
+    ReadSeen(nr, "first_seen", &in.node.first_seen, &in.node.first_robot);
+    ReadSeen(nr, "last_seen", &in.node.last_seen, &in.node.last_robot);
+    in.node.existence_belief = nr.OptNumber("existence_belief").value_or(1.0);
+    if (nr.ok() && (in.node.existence_belief < 0 || in.node.existence_belief > 1)) {
+      nr.Fail(core::InvalidArgument("must be in [0, 1]", at + "/existence_belief"));
+    }
+    in.node.miss_passes = nr.OptInt("miss_passes", 0, INT32_MAX).value_or(0);
+    in.node.miss_sessions = nr.OptInt("miss_sessions", 0, INT32_MAX).value_or(0);
+    if (const json* extra = nr.Object("extra", false)) {
+      in.node.extra_json = extra->dump();
+      if (in.node.extra_json.size() > kMaxExtraBytes) {
+        nr.Fail(core::InvalidArgument("longer than " + std::to_string(kMaxExtraBytes) + " bytes", at + "/extra"));
+      }
+    }
+    in.position = ReadVec3(nr, "position", false, kMaxCoordinateM, &in.component);
+    if (core::Status st = nr.Finish(); !st.ok()) return st;
+    if (in.node.last_seen < in.node.first_seen) {
+      return core::InvalidArgument("must not be before first_seen", at + "/last_seen");
+    }
+    if (!index_of.emplace(in.file_id, plan.nodes.size()).second) {
+      return core::InvalidArgument("duplicate node id " + std::to_string(in.file_id), at + "/id");
+    }
+    plan.nodes.push_back(std::move(in));
+  }
+
+  if (edges) {
+    std::set<std::pair<std::int64_t, std::int64_t>> pairs;
+    for (std::size_t k = 0; k < edges->size(); ++k) {
+      const std::string at = "/edges/" + std::to_string(k);
+      ObjectReader er((*edges)[k], at);
+      ImportEdge e;
+      e.i = er.Int("i", 1, INT64_MAX);
+      e.j = er.Int("j", 1, INT64_MAX);
+      std::optional<Eigen::Vector3d> d = ReadVec3(er, "d", false, kMaxEdgeM);
+      std::optional<Eigen::Matrix3d> cov = ReadCovariance(er, "covariance");
+      e.n_obs = er.OptInt("n_obs", 0, INT32_MAX).value_or(1);
+      e.rejected = er.OptInt("rejected", 0, INT32_MAX).value_or(0);
+      if (core::Status st = er.Finish(); !st.ok()) return st;
+      auto ii = index_of.find(e.i);
+      if (ii == index_of.end()) return core::InvalidArgument("no node with this id in the file", at + "/i");
+      auto jj = index_of.find(e.j);
+      if (jj == index_of.end()) return core::InvalidArgument("no node with this id in the file", at + "/j");
+      if (e.i == e.j) return core::InvalidArgument("an edge joins two different nodes", at + "/j");
+      if (!d) {
+        const ImportNode& ni = plan.nodes[ii->second];
+        const ImportNode& nj = plan.nodes[jj->second];
+        if (!ni.position || !nj.position || ni.component.value_or(0) != nj.component.value_or(0)) {
+          return core::InvalidArgument("required unless both ends have positions in the same component", at + "/d");
+        }
+        d = *nj.position - *ni.position;
+        if (d->norm() > kMaxEdgeM) return core::InvalidArgument("longer than " + Num(kMaxEdgeM) + " m", at + "/d");
+      }
+      e.d = *d;
+      if (e.i > e.j) {  // stored once with i < j (DESIGN §1)
+        std::swap(e.i, e.j);
+        e.d = -e.d;
+      }
+      e.cov = cov ? *cov : RuleCovariance(e.d);
+      if (!pairs.emplace(e.i, e.j).second) {
+        return core::InvalidArgument("duplicate edge between " + std::to_string(e.i) + " and " + std::to_string(e.j),
+                                     at);
+      }
+      plan.edges.push_back(e);
+    }
+  } else {
+    // No edges given: the edge rule over the positions, per file component
+    // (positions of different components are in unrelated frames).
+    std::map<std::int64_t, std::vector<std::size_t>> by_component;
+    for (std::size_t k = 0; k < plan.nodes.size(); ++k) {
+      if (!plan.nodes[k].position) {
+        return core::InvalidArgument("required when the file has no edges", "/nodes/" + std::to_string(k) + "/position");
+      }
+      by_component[plan.nodes[k].component.value_or(0)].push_back(k);
+    }
+    const core::EdgeRule rule{settings.thresholds.knn, settings.thresholds.edge_max_range_m};
+    for (const auto& [_, members] : by_component) {
+      std::vector<core::EdgeRulePoint> points;
+      points.reserve(members.size());
+      for (std::size_t k : members) {
+        points.push_back({*plan.nodes[k].position, plan.nodes[k].node.state == core::NodeState::kActive});
+      }
+      for (auto [a, b] : core::ConnectByEdgeRule(points, rule)) {
+        const ImportNode& na = plan.nodes[members[a]];
+        const ImportNode& nb = plan.nodes[members[b]];
+        ImportEdge e;
+        e.i = na.file_id;
+        e.j = nb.file_id;
+        e.d = *nb.position - *na.position;
+        if (e.i > e.j) {
+          std::swap(e.i, e.j);
+          e.d = -e.d;
+        }
+        e.cov = RuleCovariance(e.d);
+        e.n_obs = 1;
+        e.from_rule = true;
+        plan.edges.push_back(e);
+        ++plan.rule_edges;
+      }
+    }
+  }
+
+  if (aliases) {
+    std::unordered_set<std::int64_t> seen_alias;
+    for (std::size_t k = 0; k < aliases->size(); ++k) {
+      const std::string at = "/aliases/" + std::to_string(k);
+      ObjectReader ar((*aliases)[k], at);
+      const std::int64_t alias = ar.Int("alias", 1, INT64_MAX);
+      const std::int64_t survivor = ar.Int("survivor", 1, INT64_MAX);
+      if (core::Status st = ar.Finish(); !st.ok()) return st;
+      if (index_of.count(alias)) return core::InvalidArgument("an alias may not also be a node id", at + "/alias");
+      if (!index_of.count(survivor)) return core::InvalidArgument("no node with this id in the file", at + "/survivor");
+      if (!seen_alias.insert(alias).second) return core::InvalidArgument("duplicate alias", at + "/alias");
+      plan.aliases.emplace_back(alias, survivor);
+    }
+  }
+  std::sort(plan.nodes.begin(), plan.nodes.end(),
+            [](const ImportNode& a, const ImportNode& b) { return a.file_id < b.file_id; });
+  return plan;
+}
+
+core::Result<ImportOutcome> ApplyImport(const ImportPlan& plan, core::Graph& graph) {
+  ImportOutcome out;
+  core::DeltaRecorder recorder;
+  for (const ImportNode& in : plan.nodes) {
+    const core::NodeId id = graph.AddNode(in.node);
+    out.id_map[in.file_id] = id;
+    recorder.TouchNode(id);
+  }
+  for (const ImportEdge& e : plan.edges) {
+    core::Edge edge;
+    edge.i = out.id_map.at(e.i);
+    edge.j = out.id_map.at(e.j);
+    edge.d = e.d;
+    edge.cov = e.cov;
+    edge.n_obs = e.n_obs;
+    edge.rejected = e.rejected;
+    OLTSM_RETURN_IF_ERROR(graph.SetEdge(edge));
+    recorder.TouchEdge(edge.i, edge.j);
+    ++out.edges;
+  }
+  for (auto [alias, survivor] : plan.aliases) out.id_map[alias] = out.id_map.at(survivor);
+  out.delta = recorder.Collect(graph);
+  return out;
+}
+
+}  // namespace oltsm::api

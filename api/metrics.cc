@@ -1,0 +1,127 @@
+#include "api/metrics.h"
+
+#include <mutex>
+#include <prometheus/counter.h>
+#include <prometheus/gauge.h>
+#include <prometheus/histogram.h>
+#include <prometheus/registry.h>
+#include <prometheus/text_serializer.h>
+#include <set>
+
+namespace oltsm::api {
+
+struct ServiceMetrics::Impl {
+  prometheus::Registry registry;
+  prometheus::Family<prometheus::Counter>& frames_received =
+      prometheus::BuildCounter()
+          .Name("oltsm_frames_received_total")
+          .Help("Frames answered (committed or duplicate), per map")
+          .Register(registry);
+  prometheus::Family<prometheus::Counter>& frames_applied =
+      prometheus::BuildCounter().Name("oltsm_frames_applied_total").Help("Frames mapped, per map").Register(registry);
+  prometheus::Family<prometheus::Counter>& frames_duplicate =
+      prometheus::BuildCounter()
+          .Name("oltsm_frames_duplicate_total")
+          .Help("Frames answered duplicate: true (repeated robot, boot_id, seq), per map")
+          .Register(registry);
+  prometheus::Family<prometheus::Counter>& localizations =
+      prometheus::BuildCounter()
+          .Name("oltsm_localizations_total")
+          .Help("Localization answers by status, per map")
+          .Register(registry);
+  prometheus::Family<prometheus::Histogram>& latency =
+      prometheus::BuildHistogram()
+          .Name("oltsm_http_request_duration_seconds")
+          .Help("Time from a routed request's arrival to its answer, per route, method, map and status class")
+          .Register(registry);
+  prometheus::Family<prometheus::Gauge>& revision =
+      prometheus::BuildGauge().Name("oltsm_map_revision").Help("Committed revision of the map").Register(registry);
+  prometheus::Family<prometheus::Gauge>& nodes =
+      prometheus::BuildGauge().Name("oltsm_map_nodes").Help("Live nodes of the map").Register(registry);
+  prometheus::Family<prometheus::Gauge>& edges =
+      prometheus::BuildGauge().Name("oltsm_map_edges").Help("Live edges of the map").Register(registry);
+  prometheus::Family<prometheus::Gauge>& robots =
+      prometheus::BuildGauge().Name("oltsm_map_robots").Help("Robots known to the map").Register(registry);
+
+  std::mutex maps_mutex;  // guards maps (the bounded set of map label values)
+  std::set<std::string> maps;
+
+  // The label value for `map`: itself while fewer than kMaxMapLabels maps
+  // have been seen, else "_other" (a deleted-and-recreated name keeps its slot).
+  std::string MapLabel(const std::string& map) {
+    std::lock_guard lock(maps_mutex);
+    if (maps.count(map)) return map;
+    if (maps.size() >= kMaxMapLabels) return "_other";
+    maps.insert(map);
+    return map;
+  }
+};
+
+namespace {
+
+const prometheus::Histogram::BucketBoundaries& LatencyBuckets() {
+  static const prometheus::Histogram::BucketBoundaries buckets = {0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05,
+                                                                   0.1,    0.2,   0.5,   1.0,   2.0,  5.0};
+  return buckets;
+}
+
+std::string StatusClass(int status) { return std::to_string(status / 100) + "xx"; }
+
+}  // namespace
+
+ServiceMetrics::ServiceMetrics() : impl_(std::make_unique<Impl>()) {}
+ServiceMetrics::~ServiceMetrics() = default;
+
+void ServiceMetrics::CountFrames(const std::string& map, std::size_t received, std::size_t applied,
+                                 std::size_t duplicates) {
+  const prometheus::Labels labels{{"map", impl_->MapLabel(map)}};
+  impl_->frames_received.Add(labels).Increment(static_cast<double>(received));
+  impl_->frames_applied.Add(labels).Increment(static_cast<double>(applied));
+  impl_->frames_duplicate.Add(labels).Increment(static_cast<double>(duplicates));
+}
+
+void ServiceMetrics::CountLocalization(const std::string& map, const std::string& status) {
+  impl_->localizations.Add({{"map", impl_->MapLabel(map)}, {"status", status}}).Increment();
+}
+
+void ServiceMetrics::ObserveRequest(const std::string& route, const std::string& method, const std::string& map,
+                                    int http_status, double seconds) {
+  impl_->latency
+      .Add({{"route", route}, {"method", method}, {"map", map.empty() ? "" : impl_->MapLabel(map)},
+            {"code", StatusClass(http_status)}},
+           LatencyBuckets())
+      .Observe(seconds);
+}
+
+void ServiceMetrics::SetMapGauges(const std::string& map, std::int64_t revision, std::int64_t nodes,
+                                  std::int64_t edges, std::int64_t robots) {
+  const prometheus::Labels labels{{"map", impl_->MapLabel(map)}};
+  impl_->revision.Add(labels).Set(static_cast<double>(revision));
+  impl_->nodes.Add(labels).Set(static_cast<double>(nodes));
+  impl_->edges.Add(labels).Set(static_cast<double>(edges));
+  impl_->robots.Add(labels).Set(static_cast<double>(robots));
+}
+
+std::string ServiceMetrics::Text() const {
+  prometheus::TextSerializer serializer;
+  return serializer.Serialize(impl_->registry.Collect());
+}
+
+void RecordFrames(ServiceMetrics& metrics, const std::string& map, const std::vector<FrameOutcome>& outcomes) {
+  std::size_t duplicates = 0;
+  for (const FrameOutcome& o : outcomes) duplicates += o.duplicate ? 1 : 0;
+  metrics.CountFrames(map, outcomes.size(), outcomes.size() - duplicates, duplicates);
+}
+
+void RecordLocalization(ServiceMetrics& metrics, const std::string& map, core::LocalizationStatus status) {
+  metrics.CountLocalization(map, core::LocalizationStatusName(status));
+}
+
+void RecordRequest(ServiceMetrics& metrics, const std::string& route, const std::string& method,
+                   const std::string& map, int http_status, double seconds) {
+  metrics.ObserveRequest(route, method, http_status == 404 ? "" : map, http_status, seconds);
+}
+
+const char* MetricsContentType() { return "text/plain; version=0.0.4; charset=utf-8"; }
+
+}  // namespace oltsm::api

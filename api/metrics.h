@@ -1,0 +1,72 @@
+#pragma once
+// Prometheus metrics of the service (DESIGN §6 "/metrics"): a prometheus-cpp
+// core registry owned by the App (no process-wide instance), served as text
+// on our own route GET /metrics. The registry sits behind a pimpl so that
+// prometheus-cpp headers stay in api/metrics.cc.
+//
+//   oltsm_frames_received_total{map}                 frames committed or answered duplicate
+//   oltsm_frames_applied_total{map}                  frames mapped (not duplicates)
+//   oltsm_frames_duplicate_total{map}                repeated (robot, boot_id, seq)
+//   oltsm_localizations_total{map,status}            localized / ambiguous / not_localized
+//   oltsm_http_request_duration_seconds{route,method,map,code}   histogram (code: 2xx, 4xx, 5xx)
+//   oltsm_map_revision{map}, oltsm_map_nodes{map}, oltsm_map_edges{map}, oltsm_map_robots{map}
+//                                                    gauges, set from the snapshots at each scrape
+//
+// Label values are bounded: at most kMaxMapLabels distinct maps, later ones
+// count under map="_other"; routes are the route table's patterns.
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "api/map_runtime.h"
+#include "core/place_recognizer.h"
+
+namespace oltsm::api {
+
+inline constexpr std::size_t kMaxMapLabels = 256;
+
+// Thread-safe: every method may be called from any thread.
+class ServiceMetrics {
+ public:
+  ServiceMetrics();
+  ~ServiceMetrics();
+  ServiceMetrics(const ServiceMetrics&) = delete;
+  ServiceMetrics& operator=(const ServiceMetrics&) = delete;
+
+  // Adds to the frame counters of `map`.
+  void CountFrames(const std::string& map, std::size_t received, std::size_t applied, std::size_t duplicates);
+  // Counts one localization answer of `map` with `status` ("localized", ...).
+  void CountLocalization(const std::string& map, const std::string& status);
+  // Observes one answered request: `route` is the route table's pattern
+  // ("/v1/maps/{map}/frames"), `map` the {map} parameter or "" (give "" for
+  // a 404 so unknown names never become labels), `seconds` from arrival to
+  // the answer.
+  void ObserveRequest(const std::string& route, const std::string& method, const std::string& map, int http_status,
+                      double seconds);
+  // Sets the per-map gauges (called at each scrape from the snapshots).
+  void SetMapGauges(const std::string& map, std::int64_t revision, std::int64_t nodes, std::int64_t edges,
+                    std::int64_t robots);
+  // The Prometheus text exposition (format 0.0.4) of everything above.
+  std::string Text() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// The hooks the handlers call (one line each; see docs/API.md "Metrics"):
+// after a frames request is answered with its outcomes,
+void RecordFrames(ServiceMetrics& metrics, const std::string& map, const std::vector<FrameOutcome>& outcomes);
+// after a localization answer,
+void RecordLocalization(ServiceMetrics& metrics, const std::string& map, core::LocalizationStatus status);
+// and when any routed request is answered.
+void RecordRequest(ServiceMetrics& metrics, const std::string& route, const std::string& method,
+                   const std::string& map, int http_status, double seconds);
+
+// The content type of Text(): "text/plain; version=0.0.4; charset=utf-8".
+const char* MetricsContentType();
+
+}  // namespace oltsm::api

@@ -1,0 +1,217 @@
+#include "clients/load/connection.h"
+
+#include <boost/asio/connect.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/write.hpp>
+
+namespace oltsm::load {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+using tcp = asio::ip::tcp;
+
+namespace {
+
+std::int64_t Micros(Clock::duration d) { return std::chrono::duration_cast<std::chrono::microseconds>(d).count(); }
+
+// The answer status of a robot-stream message: a problem carries its HTTP
+// status, a slow_down is the stream's 429; anything else is a frame answer.
+int WebSocketStatus(const std::string& text, bool* retry_after) {
+  *retry_after = text.find("\"retry_after_ms\"") != std::string::npos;
+  if (text.find("\"type\":\"slow_down\"") != std::string::npos) return 429;
+  if (text.find("\"type_of_answer\":\"problem\"") == std::string::npos) return 200;
+  const std::size_t at = text.find("\"status\":");
+  if (at == std::string::npos) return 500;
+  return std::atoi(text.c_str() + at + 9);
+}
+
+}  // namespace
+
+Connection::Connection(asio::io_context& io, Transport transport, Endpoint endpoint, std::vector<std::string> bodies)
+    : io_(io), transport_(transport), endpoint_(std::move(endpoint)), send_timer_(io), drain_timer_(io) {
+  if (transport_ == Transport::kWebSocket) {
+    wire_ = std::move(bodies);
+    return;
+  }
+  // Whole HTTP requests built once, so that sending is one write.
+  std::string head = "POST " + endpoint_.target + " HTTP/1.1\r\nHost: " + endpoint_.host + ":" + endpoint_.port +
+                     "\r\nContent-Type: application/json\r\n";
+  if (!endpoint_.token.empty()) head += "Authorization: Bearer " + endpoint_.token + "\r\n";
+  wire_.reserve(bodies.size());
+  for (const std::string& body : bodies) {
+    wire_.push_back(head + "Content-Length: " + std::to_string(body.size()) + "\r\n\r\n" + body);
+  }
+}
+
+void Connection::Connect(std::function<void(beast::error_code)> done) {
+  auto self = shared_from_this();
+  tcp::resolver resolver(io_);
+  beast::error_code ec;
+  auto results = resolver.resolve(endpoint_.host, endpoint_.port, ec);
+  if (ec) return done(ec);
+  buffer_.clear();
+  if (transport_ == Transport::kHttp) {
+    http_.emplace(io_);
+    http_->async_connect(results, [self, done](beast::error_code e, const tcp::endpoint&) {
+      if (e) return done(e);
+      self->http_->socket().set_option(tcp::no_delay(true));
+      self->connected_ = true;
+      done({});
+    });
+    return;
+  }
+  ws_.emplace(io_);
+  beast::get_lowest_layer(*ws_).async_connect(results, [self, done](beast::error_code e, const tcp::endpoint&) {
+    if (e) return done(e);
+    beast::get_lowest_layer(*self->ws_).socket().set_option(tcp::no_delay(true));
+    const std::string token = self->endpoint_.token;
+    self->ws_->set_option(websocket::stream_base::decorator([token](websocket::request_type& req) {
+      if (!token.empty()) req.set(http::field::authorization, "Bearer " + token);
+    }));
+    self->ws_->read_message_max(1 << 20);
+    self->ws_->text(true);
+    self->ws_->async_handshake(self->endpoint_.host + ":" + self->endpoint_.port, self->endpoint_.target,
+                               [self, done](beast::error_code he) {
+                                 if (he) return done(he);
+                                 self->connected_ = true;
+                                 done({});
+                               });
+  });
+}
+
+void Connection::RunPhase(Clock::time_point first, Clock::duration period, std::size_t count,
+                          Clock::time_point drain_deadline, Recorder* recorder, std::function<void()> done) {
+  first_ = first;
+  period_ = period;
+  count_ = count;
+  sent_ = 0;
+  recorder_ = recorder;
+  done_ = std::move(done);
+  for (std::size_t i = 0; i < count_; ++i) recorder_->Scheduled();
+  if (!connected_) return Fail();
+  auto self = shared_from_this();
+  drain_timer_.expires_at(drain_deadline);
+  drain_timer_.async_wait([self](beast::error_code ec) {
+    if (!ec && self->done_) self->Fail();  // still owed answers at the deadline
+  });
+  if (!reading_) Read();
+  Arm();
+}
+
+void Connection::Arm() {
+  if (sent_ >= count_ || !connected_) return;
+  const Clock::time_point at = first_ + sent_ * period_;
+  auto self = shared_from_this();
+  send_timer_.expires_at(at);
+  send_timer_.async_wait([self](beast::error_code ec) {
+    if (ec || !self->connected_) return;
+    self->Send();
+  });
+}
+
+void Connection::Send() {
+  // Every request whose time has come leaves now (several, when the timer fired late).
+  const Clock::time_point now = Clock::now();
+  while (sent_ < count_ && first_ + sent_ * period_ <= now) {
+    const Clock::time_point scheduled = first_ + sent_ * period_;
+    in_flight_.push_back(scheduled);
+    to_write_.push_back(cursor_);
+    cursor_ = (cursor_ + 1) % wire_.size();
+    ++sent_;
+    // Lag of the client itself: how late the request is handed to the socket.
+    recorder_->SendLag(Micros(now - scheduled));
+  }
+  WriteNext();
+  Arm();
+}
+
+void Connection::WriteNext() {
+  if (writing_ || to_write_.empty() || !connected_) return;
+  writing_ = true;
+  const std::string& text = wire_[to_write_.front()];
+  to_write_.pop_front();
+  auto self = shared_from_this();
+  auto on_write = [self](beast::error_code ec, std::size_t) {
+    self->writing_ = false;
+    if (ec) return self->Fail();
+    self->WriteNext();
+  };
+  if (transport_ == Transport::kHttp) {
+    asio::async_write(*http_, asio::buffer(text), on_write);
+  } else {
+    ws_->async_write(asio::buffer(text), on_write);
+  }
+}
+
+void Connection::Read() {
+  if (!connected_) return;
+  reading_ = true;
+  auto self = shared_from_this();
+  if (transport_ == Transport::kHttp) {
+    parser_.emplace();
+    parser_->body_limit(16 * 1024 * 1024);
+    http::async_read(*http_, buffer_, *parser_, [self](beast::error_code ec, std::size_t) {
+      self->reading_ = false;
+      if (ec) return self->Fail();
+      const auto& res = self->parser_->get();
+      const bool keep = res.keep_alive();
+      self->OnAnswer(res.result_int(), res.count(http::field::retry_after) > 0);
+      if (!keep) return self->Fail();  // the server closes after this answer
+      self->Read();
+    });
+    return;
+  }
+  ws_->async_read(buffer_, [self](beast::error_code ec, std::size_t) {
+    self->reading_ = false;
+    if (ec) return self->Fail();
+    const std::string text = beast::buffers_to_string(self->buffer_.data());
+    self->buffer_.consume(self->buffer_.size());
+    bool retry_after = false;
+    const int status = WebSocketStatus(text, &retry_after);
+    self->OnAnswer(status, retry_after);
+    self->Read();
+  });
+}
+
+void Connection::OnAnswer(int status, bool retry_after) {
+  if (in_flight_.empty()) return;  // an answer to a request of a phase already given up
+  const Clock::time_point scheduled = in_flight_.front();
+  in_flight_.pop_front();
+  if (recorder_ != nullptr) recorder_->Record(status, Micros(Clock::now() - scheduled), retry_after);
+  MaybeFinish();
+}
+
+void Connection::MaybeFinish() {
+  if (!done_ || sent_ < count_ || !in_flight_.empty()) return;
+  drain_timer_.cancel();
+  auto done = std::move(done_);
+  done_ = nullptr;
+  done();
+}
+
+void Connection::Fail() {
+  // Whatever was owed is lost with the connection; so is the rest of the phase.
+  const Clock::time_point now = Clock::now();
+  if (recorder_ != nullptr) {
+    for (Clock::time_point scheduled : in_flight_) recorder_->Record(kNoAnswer, Micros(now - scheduled), false);
+    for (std::size_t i = sent_; i < count_; ++i) recorder_->Record(kNoAnswer, 0, false);
+  }
+  in_flight_.clear();
+  to_write_.clear();
+  sent_ = count_;
+  Close();
+  MaybeFinish();
+}
+
+void Connection::Close() {
+  if (!connected_) return;
+  connected_ = false;
+  send_timer_.cancel();
+  beast::error_code ignored;
+  if (http_) http_->socket().close(ignored);
+  if (ws_) beast::get_lowest_layer(*ws_).socket().close(ignored);
+}
+
+}  // namespace oltsm::load

@@ -1,0 +1,163 @@
+#include "clients/load/load_run.h"
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <cmath>
+#include <iostream>
+#include <memory>
+
+namespace oltsm::load {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+using nlohmann::json;
+
+namespace {
+
+Clock::duration Seconds(double s) {
+  return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
+}
+
+double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// Drives the phases on one I/O thread: connect every connection, run a
+// phase on all of them, report, pause, next.
+class Runner {
+ public:
+  Runner(asio::io_context& io, const RunOptions& options, std::vector<std::shared_ptr<Connection>> robots,
+         std::shared_ptr<Connection> localizer)
+      : options_(options), io_(io), robots_(std::move(robots)), localizer_(std::move(localizer)), gap_timer_(io) {}
+
+  json Go() {
+    NextPhase();
+    io_.run();
+    return reports_;
+  }
+
+ private:
+  std::vector<std::shared_ptr<Connection>> All() const {
+    std::vector<std::shared_ptr<Connection>> all = robots_;
+    if (localizer_) all.push_back(localizer_);
+    return all;
+  }
+
+  void NextPhase() {
+    if (phase_ >= options_.phases.size()) return;
+    // (Re)connect whatever is not connected, then start.
+    auto all = All();
+    pending_ = 0;
+    connect_errors_ = 0;
+    for (auto& c : all) {
+      if (c->connected()) continue;
+      ++pending_;
+      c->Connect([this](beast::error_code ec) {
+        if (ec) ++connect_errors_;
+        if (--pending_ == 0) StartPhase();
+      });
+    }
+    if (pending_ == 0) StartPhase();
+  }
+
+  void StartPhase() {
+    const Phase& phase = options_.phases[phase_];
+    frames_ = Recorder();
+    localize_ = Recorder();
+    const std::size_t n = robots_.size();
+    const Clock::duration period = Seconds(1.0 / phase.rate_per_robot);
+    const auto count = static_cast<std::size_t>(std::llround(phase.rate_per_robot * phase.duration_s));
+    start_ = Clock::now() + std::chrono::milliseconds(200);
+    const Clock::time_point deadline = start_ + Seconds(phase.duration_s + options_.drain_s);
+    server_cpu0_ = options_.server_pid.empty() ? -1 : ProcessCpuSeconds(options_.server_pid);
+    client_cpu0_ = ProcessCpuSeconds("self");
+    running_ = n + (localizer_ ? 1 : 0);
+    for (std::size_t k = 0; k < n; ++k) {
+      // Robots staggered evenly over one period, so sends do not come in bursts.
+      const Clock::time_point first = start_ + period * k / n;
+      robots_[k]->RunPhase(first, period, count, deadline, &frames_, [this] { OnConnectionDone(); });
+    }
+    if (localizer_) {
+      const auto lcount = static_cast<std::size_t>(std::llround(options_.localize_rate * phase.duration_s));
+      localizer_->RunPhase(start_ + Seconds(0.5 / options_.localize_rate), Seconds(1.0 / options_.localize_rate),
+                           lcount, deadline, &localize_, [this] { OnConnectionDone(); });
+    }
+  }
+
+  void OnConnectionDone() {
+    if (--running_ > 0) return;
+    const Phase& phase = options_.phases[phase_];
+    const double wall = Since(start_);
+    json report = {{"phase", phase_},
+                   {"transport", options_.transport == Transport::kHttp ? "http" : "websocket"},
+                   {"robots", robots_.size()},
+                   {"rate_per_robot", phase.rate_per_robot},
+                   {"offered_fps", phase.rate_per_robot * static_cast<double>(robots_.size())},
+                   {"duration_s", phase.duration_s},
+                   {"wall_s", wall},
+                   {"connect_errors", connect_errors_},
+                   {"frames", frames_.Summary()}};
+    const json& ok = report["frames"]["ok"];
+    report["ok_fps"] = ok.value("count", 0) / phase.duration_s;
+    if (localizer_) report["localize"] = localize_.Summary();
+    const double client_cpu = ProcessCpuSeconds("self") - client_cpu0_;
+    report["client"] = {{"cpu_s", client_cpu}, {"cpu_pct", 100.0 * client_cpu / wall}};
+    if (!options_.server_pid.empty()) {
+      const double server_cpu = ProcessCpuSeconds(options_.server_pid) - server_cpu0_;
+      const ProcessMemory mem = ReadProcessMemory(options_.server_pid);
+      report["server"] = {{"cpu_s", server_cpu},
+                          {"cpu_pct", 100.0 * server_cpu / wall},
+                          {"rss_kib", mem.rss_kib},
+                          {"peak_rss_kib", mem.peak_kib}};
+    }
+    std::cerr << report.dump() << "\n";
+    reports_.push_back(std::move(report));
+    ++phase_;
+    if (phase_ >= options_.phases.size()) {
+      for (auto& c : All()) c->Close();
+      return;
+    }
+    gap_timer_.expires_after(Seconds(options_.gap_s));
+    gap_timer_.async_wait([this](beast::error_code) { NextPhase(); });
+  }
+
+  const RunOptions& options_;
+  asio::io_context& io_;
+  std::vector<std::shared_ptr<Connection>> robots_;
+  std::shared_ptr<Connection> localizer_;
+  asio::steady_timer gap_timer_;
+  json reports_ = json::array();
+  std::size_t phase_ = 0;
+  std::size_t pending_ = 0;
+  std::size_t running_ = 0;
+  int connect_errors_ = 0;
+  Recorder frames_;
+  Recorder localize_;
+  Clock::time_point start_;
+  double server_cpu0_ = -1;
+  double client_cpu0_ = -1;
+};
+
+}  // namespace
+
+core::Result<json> Run(const RunOptions& options, std::vector<RobotWork> robots, std::vector<std::string> localize) {
+  if (options.phases.empty()) return core::InvalidArgument("no phase to run", "rates");
+  if (robots.empty()) return core::InvalidArgument("no robot", "robots");
+  asio::io_context io;
+  std::vector<std::shared_ptr<Connection>> conns;
+  for (std::size_t k = 0; k < robots.size(); ++k) {
+    Endpoint ep{options.host, options.port, "",
+                options.token_prefix.empty() ? "" : options.token_prefix + std::to_string(k)};
+    ep.target = options.transport == Transport::kHttp
+                    ? "/v1/maps/" + options.map + "/frames"
+                    : "/v1/maps/" + options.map + "/stream?robot=" + robots[k].robot_id;
+    conns.push_back(std::make_shared<Connection>(io, options.transport, ep, std::move(robots[k].bodies)));
+  }
+  std::shared_ptr<Connection> localizer;
+  if (options.localize_rate > 0 && !localize.empty()) {
+    Endpoint ep{options.host, options.port, "/v1/maps/" + options.map + "/localize", options.localize_token};
+    localizer = std::make_shared<Connection>(io, Transport::kHttp, ep, std::move(localize));
+  }
+  Runner runner(io, options, std::move(conns), std::move(localizer));
+  return runner.Go();
+}
+
+}  // namespace oltsm::load

@@ -1,0 +1,92 @@
+#include "clients/load/recorder.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <fstream>
+#include <sstream>
+
+namespace oltsm::load {
+
+using nlohmann::json;
+
+void Recorder::Record(int status, std::int64_t latency_us, bool retry_after) {
+  latencies_us_[status].push_back(latency_us);
+  if (retry_after) ++retry_after_[status];
+}
+
+std::int64_t Recorder::answered() const {
+  std::int64_t n = 0;
+  for (const auto& [status, v] : latencies_us_) {
+    if (status != kNoAnswer) n += static_cast<std::int64_t>(v.size());
+  }
+  return n;
+}
+
+json Percentiles(std::vector<std::int64_t>& us) {
+  json out = {{"count", us.size()}};
+  if (us.empty()) return out;
+  std::sort(us.begin(), us.end());
+  // Nearest rank: the smallest value with at least q of the samples at or below it.
+  auto rank = [&](double q) {
+    std::size_t i = static_cast<std::size_t>(q * static_cast<double>(us.size()) + 0.999999);
+    i = std::clamp<std::size_t>(i, 1, us.size());
+    return static_cast<double>(us[i - 1]) / 1000.0;
+  };
+  out["p50_ms"] = rank(0.50);
+  out["p99_ms"] = rank(0.99);
+  out["max_ms"] = static_cast<double>(us.back()) / 1000.0;
+  return out;
+}
+
+json Recorder::Summary() const {
+  json by_status = json::object();
+  json ok = {{"count", 0}};
+  for (auto [status, v] : latencies_us_) {  // copies: Percentiles sorts
+    json p = Percentiles(v);
+    auto it = retry_after_.find(status);
+    p["retry_after"] = it == retry_after_.end() ? 0 : it->second;
+    if (status == 200) ok = p;
+    by_status[status == kNoAnswer ? std::string("no_answer") : std::to_string(status)] = p;
+  }
+  std::vector<std::int64_t> lag = send_lag_us_;
+  return {{"scheduled", scheduled_}, {"answered", answered()}, {"ok", ok}, {"by_status", by_status},
+          {"send_lag_ms", Percentiles(lag)}};
+}
+
+double ProcessCpuSeconds(const std::string& pid) {
+  std::ifstream in("/proc/" + pid + "/stat");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // The command name (field 2) may hold spaces; the fields after it start past the last ')'.
+  const std::size_t close = text.rfind(')');
+  if (close == std::string::npos) return -1;
+  std::istringstream rest(text.substr(close + 1));
+  std::string field;
+  double utime = -1, stime = -1;
+  for (int index = 3; rest >> field; ++index) {  // field 3 is the state
+    if (index == 14) utime = std::stod(field);
+    if (index == 15) {
+      stime = std::stod(field);
+      break;
+    }
+  }
+  if (utime < 0 || stime < 0) return -1;
+  return (utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+ProcessMemory ReadProcessMemory(const std::string& pid) {
+  std::ifstream in("/proc/" + pid + "/status");
+  ProcessMemory m;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream fields(line);
+    std::string key;
+    std::int64_t kib = -1;
+    fields >> key >> kib;
+    if (key == "VmRSS:") m.rss_kib = kib;
+    if (key == "VmHWM:") m.peak_kib = kib;
+  }
+  return m;
+}
+
+}  // namespace oltsm::load

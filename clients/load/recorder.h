@@ -1,0 +1,55 @@
+#pragma once
+// Latencies of one phase of a load run, by answer status, each measured from
+// the request's SCHEDULED send time (not from when it was written), so a
+// client or server that falls behind cannot hide its backlog (no coordinated
+// omission). Single-threaded: the run's one I/O thread records.
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace oltsm::load {
+
+// Status used for an answer that never came (connection lost or the phase's
+// drain deadline passed) — not an HTTP status.
+inline constexpr int kNoAnswer = 0;
+
+class Recorder {
+ public:
+  // One answer: HTTP status (or the WebSocket answer's), latency from the
+  // scheduled send, whether it carried Retry-After / retry_after_ms.
+  void Record(int status, std::int64_t latency_us, bool retry_after);
+  // How late the client handed a request to its socket after its scheduled time.
+  void SendLag(std::int64_t lag_us) { send_lag_us_.push_back(lag_us); }
+  void Scheduled() { ++scheduled_; }
+  std::int64_t scheduled() const { return scheduled_; }
+  std::int64_t answered() const;
+
+  // {"scheduled", "answered", "ok": {count, p50_ms, p99_ms, max_ms},
+  //  "by_status": {"200": {...,"retry_after": n}, ...}, "send_lag_ms": {...}}
+  nlohmann::json Summary() const;
+
+ private:
+  std::int64_t scheduled_ = 0;
+  std::map<int, std::vector<std::int64_t>> latencies_us_;  // by status
+  std::map<int, std::int64_t> retry_after_;                // by status
+  std::vector<std::int64_t> send_lag_us_;
+};
+
+// {count, p50_ms, p99_ms, max_ms} of `us` (sorted in place); nearest rank.
+nlohmann::json Percentiles(std::vector<std::int64_t>& us);
+
+// CPU seconds (user + system) a process has used, from /proc/PID/stat
+// (fields 14 and 15, clock ticks); "self" for this process. -1 if unreadable.
+double ProcessCpuSeconds(const std::string& pid);
+// VmRSS and VmHWM (peak) of a process in KiB, from /proc/PID/status; -1 if unreadable.
+struct ProcessMemory {
+  std::int64_t rss_kib = -1;
+  std::int64_t peak_kib = -1;
+};
+ProcessMemory ReadProcessMemory(const std::string& pid);
+
+}  // namespace oltsm::load

@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# WebSocket robot stream and operator events on the real server binary.
+# usage: streams_test.sh SERVER_BINARY DATASET_TOOL BUILD_DIR
+set -euo pipefail
+SERVER=$1
+DATASET_TOOL=$2
+WORK="$3/streams_test.work"
+rm -rf "$WORK"
+mkdir -p "$WORK"
+source "$(dirname "$0")/lib.sh"
+trap cleanup_server EXIT
+"$DATASET_TOOL" generate --world hallway --seed 7 --out "$WORK/hallway" --sessions LH0 --covariance off >/dev/null
+start_server "$WORK/data"
+$PY "$(dirname "$0")/streams.py" "127.0.0.1:$PORT" "$WORK/hallway" "$SERVER_PID" || fail "streams"
+stop_server
+pass "streams"

@@ -159,8 +159,10 @@ void App::Stats(RequestContext ctx, Respond respond) {
     const auto slash = key.rfind('/');
     const std::string cls = key.substr(0, slash);
     const std::string state = slash == std::string::npos ? "active" : key.substr(slash + 1);
-    by_class[cls][state] = by_class[cls].value(state, 0) + count;
-    by_state[state] = by_state.value(state, 0) + count;
+    json& per_class = by_class[cls];
+    if (!per_class.is_object()) per_class = {{"active", 0}, {"retired", 0}};
+    per_class[state] = per_class.value(state, std::int64_t{0}) + count;
+    by_state[state] = by_state.value(state, std::int64_t{0}) + count;
   }
   json robots_by_state = json::object();
   for (const auto& [_, robot] : snap->robots) {

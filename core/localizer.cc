@@ -157,6 +157,8 @@ ParameterList Localizer::Parameters() const {
       {"short_walk_length", std::to_string(io.short_length)},
       {"short_walks_per_node", std::to_string(io.short_walks_per_node)},
       {"probe_walks_per_node", std::to_string(options_.probe_walks_per_node)},
+      {"postings_per_query_node", std::to_string(options_.postings_per_query_node)},
+      {"elsewhere_seeds", std::to_string(options_.elsewhere_seeds)},
       {"probe_step_deg", num(options_.probe_step_deg)},
       {"candidates_per_query_node", std::to_string(options_.candidates_per_query_node)},
       {"max_places", std::to_string(options_.max_places)},
@@ -263,19 +265,41 @@ Result<std::vector<RankedCandidate>> Localizer::Rank(const QueryGraph& query,
     const QueryNode& qnode = query.nodes()[static_cast<std::size_t>(i)];
     std::unordered_map<NodeId, double> votes;
     const auto& walks = probe_walks[static_cast<std::size_t>(i)];
+    // The node's probes: each walk's distinct keys under the offsets, with
+    // their multiplicity over the node's walks.
+    std::vector<std::uint64_t> node_keys;
     for (std::size_t w = 0; w < walks.size(); ++w) {
       keys.clear();
       WalkIndexKeys(walks[w], offsets, &keys);
       std::sort(keys.begin(), keys.end());
       keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
-      for (std::uint64_t key : keys) {
-        hits.clear();
-        const std::size_t read = index_.Lookup(key, &hits);
-        result.postings_read += static_cast<std::int64_t>(read);
-        if (hits.empty()) continue;
-        const double idf = index_.Idf(read);
-        for (NodeId m : hits) votes[m] += idf;
+      node_keys.insert(node_keys.end(), keys.begin(), keys.end());
+    }
+    std::sort(node_keys.begin(), node_keys.end());
+    // (df, key, multiplicity): rarest keys first — they carry the largest
+    // IDF — and reading stops at the node's postings budget, so a query
+    // reads a bounded number of postings however large the map grows.
+    std::vector<std::tuple<std::size_t, std::uint64_t, int>> probes;
+    for (std::size_t k = 0; k < node_keys.size();) {
+      std::size_t e = k;
+      while (e < node_keys.size() && node_keys[e] == node_keys[k]) ++e;
+      const std::size_t df = index_.DocumentFrequency(node_keys[k]);
+      if (df > 0 && df <= static_cast<std::size_t>(index_.options().stop_posting_length)) {
+        probes.emplace_back(df, node_keys[k], static_cast<int>(e - k));
       }
+      k = e;
+    }
+    std::sort(probes.begin(), probes.end());
+    std::size_t budget = static_cast<std::size_t>(std::max(options_.postings_per_query_node, 0));
+    for (const auto& [df, key, multiplicity] : probes) {
+      if (df > budget) break;
+      hits.clear();
+      const std::size_t read = index_.Lookup(key, &hits);
+      budget -= read;
+      result.postings_read += static_cast<std::int64_t>(read);
+      if (hits.empty()) continue;
+      const double idf = index_.Idf(read) * multiplicity;
+      for (NodeId m : hits) votes[m] += idf;
     }
     std::vector<std::pair<double, NodeId>> ranked;
     for (const auto& [m, v] : votes) {
@@ -573,9 +597,12 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
     const Place& p = places[k];
     bool different = p.component != best.component;
     if (!different) {
+      // An inlier is a matched pair: a place one period along may reuse a
+      // map node of the overlap for another query node and still differ.
       bool shares = false;
-      for (NodeId n : p.inlier_nodes)
-        shares = shares || std::find(best.inlier_nodes.begin(), best.inlier_nodes.end(), n) != best.inlier_nodes.end();
+      for (const Correspondence& c : p.corrs)
+        for (const Correspondence& b : best.corrs)
+          shares = shares || (c.query_index == b.query_index && c.node == b.node);
       const std::optional<Eigen::Vector3d> r = robot_in_best_frame(p);
       different = !shares && (!r || (*r - best.robot).norm() > separation);
     }

@@ -4,8 +4,10 @@
 //
 //   1. walks of the query (R = 5, Algorithm 2);
 //   2. candidates: each query walk probes the inverted index with its keys
-//      under the allowed yaw offsets; IDF-weighted votes per (query node,
-//      map node) of the same class and compatible colour; top-C per node;
+//      under the allowed yaw offsets; a node's keys are read rarest first
+//      (document frequency, no postings read) up to a postings budget, stop
+//      words skipped; IDF-weighted votes per (query node, map node) of the
+//      same class and compatible colour; top-C per node;
 //   3. scoring: eq. 6 for each candidate pair, map walks read from the
 //      snapshot;
 //   4. verification per place: a local layout of the region around a seed
@@ -43,6 +45,7 @@ struct LocalizerOptions {
   SimilarityOptions similarity;
   VerificationOptions verification;
   int probe_walks_per_node = 64;      // query walks (bottom-k) that probe the index
+  int postings_per_query_node = 256;  // postings read per query node, rarest keys first
   double probe_step_deg = 5.0;        // yaw offsets probed across the window
   int candidates_per_query_node = 6;  // top-C map nodes by votes
   int max_places = 8;                 // regions verified

@@ -58,7 +58,7 @@ json Survey(int doors) {
     nodes.push_back({{"id", id++},
                      {"class", k % 3 ? "sign" : "pillar"},
                      {"state", k == 2 ? "retired" : "active"},
-                     {"extra", {{"note", "k" + std::to_string(k)}}},
+                     {"extra", {{"note", k}, {"tag", "survey"}}},
                      {"position", {{"x", 3.0 * k + 1.5 + jitter(rng)}, {"y", jitter(rng)}, {"z", 2.0 + jitter(rng)}}}});
   }
   return {{"nodes", nodes}};
@@ -99,7 +99,7 @@ TEST(ExchangeTest, JsonExportIsDeterministicAndComplete) {
   }
   EXPECT_EQ(first["position"]["frame_id"], "oltsm/hall/c1");
   EXPECT_EQ(first["position"]["x"], 0.0);  // the component's oldest node is its origin
-  EXPECT_EQ(e["nodes"][2]["extra"]["note"], "k0");
+  EXPECT_EQ(e["nodes"][2]["extra"]["note"], 0);
   EXPECT_EQ(e["nodes"][8]["state"], "retired");
   for (const json& edge : e["edges"]) EXPECT_LT(edge["i"].get<int>(), edge["j"].get<int>());
   // Positions reproduce the survey's relative geometry (node 2 − node 1).

@@ -4,9 +4,13 @@
 // candidates verified per query as counters.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <cmath>
+#include <ctime>
 #include <map>
 #include <memory>
 #include <random>
+#include <vector>
 
 #include "core/baselines/semantic_histogram.h"
 #include "core/baselines/xview.h"
@@ -49,12 +53,23 @@ void Report(benchmark::State& state, const Map& m, double postings, double verif
   state.counters["index_bytes_per_node"] = static_cast<double>(m.index.ApproxBytes()) / m.world.graph.node_count();
 }
 
+// CPU time of this thread, ms (the machine is shared: wall time is not the
+// cost of a query).
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+
 void Run(benchmark::State& state, const PlaceRecognizer& r, const Map& m, const LocalizeOptions& o) {
   double postings = 0, verified = 0, right = 0, n = 0;
   std::size_t k = 0;
+  std::vector<double> cpu_ms;
   for (auto _ : state) {
     const testing::QuerySample& s = m.queries[k++ % m.queries.size()];
+    const double t0 = ThreadCpuMs();
     Result<LocalizationResult> res = r.Localize(s.query, o);
+    cpu_ms.push_back(ThreadCpuMs() - t0);
     benchmark::DoNotOptimize(res);
     postings += static_cast<double>(res->postings_read);
     verified += static_cast<double>(res->candidates_verified);
@@ -65,6 +80,15 @@ void Run(benchmark::State& state, const PlaceRecognizer& r, const Map& m, const 
     n += 1;
   }
   Report(state, m, postings, verified, right, n);
+  // Per-query CPU percentiles (nearest rank) over the iterations run.
+  std::sort(cpu_ms.begin(), cpu_ms.end());
+  auto pct = [&](double p) {
+    if (cpu_ms.empty()) return 0.0;
+    const auto i = static_cast<std::size_t>(std::ceil(p * static_cast<double>(cpu_ms.size()))) - 1;
+    return cpu_ms[std::min(i, cpu_ms.size() - 1)];
+  };
+  state.counters["cpu_ms_p50"] = pct(0.50);
+  state.counters["cpu_ms_p99"] = pct(0.99);
 }
 
 void BM_OursHeading(benchmark::State& state) {

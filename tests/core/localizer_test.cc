@@ -156,7 +156,9 @@ TEST(LocalizerTest, RepetitiveCorridorIsRarelyWrong) {
   std::mt19937_64 rng(4);
   QueryNoise n = Robust();
   n.classes = 3;
-  const Tally t = RunQueries(*f, rng, n, 100, LocalizeOptions{}, /*corridor=*/true);
+  LocalizeOptions o;
+  o.max_alternatives = 8;  // the corridor repeats up to 5 times
+  const Tally t = RunQueries(*f, rng, n, 100, o, /*corridor=*/true);
   EXPECT_LE(t.localized_wrong, t.total * 2 / 100);
   EXPECT_GT(t.ambiguous, 0);  // repeated places are reported, not guessed
   // An honest AMBIGUOUS: the true place is among the hypotheses reported.

@@ -114,8 +114,23 @@ def scrape():
 world = json.load(open(f"{DATA}/world.json"))
 frames = load("LH0.frames.jsonl")
 classes = {"landmark_classes": world["landmark_classes"], "dynamic_classes": world["dynamic_classes"]}
-call("POST", "/v1/maps", {"name": "hall", **classes}, expect=201)
+# The OpenAPI document's examples, posted verbatim: its map example creates
+# "hall" (the hallway's classes), its frame example goes to a side map, its
+# import example seeds another.
+_, doc = call("GET", "/openapi.json", expect=200)
+paths = doc["paths"]
+example = lambda p, m: paths[p][m]["requestBody"]["content"]["application/json"]["example"]
+map_example = example("/v1/maps", "post")
+if map_example["name"] != "hall" or map_example["landmark_classes"] != world["landmark_classes"]:
+    fail("the OpenAPI map example is not the hallway's map")
+call("POST", "/v1/maps", map_example, expect=201)
 call("POST", "/v1/maps", {"name": "copy", **classes}, expect=201)
+call("POST", "/v1/maps", {"name": "examples", **classes}, expect=201)
+_, answer = call("POST", "/v1/maps/examples/frames", example("/v1/maps/{map}/frames", "post"), expect=200)
+_, loc = call("POST", "/v1/maps/examples/localize", example("/v1/maps/{map}/localize", "post"), expect=200)
+_, seeded = call("POST", "/v1/maps/examples/import", example("/v1/maps/{map}/import", "post"), expect=200)
+ok(f"OpenAPI examples posted verbatim: map created, frame answered {answer['state']}, localize answered "
+   f"{loc['status']}, import added {seeded['imported_nodes']} nodes and {seeded['rule_edges']} rule edges")
 
 samples, types = scrape()
 if types.get("oltsm_frames_received_total") != "counter":

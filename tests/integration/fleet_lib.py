@@ -82,8 +82,10 @@ class StreamRobot:
                     for frame in self.frames:
                         if stop_after is not None and time.monotonic() - start > stop_after:
                             break
-                        await sem.acquire()
-                        if rtask.done():
+                        acq = asyncio.ensure_future(sem.acquire())
+                        done, _ = await asyncio.wait({acq, rtask}, return_when=asyncio.FIRST_COMPLETED)
+                        if acq not in done:  # the reader ended: the connection is gone
+                            acq.cancel()
                             break
                         await pending.put(frame)
                         await ws.send(json.dumps(frame))

@@ -1,0 +1,123 @@
+#!/usr/bin/env bash
+# Fleet load (issue 8, DESIGN §8) with the paced open-loop client oltsm-load
+# (docs/LOAD.md). usage: bench_load.sh BUILD_DIR smoke|full OUTDIR
+#   smoke: 4 robots × 10 frames/s for 5 s, HTTP then WebSocket (a hallway).
+#   full:  32 robots × 30 frames/s for 60 s on one map (HTTP, then WebSocket);
+#          a rate step for the highest rate with p99 ≤ 20 ms; 2× and 4×
+#          overload against per-robot token limits (429) and 64 robots at 2×
+#          without limits (queue, 503); localization p99 on a campus map while
+#          ingest runs. Every phase's JSON lands in OUTDIR/load-*.json.
+# Environment: BENCH_LOAD_DURATION (full main run, s, default 60),
+#   BENCH_LOAD_STEPS (per-robot rates, default 5,10,20,30,40,60),
+#   BENCH_LOAD_CAMPUS_FRAMES (campus frames pre-loaded for localization, default all).
+set -euo pipefail
+build=$(cd "$1" && pwd)
+mode=${2:-smoke}
+out=$(mkdir -p "$3" && cd "$3" && pwd)
+here=$(cd "$(dirname "$0")" && pwd)
+SERVER=$build/bin/oltsm-server
+DATASET=$build/bin/oltsm-dataset
+LOAD=$build/bin/oltsm-load
+PY=/usr/bin/python3
+for b in "$SERVER" "$DATASET" "$LOAD"; do
+  [[ -x "$b" ]] || { echo "bench_load: $b not built"; exit 1; }
+done
+WORK="$build/bench-load.work"
+rm -rf "$WORK"
+mkdir -p "$WORK"
+SERVER_PID=""
+cleanup() { [[ -n "$SERVER_PID" ]] && kill -KILL "$SERVER_PID" 2>/dev/null || true; }
+trap cleanup EXIT
+
+# Tokens: robot k has an unlimited token (load-free-token-k) and one limited
+# to 30 frames/s, burst 30 (load-rate30-token-k); plus an operator/admin.
+make_tokens() {
+  $PY - "$1" <<'PYEOF'
+import json, sys
+toks = [{"token": "load-admin-token-0000", "role": "admin"}]
+for k in range(128):
+    toks.append({"token": f"load-free-token-{k}", "role": "robot", "robot_id": f"load-{k}"})
+    toks.append({"token": f"load-rate30-token-{k}", "role": "robot", "robot_id": f"load-{k}",
+                 "rate_per_s": 30, "burst": 30})
+json.dump({"tokens": toks}, open(sys.argv[1], "w"))
+PYEOF
+}
+
+start() {  # start DATA_DIR: sets SERVER_PID, PORT
+  local log="$WORK/server.$(date +%s%N).log"
+  "$SERVER" --data-dir "$1" --listen 127.0.0.1:0 --tokens "$WORK/tokens.json" --max-connections 512 >"$log" 2>&1 &
+  SERVER_PID=$!
+  PORT=""
+  for ((i = 0; i < 400; i++)); do
+    [[ -n "$PORT" ]] && break
+    PORT=$(sed -n 's/.*"msg":"listening","address":"127\.0\.0\.1:\([0-9]*\)".*/\1/p' "$log" | head -n 1)
+    sleep 0.05
+  done
+  [[ -n "$PORT" ]] || { echo "bench_load: server did not start"; tail "$log"; exit 1; }
+}
+
+stop() {
+  kill -TERM "$SERVER_PID"
+  wait "$SERVER_PID" || echo "bench_load: server exited $?"
+  SERVER_PID=""
+}
+
+create_map() {  # create_map NAME WORLD_JSON
+  local classes
+  classes=$($PY -c "import json,sys; w=json.load(open(sys.argv[1])); print(json.dumps({'name': sys.argv[2], 'landmark_classes': w['landmark_classes'], 'dynamic_classes': w['dynamic_classes']}))" "$2" "$1")
+  curl -sS -o /dev/null -w '%{http_code}' -X POST -H 'content-type: application/json' \
+    -H 'authorization: Bearer load-admin-token-0000' -d "$classes" "http://127.0.0.1:$PORT/v1/maps" | grep -q 201 ||
+    { echo "bench_load: cannot create map $1"; exit 1; }
+}
+
+# load NAME ARGS...: one oltsm-load run, JSON in $out/load-NAME.json, a table line per phase.
+load() {
+  local name=$1
+  shift
+  "$LOAD" --url "http://127.0.0.1:$PORT" --server-pid "$SERVER_PID" --out "$out/load-$name.json" "$@" >/dev/null 2>"$WORK/load-$name.err" ||
+    { echo "bench_load: oltsm-load $name failed"; cat "$WORK/load-$name.err"; exit 1; }
+  $PY "$here/load_summary.py" "$name" "$out/load-$name.json"
+}
+
+make_tokens "$WORK/tokens.json"
+"$DATASET" generate --world hallway --seed 11 --out "$WORK/hallway" --covariance off >/dev/null
+H=$WORK/hallway
+HALL=(--frames "$H/LH0.frames.jsonl" --frames "$H/LH1.frames.jsonl" --frames "$H/LH2.frames.jsonl"
+      --frames "$H/LH3.frames.jsonl" --frames "$H/LH4.frames.jsonl")
+$PY "$here/load_summary.py" --header
+
+if [[ "$mode" != full ]]; then
+  start "$WORK/data"
+  create_map load "$H/world.json"
+  load smoke-http --map load "${HALL[@]}" --robots 4 --rates 10 --duration 5 --token-prefix load-free-token-
+  load smoke-ws --map load "${HALL[@]}" --robots 4 --rates 10 --duration 5 --token-prefix load-free-token- --transport ws
+  stop
+  exit 0
+fi
+
+dur=${BENCH_LOAD_DURATION:-60}
+steps=${BENCH_LOAD_STEPS:-5,10,20,30,40,60}
+# Distinct trajectories: the campus base session, one stretch per robot.
+"$DATASET" generate --world campus --seed 1 --out "$WORK/campus" --sessions C0,C2 >/dev/null
+C=$WORK/campus
+start "$WORK/data"
+create_map load "$C/world.json"
+load main-http --map load --frames "$C/C0.frames.jsonl" --robots 32 --rates 30 --duration "$dur" --token-prefix load-free-token-
+load main-ws --map load --frames "$C/C2.frames.jsonl" --robots 32 --rates 30 --duration "$dur" --token-prefix load-free-token- --transport ws
+load step-http --map load --frames "$C/C0.frames.jsonl" --robots 32 --rates "$steps" --duration 10 --gap 3 --token-prefix load-free-token-
+# Overload against the per-robot token limit (30/s): 2× and 4× the allowed rate.
+load over2x-429 --map load --frames "$C/C2.frames.jsonl" --robots 32 --rates 60 --duration 10 --token-prefix load-rate30-token-
+load over4x-429 --map load --frames "$C/C2.frames.jsonl" --robots 32 --rates 120 --duration 10 --token-prefix load-rate30-token-
+# 64 connections at 2× the target aggregate (1920 frames/s), no token limit: the writer queue (503).
+load over2x-64conn --map load --frames "$C/C0.frames.jsonl" --robots 64 --rates 30 --duration 10 --token-prefix load-free-token-
+stop
+
+# Localization on a large map while ingest runs: pre-load the campus, then localize during a 32 × 30 run.
+start "$WORK/data-loc"
+create_map campus "$C/world.json"
+$PY "$here/load_prefill.py" "http://127.0.0.1:$PORT" campus "$C/C0.frames.jsonl" load-admin-token-0000 \
+  "${BENCH_LOAD_CAMPUS_FRAMES:-0}"
+load localize-under-ingest --map campus --frames "$C/C2.frames.jsonl" --robots 32 --rates 30 --duration 30 \
+  --token-prefix load-free-token- --localize-frames "$C/C2.frames.jsonl" --localize-rate 2 \
+  --localize-token load-admin-token-0000
+stop

@@ -1,0 +1,24 @@
+"""One table line per phase of an oltsm-load report (tests/bench/bench_load.sh)."""
+import json
+import sys
+
+if sys.argv[1] == "--header":
+    print("| run | robots × fps | offered/s | ok/s | ok p50 / p99 / max ms | refused (status: n, p99 ms, with Retry-After) "
+          "| no answer | server CPU % | client CPU % | server RSS MiB (peak) | localize p50 / p99 ms |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    sys.exit(0)
+name, path = sys.argv[1], sys.argv[2]
+for r in json.load(open(path)):
+    f = r["frames"]
+    ok = f["ok"]
+    refused = ", ".join(f"{s}: {v['count']}, {v.get('p99_ms', 0):.1f}, {v['retry_after']}"
+                        for s, v in f["by_status"].items() if s not in ("200", "no_answer"))
+    no_answer = f["by_status"].get("no_answer", {}).get("count", 0)
+    okl = f"{ok.get('p50_ms', 0):.1f} / {ok.get('p99_ms', 0):.1f} / {ok.get('max_ms', 0):.1f}" if ok["count"] else "–"
+    srv = r.get("server", {})
+    loc = r.get("localize")
+    locs = f"{loc['ok'].get('p50_ms', 0):.1f} / {loc['ok'].get('p99_ms', 0):.1f} ({loc['ok']['count']})" if loc else ""
+    print(f"| {name} {r['transport']} | {r['robots']} × {r['rate_per_robot']:g} | {r['offered_fps']:g} | "
+          f"{r['ok_fps']:.0f} | {okl} | {refused or '–'} | {no_answer} | {srv.get('cpu_pct', 0):.0f} | "
+          f"{r['client']['cpu_pct']:.1f} | {srv.get('rss_kib', 0) / 1024:.0f} ({srv.get('peak_rss_kib', 0) / 1024:.0f}) | {locs} |",
+          flush=True)

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "api/auth.h"
+#include "api/metrics.h"
 #include "api/router.h"
 #include "api/service.h"
 #include "api/stream.h"
@@ -72,6 +73,7 @@ class App {
                                                           std::shared_ptr<StreamSink> sink);
 
   Authenticator& auth() { return *auth_; }
+  ServiceMetrics& metrics() { return metrics_; }
   bool ready() const { return ready_.load(); }
   void set_ready(bool ready) { ready_.store(ready); }
   bool shutting_down() const { return shutting_down_.load(); }
@@ -83,6 +85,7 @@ class App {
   const ServiceOptions options_;
   std::unique_ptr<storage::Catalog> catalog_;
   std::unique_ptr<Authenticator> auth_;
+  ServiceMetrics metrics_;  // the /metrics registry (api/metrics.h)
   std::mutex maps_mutex_;  // guards maps_ (open, close, lookup)
   std::map<std::string, std::shared_ptr<MapRuntime>> maps_;
   std::atomic<bool> ready_{false};

@@ -82,7 +82,8 @@ void App::PostFrames(RequestContext ctx, Respond respond) {
     return respond(ProblemResponse(st));
   }
   const std::string map = ctx.params["map"];
-  (*runtime)->SubmitFrames(std::move(*frames), [respond, batch, map](core::Result<std::vector<FrameOutcome>> r) {
+  (*runtime)->SubmitFrames(std::move(*frames), [this, respond, batch, map](core::Result<std::vector<FrameOutcome>> r) {
+    if (r.ok()) RecordFrames(metrics_, map, *r);
     if (!r.ok()) return respond(ProblemResponse(r.status()));
     if (!batch) return respond(JsonResponse(200, FrameOutcomeToJson(r->front(), map)));
     json list = json::array();
@@ -211,6 +212,7 @@ void App::Localize(RequestContext ctx, Respond respond) {
     out["resumed"] = st.ok();
     if (!st.ok()) out["resume_error"] = st.message();
   }
+  RecordLocalization(metrics_, ctx.params["map"], result->status);
   respond(JsonResponse(200, out));
 }
 

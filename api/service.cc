@@ -50,6 +50,14 @@ void Service::Handle(HttpRequest request, Respond respond) {
   RequestContext ctx;
   auto route = impl_->router.Match(request, &ctx);
   if (!route.ok()) return respond(ProblemResponse(route.status()));
+  // Latency per route, from here to the answer.
+  respond = [respond, app = impl_->app.get(), pattern = (*route)->pattern, method = ctx.request.method,
+             map = ctx.params.count("map") ? ctx.params.at("map") : std::string(),
+             arrived = std::chrono::steady_clock::now()](HttpResponse r) {
+    RecordRequest(app->metrics(), pattern, method, map, r.status,
+                  std::chrono::duration<double>(std::chrono::steady_clock::now() - arrived).count());
+    respond(std::move(r));
+  };
   if (core::Status st = CheckAccess(**route, ctx, impl_->app->auth()); !st.ok()) {
     return respond(ProblemResponse(st));
   }

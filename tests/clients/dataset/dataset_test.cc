@@ -1,4 +1,5 @@
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -39,10 +40,11 @@ std::vector<json> ReadJsonLines(const std::string& path) {
   return out;
 }
 
-// Generated once per process: the full hallway (all five sessions).
+// Generated once per process: the full hallway (all five sessions). CTest
+// runs each test in its own process, in parallel: one directory per process.
 const std::string& HallwayDir() {
   static const std::string dir = [] {
-    const std::string d = TmpDir("hallway_full");
+    const std::string d = TmpDir("hallway_full_" + std::to_string(::getpid()));
     GenerateOptions o;
     o.world = "hallway";
     o.seed = 11;

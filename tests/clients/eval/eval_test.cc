@@ -1,5 +1,6 @@
 #include "clients/eval/evaluation.h"
 
+#include <unistd.h>
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -133,7 +134,9 @@ class RecordingSource : public SessionSource {
 class EvaluationTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = std::string(OLTSM_TEST_TMP) + "/hallway-eval";
+    // CTest runs each test in its own process, in parallel: one dataset
+    // directory per process.
+    dir_ = std::string(OLTSM_TEST_TMP) + "/hallway-eval-" + std::to_string(::getpid());
     std::filesystem::remove_all(dir_);
     dataset::GenerateOptions g;
     g.world = "hallway";

@@ -8,6 +8,7 @@ target_sources(oltsm_core PRIVATE
   ${CMAKE_CURRENT_LIST_DIR}/walk_index.cc
   ${CMAKE_CURRENT_LIST_DIR}/verification.cc
   ${CMAKE_CURRENT_LIST_DIR}/localizer.cc
+  ${CMAKE_CURRENT_LIST_DIR}/baselines/common.cc
   ${CMAKE_CURRENT_LIST_DIR}/baselines/xview.cc
   ${CMAKE_CURRENT_LIST_DIR}/baselines/semantic_histogram.cc
 )

@@ -88,6 +88,20 @@ class Graph {
   // Neighbour ids of `id` (in edge insertion order); empty for unknown ids.
   std::vector<NodeId> Neighbours(NodeId id) const;
   std::size_t Degree(NodeId id) const;
+  // Calls f(neighbour, d) for each neighbour of `id` (aliases resolved), d =
+  // p_neighbour − p_id, in edge insertion order; no allocation. Nothing for an
+  // unknown id.
+  template <typename F>
+  void ForEachNeighbour(NodeId id, F&& f) const {
+    const NodeId r = Resolve(id);
+    const Slot* s = SlotOf(r);
+    if (!s) return;
+    for (std::uint32_t e : s->edges) {
+      const Edge& edge = edges_[e].edge;
+      if (edge.i == r) f(edge.j, edge.d);
+      else f(edge.i, Eigen::Vector3d(-edge.d));
+    }
+  }
 
   // Merges `merged` into `survivor`: edges move to the survivor (a shared
   // neighbour's two edges are fused by inverse-variance weighting; the edge

@@ -61,16 +61,18 @@ const std::vector<WalkStep>& WalkGraph::Steps(int v) {
   Vertex& vx = vertices_[static_cast<std::size_t>(v)];
   if (vx.expanded) return vx.steps;
   vx.expanded = true;
-  std::vector<NodeId> nbrs = graph_->Neighbours(vx.node);
-  std::sort(nbrs.begin(), nbrs.end());
+  // Neighbours with their vectors in one pass over the edge list, then in id
+  // order (the enumeration is deterministic in it).
+  std::vector<std::pair<NodeId, Eigen::Vector3d>> nbrs;
+  nbrs.reserve(graph_->Degree(vx.node));
+  graph_->ForEachNeighbour(vx.node, [&](NodeId k, const Eigen::Vector3d& d) { nbrs.emplace_back(k, d); });
+  std::sort(nbrs.begin(), nbrs.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   std::vector<WalkStep> steps;
   steps.reserve(nbrs.size());
-  for (NodeId k : nbrs) {
+  for (const auto& [k, d] : nbrs) {
     const int to = VertexOf(k);  // may grow vertices_ (a deque: vx stays valid)
     if (to < 0) continue;
-    const std::optional<Eigen::Vector3d> d = graph_->Vector(vx.node, k);
-    if (!d) continue;
-    steps.push_back(WalkStep{to, *d, BearingSector(*d)});
+    steps.push_back(WalkStep{to, d, BearingSector(d)});
   }
   vx.steps = std::move(steps);
   return vx.steps;

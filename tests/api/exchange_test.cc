@@ -23,16 +23,9 @@ namespace {
 
 using nlohmann::json;
 using testing::FreshDir;
+using testing::Open;
 using testing::Json;
 using testing::Req;
-
-std::unique_ptr<Service> Open(const std::string& dir) {
-  ServiceOptions o;
-  o.data_dir = dir;
-  auto s = Service::Open(o);
-  EXPECT_TRUE(s.ok()) << s.status().ToString();
-  return std::move(*s);
-}
 
 void CreateMap(Service& s, const std::string& name, const std::string& extra = "") {
   HttpResponse r = s.HandleSync(

@@ -9,16 +9,9 @@ namespace oltsm::api {
 namespace {
 
 using testing::FreshDir;
+using testing::Open;
 using testing::Json;
 using testing::Req;
-
-std::unique_ptr<Service> Open(const std::string& dir) {
-  ServiceOptions o;
-  o.data_dir = dir;
-  auto s = Service::Open(o);
-  EXPECT_TRUE(s.ok()) << s.status().ToString();
-  return std::move(*s);
-}
 
 // Create, list, get, delete; the map survives a restart of the service.
 TEST(MapsApiTest, LifeOfAMap) {

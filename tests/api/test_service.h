@@ -30,6 +30,15 @@ inline HttpRequest Req(std::string method, std::string target, std::string body 
   return r;
 }
 
+// A Service over `dir` with default options (access checks off).
+inline std::unique_ptr<Service> Open(const std::string& dir) {
+  ServiceOptions o;
+  o.data_dir = dir;
+  auto s = Service::Open(o);
+  EXPECT_TRUE(s.ok()) << s.status().ToString();
+  return s.ok() ? std::move(*s) : nullptr;
+}
+
 inline nlohmann::json Json(const HttpResponse& r) {
   return r.body.empty() ? nlohmann::json() : nlohmann::json::parse(r.body);
 }

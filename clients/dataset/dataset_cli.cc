@@ -59,6 +59,9 @@ int RunDatasetCommand(int argc, char** argv) {
   import_cmd->add_option("--from", from, "source folder (../shared/data/...)")->required();
   import_cmd->add_option("--out", out, "output folder")->required();
   import_cmd->add_option("--seed", import_seed, "seed of the added noise");
+  bool parked_vehicles = false;
+  import_cmd->add_flag("--parked-vehicles", parked_vehicles,
+                       "av2: parked vehicles (centre within 0.3 m over the log) as landmarks of class vehicle");
   double kitti_threshold = 2.0;
   import_cmd->add_option("--score-threshold", kitti_threshold, "kitti-tracking: PointRCNN logit threshold");
 
@@ -87,7 +90,7 @@ int RunDatasetCommand(int argc, char** argv) {
   if (import_cmd->parsed()) {
     if (import_kind == "kitti-tracking") return Report(ImportKittiTracking(from, out, kitti_threshold));
     if (import_kind == "tum-fr2-desk") return Report(ImportTumFr2Desk(from, out, import_seed));
-    return Report(ImportAv2(from, out, import_seed));
+    return Report(ImportAv2(from, out, import_seed, parked_vehicles));
   }
   return 2;
 }

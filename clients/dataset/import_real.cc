@@ -26,6 +26,7 @@ struct RealObject {
   int id = 0;
   std::string cls;
   std::string source_class;
+  std::string source_id;  // the source's track id (AV2 track_uuid); written when set
   Vector3d position = Vector3d::Zero();
   bool dynamic = false;
   std::set<std::string> sessions;
@@ -81,10 +82,12 @@ std::string RealWorldJson(const std::string& name, const std::string& source, co
     const RealObject& o = objects[i];
     std::string sess;
     for (const std::string& s : o.sessions) AppendItem(&sess, JsonString(s));
+    const std::string source_id = o.source_id.empty() ? "" : fmt::format(R"("source_id":{},)", JsonString(o.source_id));
     out += fmt::format(
-        R"(    {{"id":{},"class":{},"source_class":{},"position":{{"x":{},"y":{},"z":{}}},"dynamic":{},"sessions":[{}]}}{})",
-        o.id, JsonString(o.cls), JsonString(o.source_class), Fixed(o.position.x(), 4), Fixed(o.position.y(), 4),
-        Fixed(o.position.z(), 4), o.dynamic ? "true" : "false", sess, i + 1 < objects.size() ? ",\n" : "\n");
+        R"(    {{"id":{},"class":{},"source_class":{},{}"position":{{"x":{},"y":{},"z":{}}},"dynamic":{},"sessions":[{}]}}{})",
+        o.id, JsonString(o.cls), JsonString(o.source_class), source_id, Fixed(o.position.x(), 4),
+        Fixed(o.position.y(), 4), Fixed(o.position.z(), 4), o.dynamic ? "true" : "false", sess,
+        i + 1 < objects.size() ? ",\n" : "\n");
   }
   out += "  ]\n}\n";
   return out;
@@ -313,9 +316,72 @@ const std::map<std::string, std::string>& Av2ClassMap() {
 
 constexpr double kAv2MaxRangeM = 40.0;
 
+// AV2 categories of vehicles that can be parked (motor vehicles and
+// trailers); bicycles, motorcycles, strollers and wheelchairs are not.
+const std::map<std::string, std::string>& Av2VehicleClassMap() {
+  static const std::map<std::string, std::string> k = {
+      {"REGULAR_VEHICLE", "vehicle"}, {"LARGE_VEHICLE", "vehicle"},     {"BOX_TRUCK", "vehicle"},
+      {"TRUCK", "vehicle"},           {"TRUCK_CAB", "vehicle"},         {"VEHICULAR_TRAILER", "vehicle"},
+      {"BUS", "vehicle"},             {"SCHOOL_BUS", "vehicle"},        {"ARTICULATED_BUS", "vehicle"}};
+  return k;
+}
+
+// One track's annotated centres in the city frame, one per sweep.
+struct CityTrack {
+  std::string category;
+  std::vector<Vector3d> centres;
+};
+
+// Per track: c_k = city_R_ego(t_k) · ego_c_k + city_t_ego(t_k) over the
+// sweeps t_k that annotate it (annotations.csv rows, ego pose of the sweep).
+core::Result<std::map<std::string, CityTrack>> CityTracks(const std::vector<std::vector<std::string>>& ann,
+                                                          const std::vector<std::vector<std::string>>& ego,
+                                                          const std::string& path) {
+  std::map<std::string, Eigen::Isometry3d> pose;
+  for (const auto& r : ego) {
+    double w, x, y, z, tx, ty, tz;
+    if (!D(r[1], &w) || !D(r[2], &x) || !D(r[3], &y) || !D(r[4], &z) || !D(r[5], &tx) || !D(r[6], &ty) || !D(r[7], &tz)) {
+      continue;
+    }
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Eigen::Quaterniond(w, x, y, z).normalized().toRotationMatrix();
+    T.translation() = Vector3d(tx, ty, tz);
+    pose[r[0]] = T;
+  }
+  std::map<std::string, CityTrack> tracks;
+  for (std::size_t i = 0; i < ann.size(); ++i) {
+    const auto& r = ann[i];
+    const auto it = pose.find(r[0]);
+    Vector3d c;
+    if (it == pose.end() || !D(r[10], &c.x()) || !D(r[11], &c.y()) || !D(r[12], &c.z())) return BadRow(path, i + 1);
+    CityTrack& t = tracks[r[1]];
+    t.category = r[2];
+    t.centres.push_back(it->second * c);
+  }
+  return tracks;
+}
+
+// Mean of a track's city centres and its largest distance from that mean
+// (the deviation tracks_city_frame.csv calls max_dev_m):
+//   c̄ = (1/n) Σ c_k,   dev = max_k ‖c_k − c̄‖.
+std::pair<Vector3d, double> MeanAndMaxDeviation(const std::vector<Vector3d>& centres) {
+  Vector3d mean = Vector3d::Zero();
+  for (const Vector3d& c : centres) mean += c;
+  mean /= static_cast<double>(std::max<std::size_t>(1, centres.size()));
+  double dev = 0.0;
+  for (const Vector3d& c : centres) dev = std::max(dev, (c - mean).norm());
+  return {mean, dev};
+}
+
 }  // namespace
 
-core::Status ImportAv2(const std::string& from, const std::string& out, std::uint64_t seed) {
+bool IsParkedAv2Vehicle(const std::string& category, const std::vector<Eigen::Vector3d>& city_centres) {
+  if (!Av2VehicleClassMap().count(category)) return false;
+  if (static_cast<int>(city_centres.size()) < kAv2ParkedMinSweeps) return false;
+  return MeanAndMaxDeviation(city_centres).second < kAv2ParkedMaxDeviationM;
+}
+
+core::Status ImportAv2(const std::string& from, const std::string& out, std::uint64_t seed, bool parked_vehicles) {
   std::vector<std::string> logs;
   for (const char* log : {"adcf7d18-0510-35b0-a2fa-b4cea13a6d76", "7fab2350-7eaf-3b7e-a39d-6937a4c1bede"}) {
     if (PathExists(from + "/" + log + "/annotations.csv")) logs.emplace_back(log);
@@ -325,6 +391,9 @@ core::Status ImportAv2(const std::string& from, const std::string& out, std::uin
   std::vector<RealObject> objects;
   std::vector<std::string> sessions;
   Rng rng(MixSeed(seed, 600));
+  // Parked vehicles draw their scores from their own stream, so the heading
+  // noise and the other detections are the same with and without them.
+  Rng vehicle_rng(MixSeed(seed, 601));
   for (const std::string& log : logs) {
     const std::string dir = from + "/" + log;
     const std::string tag = log.substr(0, 8);
@@ -344,6 +413,7 @@ core::Status ImportAv2(const std::string& from, const std::string& out, std::uin
       if (!D(r[3], &o.position.x()) || !D(r[4], &o.position.y()) || !D(r[5], &o.position.z())) {
         return BadRow(dir + "/tracks_city_frame.csv", 0);
       }
+      o.source_id = r[0];
       track_index[r[0]] = objects.size();
       objects.push_back(o);
     }
@@ -358,6 +428,23 @@ core::Status ImportAv2(const std::string& from, const std::string& out, std::uin
     }
     core::Result<std::vector<std::vector<std::string>>> ann = ReadCsv(dir + "/annotations.csv", 14);
     if (!ann.ok()) return ann.status();
+    if (parked_vehicles) {
+      // Parked vehicles: vehicle tracks whose annotated city-frame centre
+      // stays within kAv2ParkedMaxDeviationM of its mean over the log.
+      core::Result<std::map<std::string, CityTrack>> city = CityTracks(*ann, *ego, dir + "/annotations.csv");
+      if (!city.ok()) return city.status();
+      for (const auto& [uuid, track] : *city) {
+        if (!IsParkedAv2Vehicle(track.category, track.centres)) continue;
+        RealObject o;
+        o.id = static_cast<int>(objects.size()) + 1;
+        o.source_class = track.category;
+        o.source_id = uuid;
+        o.cls = Av2VehicleClassMap().at(track.category);
+        o.position = MeanAndMaxDeviation(track.centres).first;
+        track_index[uuid] = objects.size();
+        objects.push_back(o);
+      }
+    }
     std::map<std::string, std::vector<const std::vector<std::string>*>> per_sweep;
     for (const auto& r : *ann) per_sweep[r[0]].push_back(&r);
     // Camera extrinsics (ring_front_center) when the log ships them.
@@ -429,9 +516,11 @@ core::Status ImportAv2(const std::string& from, const std::string& out, std::uin
           core::Detection d;
           d.centre = body_p;
           d.class_name = o.cls;
-          d.score = std::clamp(rng.Normal(sensor::kTpScoreMean - sensor::kTpScorePerM * std::min(body_p.norm(), 20.0),
-                                          sensor::kTpScoreSigma),
-                               0.01, 0.99);
+          Rng& score_rng = o.cls == "vehicle" ? vehicle_rng : rng;
+          d.score = std::clamp(
+              score_rng.Normal(sensor::kTpScoreMean - sensor::kTpScorePerM * std::min(body_p.norm(), 20.0),
+                               sensor::kTpScoreSigma),
+              0.01, 0.99);
           d.size = Vector3d(l, w, h);
           f.detections.push_back(d);
           tds.push_back({o.id, o.cls, body_p.norm()});
@@ -447,7 +536,14 @@ core::Status ImportAv2(const std::string& from, const std::string& out, std::uin
       "cuboids present in each sweep (real per-sweep visibility), body frame (egovehicle, REP-103), range <= 40 m, "
       "centres unchanged; static landmarks = tracks with max deviation < 0.3 m; heading = pose yaw + U(-5,5) deg per "
       "session + N(0, 1 deg); odometry = the log's city pose; city frame taken as ENU";
-  return WriteFile(out + "/world.json", RealWorldJson("av2", from, objects, sessions, notes, Av2ClassMap()));
+  std::map<std::string, std::string> class_map = Av2ClassMap();
+  if (parked_vehicles) class_map.insert(Av2VehicleClassMap().begin(), Av2VehicleClassMap().end());
+  const std::string vehicle_notes =
+      parked_vehicles ? fmt::format("; parked vehicles (--parked-vehicles) = vehicle tracks annotated in >= {} sweeps "
+                                    "whose city-frame centre stays < {:.1f} m from its mean over the log, class vehicle",
+                                    kAv2ParkedMinSweeps, kAv2ParkedMaxDeviationM)
+                      : std::string("; vehicles not imported");
+  return WriteFile(out + "/world.json", RealWorldJson("av2", from, objects, sessions, notes + vehicle_notes, class_map));
 }
 
 }  // namespace oltsm::dataset

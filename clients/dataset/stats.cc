@@ -9,6 +9,7 @@
 #include <unordered_map>
 
 #include "clients/dataset/dataset_io.h"
+#include "core/map_settings.h"
 
 namespace oltsm::dataset {
 namespace {
@@ -36,6 +37,7 @@ core::Result<DatasetStats> ComputeStats(const std::string& dir) {
   core::Result<json> world = ParseJson(*world_text, dir + "/world.json");
   if (!world.ok()) return world.status();
   DatasetStats stats;
+  const core::MappingThresholds mapper;  // the mapper's defaults: m, min score, span
   std::unordered_map<long, bool> dynamic;
   try {
     stats.world = world->value("world", "");
@@ -61,6 +63,11 @@ core::Result<DatasetStats> ComputeStats(const std::string& dir) {
       double first_stamp = 0, first_x = 0, first_y = 0, last_x = 0, last_y = 0, last_t = 0, px = 0, py = 0;
       std::unordered_map<long, double> last_seen;
       std::set<long> observed, revisited;
+      struct Promotion {
+        int frames = 0;            // frames with a detection of score ≥ min_score
+        double first = 0.0, last = 0.0;
+      };
+      std::unordered_map<long, Promotion> promotion;
       int line = 0;
       while (std::getline(truth_in, tline)) {
         ++line;
@@ -95,7 +102,7 @@ core::Result<DatasetStats> ComputeStats(const std::string& dir) {
           return core::InvalidArgument(fmt::format("{}:{}: detections and truth differ in length", truth_path, line));
         }
         ss.detections += static_cast<long>(dets.size());
-        std::set<long> detected_static;
+        std::set<long> detected_static, scored_static;
         for (std::size_t i = 0; i < dets.size(); ++i) {
           const json& hyp = dets[i].at("results").at(0).at("hypothesis");
           const double score = hyp.at("score").get<double>();
@@ -115,9 +122,15 @@ core::Result<DatasetStats> ComputeStats(const std::string& dir) {
           }
           ss.true_landmark++;
           detected_static.insert(id);
+          if (score >= mapper.min_score) scored_static.insert(id);
           if (observed.count(id) && time - last_seen[id] >= 30.0) revisited.insert(id);
           observed.insert(id);
           last_seen[id] = time;
+        }
+        for (const long id : scored_static) {
+          Promotion& p = promotion[id];
+          if (p.frames++ == 0) p.first = time;
+          p.last = time;
         }
         static const json kEmpty = json::array();
         const json& vis = t->contains("visible_ids") ? t->at("visible_ids") : kEmpty;  // generator only
@@ -140,6 +153,9 @@ core::Result<DatasetStats> ComputeStats(const std::string& dir) {
       ss.mean_abs_heading_error_deg = ss.frames ? sum_herr / ss.frames : 0.0;
       ss.landmarks_observed = static_cast<int>(observed.size());
       ss.landmarks_revisited = static_cast<int>(revisited.size());
+      for (const auto& [id, p] : promotion) {
+        if (p.frames >= mapper.promote_frames && p.last - p.first >= mapper.promote_span_s) ss.landmarks_promotable++;
+      }
       stats.sessions.push_back(ss);
     }
   } catch (const json::exception& e) {
@@ -157,12 +173,12 @@ std::string StatsToText(const DatasetStats& stats) {
         "{}: {} frames, {:.1f} s, {:.1f} m (net dx {:.1f}, dy {:.1f}), {:.2f} detections/frame "
         "(landmark {}, person {}, false {}, occluded {}, class confused {}), recall ≤8 m {:.3f} >8 m {:.3f}, "
         "score true {:.3f} false {:.3f}, |heading error| mean {:.2f}° max {:.2f}°, odometry {} frames, "
-        "landmarks observed {} revisited {}\n",
+        "landmarks observed {} revisited {} seen in >= m frames {}\n",
         s.name, s.frames, s.duration_s, s.path_m, s.net_dx_m, s.net_dy_m,
         s.frames ? static_cast<double>(s.detections) / s.frames : 0.0, s.true_landmark, s.true_person,
         s.false_detections, s.occluded, s.confused, s.recall_near(), s.recall_far(), s.mean_score_true,
         s.mean_score_false, s.mean_abs_heading_error_deg, s.max_abs_heading_error_deg, s.frames_with_odometry,
-        s.landmarks_observed, s.landmarks_revisited);
+        s.landmarks_observed, s.landmarks_revisited, s.landmarks_promotable);
   }
   return out;
 }
@@ -180,15 +196,16 @@ std::string StatsToMarkdown(const DatasetStats& stats) {
   out += "\n" + sep + "\n" + row + "\n\n";
   out += "| session | frames | s | m | det/frame | landmark | person | false | recall ≤8 m | recall >8 m | "
          "score true | score false | class confused | occluded | mean/max heading err (°) | odometry | "
-         "landmarks seen | revisited |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+         "landmarks seen | seen ≥ m | revisited |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const SessionStats& s : stats.sessions) {
     out += fmt::format("| {} | {} | {:.0f} | {:.0f} | {:.2f} | {} | {} | {} | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {} | "
-                       "{} | {:.2f} / {:.2f} | {} | {} | {} |\n",
+                       "{} | {:.2f} / {:.2f} | {} | {} | {} | {} |\n",
                        s.name, s.frames, s.duration_s, s.path_m,
                        s.frames ? static_cast<double>(s.detections) / s.frames : 0.0, s.true_landmark, s.true_person,
                        s.false_detections, s.recall_near(), s.recall_far(), s.mean_score_true, s.mean_score_false,
                        s.confused, s.occluded, s.mean_abs_heading_error_deg, s.max_abs_heading_error_deg,
-                       s.frames_with_odometry > 0 ? "yes" : "no", s.landmarks_observed, s.landmarks_revisited);
+                       s.frames_with_odometry > 0 ? "yes" : "no", s.landmarks_observed, s.landmarks_promotable,
+                       s.landmarks_revisited);
   }
   return out;
 }

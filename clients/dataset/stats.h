@@ -33,6 +33,11 @@ struct SessionStats {
   int frames_with_odometry = 0;
   int landmarks_observed = 0;        // distinct static objects detected
   int landmarks_revisited = 0;       // of those, detected again after ≥ 30 s unseen
+  // Of those, detected in ≥ m frames (m = the mapper's promote_frames) with
+  // score ≥ its min_score, spanning ≥ its promote_span_s (core/map_settings.h
+  // defaults): the static objects a map built from this session can promote
+  // to nodes, an upper bound on its node count before merges.
+  int landmarks_promotable = 0;
   double recall_near() const { return visible_near ? double(detected_near) / visible_near : 0.0; }
   double recall_far() const { return visible_far ? double(detected_far) / visible_far : 0.0; }
 };

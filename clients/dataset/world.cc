@@ -227,10 +227,13 @@ void BuildHospital(Builder& b, World& w) {
   w.bounds_hi = {60, 30};
 }
 
-// The campus: 6 hospital-like buildings × 8 floors, 80 m apart along x,
-// joined by an outdoor path at y = −4 with street furniture.
-constexpr int kCampusBuildings = 6;
-constexpr int kCampusFloors = 8;
+// The campus: 9 hospital-like buildings × 10 floors, 80 m apart along x,
+// joined by an outdoor path at y = −4 with street furniture. Sized for the
+// 10k-node scale runs (DESIGN §8): the base route detects ≈ 127 distinct
+// static objects per floor in ≥ 3 frames, so 90 floors give > 10k (the
+// earlier 6 × 8 gave 6.2k; docs/DATASETS.md "Worlds").
+constexpr int kCampusBuildings = 9;
+constexpr int kCampusFloors = 10;
 
 void BuildCampus(Builder& b, World& w) {
   for (int bi = 0; bi < kCampusBuildings; ++bi) {

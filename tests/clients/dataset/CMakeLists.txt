@@ -4,7 +4,7 @@ add_executable(oltsm_dataset_tests
   dataset_test.cc
   importers_test.cc
 )
-target_link_libraries(oltsm_dataset_tests PRIVATE oltsm::dataset oltsm::core nlohmann_json::nlohmann_json
+target_link_libraries(oltsm_dataset_tests PRIVATE oltsm::dataset oltsm::core nlohmann_json::nlohmann_json fmt::fmt
                       GTest::gtest_main oltsm_warnings)
 target_compile_definitions(oltsm_dataset_tests PRIVATE
   OLTSM_SHARED_DATA="${OLTSM_SOURCE_ROOT}/../shared/data"

@@ -1,3 +1,4 @@
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -8,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <random>
+#include <set>
 #include <string>
 
 #include "clients/dataset/dataset_io.h"
@@ -17,6 +19,7 @@
 #include "clients/dataset/stats.h"
 #include "clients/dataset/wire_json.h"
 #include "core/frames.h"
+#include "core/map_settings.h"
 
 namespace oltsm::dataset {
 namespace {
@@ -151,6 +154,97 @@ TEST(GeneratorTest, SmallDatasetHasTheCheckedInChecksum) {
   // Changes only with a deliberate change of the generator or its
   // parameters (docs/DATASETS.md "Determinism").
   EXPECT_EQ(*sum, 0x71fec3a656eb565eULL) << std::hex << *sum;
+}
+
+// The hospital's parameters were committed before methods were compared:
+// its bytes are pinned too (the campus change must not touch them).
+TEST(GeneratorTest, HospitalHasTheCheckedInChecksum) {
+  GenerateOptions o;
+  o.world = "hospital";
+  o.seed = 7;
+  o.out_dir = TmpDir("checksum_hospital");
+  o.sessions = {"H0"};
+  o.max_duration_s = 5.0;
+  ASSERT_TRUE(GenerateDataset(o).ok());
+  core::Result<std::uint64_t> sum = DatasetChecksum(o.out_dir);
+  ASSERT_TRUE(sum.ok());
+  EXPECT_EQ(*sum, 0x854eef6f043f538eULL) << std::hex << *sum;
+}
+
+// The campus (9 buildings × 10 floors) has its checked-in checksum: world.json
+// holds every object and wall, so any change of the campus plan shows here.
+TEST(GeneratorTest, CampusHasTheCheckedInChecksum) {
+  GenerateOptions o;
+  o.world = "campus";
+  o.seed = 7;
+  o.out_dir = TmpDir("checksum_campus");
+  o.sessions = {"C0"};
+  o.max_duration_s = 5.0;
+  ASSERT_TRUE(GenerateDataset(o).ok());
+  core::Result<std::uint64_t> sum = DatasetChecksum(o.out_dir);
+  ASSERT_TRUE(sum.ok());
+  EXPECT_EQ(*sum, 0x6313fee7c35ab076ULL) << std::hex << *sum;
+}
+
+// The campus base route walks the corridor ring of every floor of every
+// building (what makes its map reach 10k nodes), riding the lift between.
+TEST(WorldTest, CampusRouteWalksEveryFloorOfEveryBuilding) {
+  core::Result<World> world = BuildWorld("campus", 1);
+  ASSERT_TRUE(world.ok());
+  const int buildings = static_cast<int>(std::lround(world->bounds_hi.x() / 80.0));
+  EXPECT_GE(buildings * world->levels, 80);  // several buildings and floors
+  std::set<std::pair<int, int>> rings;       // (building, level) with the far corridor corner visited
+  for (const Waypoint& w : world->route) {
+    const double local_x = w.p.x() - 80.0 * std::floor(w.p.x() / 80.0);
+    if (w.lane && std::abs(local_x - 1.8) < 1e-9 && std::abs(w.p.y() - 7.8) < 1e-9) {
+      rings.insert({static_cast<int>(std::floor(w.p.x() / 80.0)), w.level});
+    }
+  }
+  EXPECT_EQ(static_cast<int>(rings.size()), buildings * world->levels);
+  std::size_t static_objects = 0;
+  for (const WorldObject& o : world->objects) static_objects += o.dynamic ? 0 : 1;
+  EXPECT_GT(static_objects, 10000u);  // room for a 10k-node map (the route sees about 60 % of them)
+}
+
+// "Seen ≥ m" counts a static object only once the mapper could promote it:
+// ≥ promote_frames frames with score ≥ min_score spanning ≥ promote_span_s.
+TEST(StatsTest, SeenAtLeastMCountsPromotableObjectsOnly) {
+  const core::MappingThresholds mapper;
+  const std::string dir = TmpDir("stats_promotable");
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream w(dir + "/world.json");
+    w << R"({"world":"tiny","sessions":[{"name":"S"}],"objects":[)"
+         R"({"id":1,"class":"door","dynamic":false},{"id":2,"class":"door","dynamic":false},)"
+         R"({"id":3,"class":"sign","dynamic":false},{"id":4,"class":"person","dynamic":true}]})";
+  }
+  // Object 1: m frames at a good score; 2: m frames, one below min_score;
+  // 3: m − 1 frames; 4: a pedestrian in every frame.
+  std::ofstream f(dir + "/S.frames.jsonl"), t(dir + "/S.truth.jsonl");
+  const double good = mapper.min_score + 0.2, bad = mapper.min_score - 0.2;
+  for (int k = 0; k < mapper.promote_frames; ++k) {
+    std::vector<std::pair<int, double>> dets = {{1, good}, {2, k == 1 ? bad : good}, {4, good}};
+    if (k > 0) dets.push_back({3, good});
+    std::string fd, td;
+    for (const auto& [id, score] : dets) {
+      const char* cls = id == 3 ? "sign" : (id == 4 ? "person" : "door");
+      fd += fmt::format(R"({}{{"results":[{{"hypothesis":{{"class_id":"{}","score":{}}}}}]}})", fd.empty() ? "" : ",",
+                        cls, score);
+      td += fmt::format(R"({}{{"object_id":{},"class":"{}"}})", td.empty() ? "" : ",", id, cls);
+    }
+    const double time = k * mapper.promote_span_s;  // the m frames span (m − 1) × the minimum span
+    f << fmt::format(R"({{"seq":{},"detections":{{"detections":[{}]}}}})", k + 1, fd) << '\n';
+    t << fmt::format(R"({{"seq":{},"stamp":{{"sec":0,"nanosec":0}},"t":{},"pose":{{"x":0,"y":0}},"detections":[{}]}})",
+                     k + 1, time, td)
+      << '\n';
+  }
+  f.close();
+  t.close();
+  core::Result<DatasetStats> stats = ComputeStats(dir);
+  ASSERT_TRUE(stats.ok()) << stats.status().ToString();
+  ASSERT_EQ(stats->sessions.size(), 1u);
+  EXPECT_EQ(stats->sessions[0].landmarks_observed, 3);
+  EXPECT_EQ(stats->sessions[0].landmarks_promotable, 1);
 }
 
 // The same seed writes the same bytes; another seed does not.

@@ -3,8 +3,11 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <string>
+#include <vector>
 
 #include "clients/dataset/dataset_io.h"
 #include "clients/dataset/importers.h"
@@ -150,6 +153,100 @@ TEST(Av2ImportTest, RowsMatchTheSource) {
   EXPECT_GT(bollards, 0);
   EXPECT_LE(found, bollards);
   EXPECT_GE(found, bollards - 2);  // a bollard track with max deviation ≥ 0.3 m is not a landmark
+  // Vehicles are not landmarks unless asked for (--parked-vehicles).
+  std::ifstream wf(out + "/world.json");
+  const json world = json::parse(wf);
+  for (const json& o : world["objects"]) EXPECT_NE(o["class"], "vehicle");
+}
+
+// The parked rule: a vehicle category, ≥ kAv2ParkedMinSweeps sweeps, every
+// centre within kAv2ParkedMaxDeviationM of the mean.
+TEST(Av2ImportTest, ParkedRuleNeedsAVehicleThatStaysPut) {
+  std::vector<Eigen::Vector3d> still;
+  for (int k = 0; k < kAv2ParkedMinSweeps; ++k) still.emplace_back(100.0 + 0.01 * (k % 3), 50.0, 2.0);
+  EXPECT_TRUE(IsParkedAv2Vehicle("REGULAR_VEHICLE", still));
+  EXPECT_TRUE(IsParkedAv2Vehicle("BUS", still));
+  EXPECT_FALSE(IsParkedAv2Vehicle("BICYCLE", still));
+  EXPECT_FALSE(IsParkedAv2Vehicle("BOLLARD", still));
+  std::vector<Eigen::Vector3d> short_track(still.begin(), still.begin() + kAv2ParkedMinSweeps - 1);
+  EXPECT_FALSE(IsParkedAv2Vehicle("REGULAR_VEHICLE", short_track));
+  std::vector<Eigen::Vector3d> creeping = still;
+  creeping.back().x() += 2.5 * kAv2ParkedMaxDeviationM;  // one sweep far off the mean
+  EXPECT_FALSE(IsParkedAv2Vehicle("REGULAR_VEHICLE", creeping));
+}
+
+// --parked-vehicles: the "vehicle" landmarks are exactly the source's vehicle
+// tracks whose max deviation (tracks_city_frame.csv, the maintainers' own
+// computation) is below the threshold, at their mean city position; in a
+// sweep, exactly the parked cuboids within range appear, with their centres.
+TEST(Av2ImportTest, ParkedVehiclesMatchTheSourceRows) {
+  const std::string log = "adcf7d18-0510-35b0-a2fa-b4cea13a6d76";
+  SKIP_WITHOUT(Data("av2_sensor_logs/" + log + "/annotations.csv"));
+  const std::string out = std::string(OLTSM_TEST_TMP) + "/av2_parked";
+  ASSERT_TRUE(ImportAv2(Data("av2_sensor_logs"), out, 1, /*parked_vehicles=*/true).ok());
+  std::ifstream wf(out + "/world.json");
+  const json world = json::parse(wf);
+  std::map<std::string, json> vehicles;  // source_id → object
+  for (const json& o : world["objects"]) {
+    if (o["class"] == "vehicle") vehicles[o["source_id"].get<std::string>()] = o;
+  }
+  const std::set<std::string> vehicle_categories = {"REGULAR_VEHICLE", "LARGE_VEHICLE", "BOX_TRUCK",
+                                                    "TRUCK",           "TRUCK_CAB",     "VEHICULAR_TRAILER",
+                                                    "BUS",             "SCHOOL_BUS",    "ARTICULATED_BUS"};
+  std::set<std::string> expected;
+  int vehicle_tracks = 0;
+  for (const std::string& l : {log, std::string("7fab2350-7eaf-3b7e-a39d-6937a4c1bede")}) {
+    core::Result<std::vector<std::string>> rows = ReadLines(Data("av2_sensor_logs/" + l + "/tracks_city_frame.csv"));
+    ASSERT_TRUE(rows.ok());
+    for (std::size_t i = 1; i < rows->size(); ++i) {
+      const auto f = SplitFields((*rows)[i], ',');
+      if (f.size() < 11 || !vehicle_categories.count(std::string(f[1]))) continue;
+      ++vehicle_tracks;
+      long long n = 0;
+      double dev = 0, x = 0, y = 0;
+      ASSERT_TRUE(ParseInt(f[2], &n) && ParseDouble(f[6], &dev) && ParseDouble(f[3], &x) && ParseDouble(f[4], &y));
+      if (n < kAv2ParkedMinSweeps || dev >= kAv2ParkedMaxDeviationM) {
+        EXPECT_FALSE(vehicles.count(std::string(f[0]))) << f[0] << " max_dev " << dev;
+        continue;
+      }
+      expected.insert(std::string(f[0]));
+      ASSERT_TRUE(vehicles.count(std::string(f[0]))) << f[0] << " max_dev " << dev;
+      const json& o = vehicles[std::string(f[0])];
+      EXPECT_EQ(o["source_class"], std::string(f[1]));
+      EXPECT_NEAR(N(o["position"]["x"]), x, 2e-3);  // the file rounds to 1 mm
+      EXPECT_NEAR(N(o["position"]["y"]), y, 2e-3);
+    }
+  }
+  EXPECT_EQ(vehicles.size(), expected.size());
+  EXPECT_GT(expected.size(), 10u);
+  EXPECT_LT(expected.size(), static_cast<std::size_t>(vehicle_tracks));
+  // Sweep 80 of adcf7d18's map part: parked cuboids ≤ 40 m appear, moving ones do not.
+  const json frame = ReadJsonLines(out + "/adcf7d18_map.frames.jsonl")[80];
+  const std::string sweep_ts = std::to_string(frame["stamp"]["sec"].get<long long>() * 1000000000LL +
+                                              frame["stamp"]["nanosec"].get<long long>());
+  core::Result<std::vector<std::string>> rows = ReadLines(Data("av2_sensor_logs/" + log + "/annotations.csv"));
+  ASSERT_TRUE(rows.ok());
+  int parked_rows = 0, detected = 0, vehicle_dets = 0;
+  const json& dets = frame["detections"]["detections"];
+  for (const json& d : dets) vehicle_dets += d["results"][0]["hypothesis"]["class_id"] == "vehicle" ? 1 : 0;
+  for (std::size_t i = 1; i < rows->size(); ++i) {
+    const auto f = SplitFields((*rows)[i], ',');
+    if (std::string(f[0]) != sweep_ts || !expected.count(std::string(f[1]))) continue;
+    double x, y, z;
+    ASSERT_TRUE(ParseDouble(f[10], &x) && ParseDouble(f[11], &y) && ParseDouble(f[12], &z));
+    if (std::sqrt(x * x + y * y + z * z) > 40.0) continue;
+    ++parked_rows;
+    for (const json& d : dets) {
+      const json& c = d["bbox"]["center"]["position"];
+      if (std::abs(N(c["x"]) - x) < 1e-4 && std::abs(N(c["y"]) - y) < 1e-4 && std::abs(N(c["z"]) - z) < 1e-4) {
+        EXPECT_EQ(d["results"][0]["hypothesis"]["class_id"], "vehicle");
+        ++detected;
+      }
+    }
+  }
+  EXPECT_GT(parked_rows, 0);
+  EXPECT_EQ(detected, parked_rows);
+  EXPECT_EQ(vehicle_dets, parked_rows);
 }
 
 }  // namespace

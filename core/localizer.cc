@@ -76,11 +76,11 @@ class PairScorer {
         for (const Walk& w : walks_[i].back()) codes[l].push_back(w.code.value);
       }
     }
-    for (auto& [cls, per_length] : codes_)
-      for (std::vector<std::uint64_t>& c : per_length) {
-        std::sort(c.begin(), c.end());
-        c.erase(std::unique(c.begin(), c.end()), c.end());
-      }
+    for (auto& [cls, per_length] : codes_) {
+      auto& tries = tries_[cls];
+      for (std::size_t l = 0; l < lengths_.size(); ++l)
+        tries.push_back(CodeTrie::Build(per_length[l], lengths_[l].length, lengths_[l].radix));
+    }
   }
   // walks[l]: node i's walks of the l-th length (bottom-k order).
   const std::vector<std::vector<Walk>>& QueryWalks(int i) const { return walks_[static_cast<std::size_t>(i)]; }
@@ -94,10 +94,10 @@ class PairScorer {
       // this class has (a candidate always shares its query node's class).
       std::vector<std::vector<Walk>> all(lengths_.size());
       const int v = map_graph_.VertexOf(node);
-      auto codes = v < 0 ? codes_.end() : codes_.find(map_graph_.ClassOf(v).value);
-      if (codes != codes_.end()) {
+      auto tries = v < 0 ? tries_.end() : tries_.find(map_graph_.ClassOf(v).value);
+      if (tries != tries_.end()) {
         for (std::size_t l = 0; l < lengths_.size(); ++l)
-          all[l] = EnumerateMatchingWalks(map_graph_, v, lengths_[l], codes->second[l]);
+          all[l] = EnumerateMatchingWalks(map_graph_, v, lengths_[l], tries->second[l]);
       }
       it = map_walks_.emplace(node, std::move(all)).first;
     }
@@ -124,8 +124,10 @@ class PairScorer {
   WalkGraph map_graph_;
   std::vector<std::vector<std::vector<Walk>>> walks_;
   std::unordered_map<NodeId, std::vector<std::vector<Walk>>> map_walks_;
-  // Per query class, per length: the class codes of that class's query walks.
+  // Per query class, per length: the class codes of that class's query
+  // walks, and the same as a trie.
   std::unordered_map<std::int64_t, std::vector<std::vector<std::uint64_t>>> codes_;
+  std::unordered_map<std::int64_t, std::vector<CodeTrie>> tries_;
 };
 
 const char* LocalizationStatusName(LocalizationStatus status) {
@@ -257,6 +259,7 @@ Result<std::vector<RankedCandidate>> Localizer::Rank(const QueryGraph& query,
       offsets.push_back(o);
       offsets.push_back(-o);
     }
+    std::sort(offsets.begin(), offsets.end());  // ascending: WalkIndexKeys skips repeats
   }
   std::vector<CandidatePair> candidates;
   std::vector<NodeId> hits;

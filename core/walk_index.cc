@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <array>
+#include <climits>
 #include <cmath>
+#include <cstdint>
 
 #include "core/layout.h"
 
@@ -30,10 +32,15 @@ void WalkIndexKeys(const Walk& walk, const std::vector<double>& offsets_deg, std
   std::array<double, kMaxWalkLength - 1> bearing{};
   for (int e = 0; e < walk.edges(); ++e)
     bearing[static_cast<std::size_t>(e)] = CompassBearingDeg(walk.vectors[static_cast<std::size_t>(e)]);
+  // Neighbouring offsets mostly fall in the same sectors: a tuple equal to
+  // the previous offset's is not hashed again.
+  std::uint64_t previous = UINT64_MAX;
   for (double o : offsets_deg) {
     std::uint64_t sectors = 0;
     for (int e = 0; e < walk.edges(); ++e)
       sectors = sectors * kBearingSectors + static_cast<std::uint64_t>(SectorOfBearing(bearing[static_cast<std::size_t>(e)], o));
+    if (sectors == previous) continue;
+    previous = sectors;
     out->push_back(KeyOfSectors(walk, sectors));
   }
 }
@@ -86,17 +93,22 @@ Status WalkIndex::Init(const WalkIndexOptions& options) {
 
 WalkIndex::NodeInfo& WalkIndex::Info(NodeId id) {
   const auto k = static_cast<std::size_t>(id.value - 1);
-  if (nodes_.size() <= k) {
-    const std::size_t old = nodes_.size();
-    nodes_.resize(k + 1);
-    for (std::size_t i = old; i < nodes_.size(); ++i) nodes_[i].parent = static_cast<std::int64_t>(i) + 1;
+  while (nodes_.size() <= k) {
+    NodeInfo info;
+    info.parent = static_cast<std::int64_t>(nodes_.size()) + 1;
+    nodes_.push_back(info);
   }
-  return nodes_[k];
+  return nodes_.Mutable(k);
 }
 
 const WalkIndex::NodeInfo* WalkIndex::FindInfo(NodeId id) const {
   if (!id.valid() || static_cast<std::size_t>(id.value) > nodes_.size()) return nullptr;
   return &nodes_[static_cast<std::size_t>(id.value - 1)];
+}
+
+bool WalkIndex::Live(const Run& run, std::uint32_t node) const {
+  const std::uint32_t g = nodes_[node - 1].generation;
+  return g >= run.first && g <= run.last;
 }
 
 std::int64_t WalkIndex::Find(std::int64_t v) const {
@@ -109,12 +121,12 @@ void WalkIndex::Union(std::int64_t a, std::int64_t b) {
   std::int64_t ra = Find(a), rb = Find(b);
   if (ra == rb) return;
   if (rb < ra) std::swap(ra, rb);
-  nodes_[static_cast<std::size_t>(rb - 1)].parent = ra;
+  nodes_.Mutable(static_cast<std::size_t>(rb - 1)).parent = ra;
   // Path compression for both ends.
   for (std::int64_t v : {a, b}) {
     while (v != ra) {
       const std::int64_t next = nodes_[static_cast<std::size_t>(v - 1)].parent;
-      nodes_[static_cast<std::size_t>(v - 1)].parent = ra;
+      if (next != ra) nodes_.Mutable(static_cast<std::size_t>(v - 1)).parent = ra;
       v = next;
     }
   }
@@ -140,18 +152,58 @@ std::vector<std::uint64_t> WalkIndex::KeysOf(WalkGraph& walk_graph, NodeId id) c
   return keys;
 }
 
-void WalkIndex::BuildDirectory() {
-  const std::size_t p = base_keys_.size();
+std::pair<std::size_t, std::size_t> WalkIndex::Run::Range(std::uint64_t key) const {
+  if (keys.empty()) return {0, 0};
+  const auto b = static_cast<std::size_t>(key >> (64 - bits));
+  auto range = std::equal_range(keys.begin() + directory[b], keys.begin() + directory[b + 1], key);
+  return {static_cast<std::size_t>(range.first - keys.begin()), static_cast<std::size_t>(range.second - keys.begin())};
+}
+
+std::shared_ptr<const WalkIndex::Run> WalkIndex::MakeRun(const Postings& postings, std::uint32_t first,
+                                                         std::uint32_t last) {
+  auto run = std::make_shared<Run>();
+  run->first = first;
+  run->last = last;
+  run->keys.reserve(postings.size());
+  run->nodes.reserve(postings.size());
+  for (const auto& [key, node] : postings) {
+    run->keys.push_back(key);
+    run->nodes.push_back(node);
+  }
+  // Radix directory over the top bits: about two postings per slot.
+  const std::size_t p = postings.size();
   int bits = 1;
   while (bits < 24 && (std::size_t{1} << bits) < p / 2 + 1) ++bits;
-  directory_bits_ = bits;
-  directory_.assign((std::size_t{1} << bits) + 1, 0);
+  run->bits = bits;
+  run->directory.assign((std::size_t{1} << bits) + 1, 0);
   std::size_t i = 0;
   for (std::size_t b = 0; b < (std::size_t{1} << bits); ++b) {
-    while (i < p && (base_keys_[i] >> (64 - bits)) < b) ++i;
-    directory_[b] = static_cast<std::uint32_t>(i);
+    while (i < p && (run->keys[i] >> (64 - bits)) < b) ++i;
+    run->directory[b] = static_cast<std::uint32_t>(i);
   }
-  directory_.back() = static_cast<std::uint32_t>(p);
+  run->directory.back() = static_cast<std::uint32_t>(p);
+  return run;
+}
+
+std::shared_ptr<const WalkIndex::Run> WalkIndex::Merge(const std::vector<const Run*>& runs) const {
+  // Each run is sorted; their live postings are concatenated and merged
+  // in place run by run (std::inplace_merge), O(total · log runs).
+  Postings postings;
+  std::size_t total = 0;
+  std::uint32_t first = UINT32_MAX, last = 0;
+  for (const Run* r : runs) {
+    total += r->size();
+    first = std::min(first, r->first);
+    last = std::max(last, r->last);
+  }
+  postings.reserve(total);
+  for (const Run* r : runs) {
+    const std::size_t mid = postings.size();
+    for (std::size_t i = 0; i < r->size(); ++i)
+      if (Live(*r, r->nodes[i])) postings.emplace_back(r->keys[i], r->nodes[i]);
+    std::inplace_merge(postings.begin(), postings.begin() + static_cast<std::ptrdiff_t>(mid), postings.end());
+  }
+  return MakeRun(postings, runs.empty() ? 0 : first, last);
 }
 
 Result<WalkIndex> WalkIndex::Build(const Graph& graph, const WalkIndexOptions& options) {
@@ -159,76 +211,40 @@ Result<WalkIndex> WalkIndex::Build(const Graph& graph, const WalkIndexOptions& o
   OLTSM_RETURN_IF_ERROR(index.Init(options));
   if (graph.max_id().valid()) index.Info(graph.max_id());
   WalkGraph walk_graph = WalkGraph::OverMap(graph);
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> postings;
+  Postings postings;
   for (NodeId id : graph.NodeIds()) {
-    NodeInfo& info = index.Info(id);
-    info.signature = TopologySignature(graph, id);
+    index.Info(id).signature = TopologySignature(graph, id);
     for (NodeId k : graph.Neighbours(id)) index.Union(id.value, k.value);
     const Node* n = graph.FindNode(id);
     if (n->state != NodeState::kActive) continue;
-    info.indexed = true;
+    index.Info(id).indexed = true;
     ++index.indexed_nodes_;
     for (std::uint64_t key : index.KeysOf(walk_graph, id)) {
       postings.emplace_back(key, static_cast<std::uint32_t>(id.value));
     }
   }
   std::sort(postings.begin(), postings.end());
-  index.base_keys_.reserve(postings.size());
-  index.base_nodes_.reserve(postings.size());
-  for (const auto& [key, node] : postings) {
-    index.base_keys_.push_back(key);
-    index.base_nodes_.push_back(node);
-  }
-  index.BuildDirectory();
+  index.base_ = MakeRun(postings, 0, 0);
   return index;
 }
 
-void WalkIndex::RemoveOverlay(std::uint32_t node) {
-  auto it = overlay_keys_.find(node);
-  if (it == overlay_keys_.end()) return;
-  for (std::uint64_t key : it->second) {
-    auto list = overlay_.find(key);
-    if (list == overlay_.end()) continue;
-    auto& v = list->second;
-    v.erase(std::remove(v.begin(), v.end(), node), v.end());
-    if (v.empty()) overlay_.erase(list);
-    --overlay_postings_;
-  }
-  overlay_keys_.erase(it);
-}
-
 void WalkIndex::Compact() {
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> postings;
-  postings.reserve(base_keys_.size() + overlay_postings_);
-  for (std::size_t i = 0; i < base_keys_.size(); ++i) {
-    if (!nodes_[base_nodes_[i] - 1].stale) postings.emplace_back(base_keys_[i], base_nodes_[i]);
-  }
-  for (const auto& [node, keys] : overlay_keys_) {
-    for (std::uint64_t key : keys) postings.emplace_back(key, node);
-  }
-  std::sort(postings.begin(), postings.end());
-  base_keys_.clear();
-  base_nodes_.clear();
-  for (const auto& [key, node] : postings) {
-    base_keys_.push_back(key);
-    base_nodes_.push_back(node);
-  }
-  base_keys_.shrink_to_fit();
-  base_nodes_.shrink_to_fit();
-  for (NodeInfo& info : nodes_) info.stale = false;
-  overlay_.clear();
-  overlay_keys_.clear();
-  overlay_postings_ = 0;
-  BuildDirectory();
+  std::vector<const Run*> all{base_.get()};
+  for (const auto& r : runs_) all.push_back(r.get());
+  base_ = Merge(all);
+  runs_.clear();
 }
 
 Status WalkIndex::Update(const Graph& graph, const std::vector<NodeId>& changed) {
   last_recomputed_ = 0;
+  if (!base_) base_ = MakeRun({}, 0, 0);  // a default-constructed index
   if (graph.max_id().valid()) Info(graph.max_id());
+  // This update's generation: stamping a node with it supersedes every
+  // posting it had (they lie in runs of older generations).
+  const std::uint32_t gen = ++generation_;
   auto drop = [&](NodeId id) {
     NodeInfo& info = Info(id);
-    info.stale = true;
-    RemoveOverlay(static_cast<std::uint32_t>(id.value));
+    info.generation = gen;
     if (info.indexed) --indexed_nodes_;
     info.indexed = false;
   };
@@ -243,68 +259,79 @@ Status WalkIndex::Update(const Graph& graph, const std::vector<NodeId>& changed)
       continue;
     }
     for (NodeId k : graph.Neighbours(live)) Union(live.value, k.value);
-    if (TopologySignature(graph, live) != Info(live).signature) dirty.push_back(live);
+    const NodeInfo* info = FindInfo(live);
+    if (!info || TopologySignature(graph, live) != info->signature) dirty.push_back(live);
   }
   if (dirty.empty()) return Status::Ok();
   // Walks of R nodes reach R − 1 hops: recompute every node that close.
   const std::vector<NodeId> region =
       NodesWithinHops(graph, dirty, options_.walks.length - 1, /*include_retired=*/true);
   WalkGraph walk_graph = WalkGraph::OverMap(graph);
+  Postings postings;
   for (NodeId id : region) {
-    NodeInfo& info = Info(id);
-    info.signature = TopologySignature(graph, id);
+    const std::uint64_t signature = TopologySignature(graph, id);
     for (NodeId k : graph.Neighbours(id)) Union(id.value, k.value);
     drop(id);
+    NodeInfo& info = Info(id);
+    info.signature = signature;
     const Node* n = graph.FindNode(id);
     if (!n || n->state != NodeState::kActive) continue;
     ++last_recomputed_;
-    Info(id).indexed = true;
+    info.indexed = true;
     ++indexed_nodes_;
     const auto node = static_cast<std::uint32_t>(id.value);
-    std::vector<std::uint64_t> keys = KeysOf(walk_graph, id);
-    for (std::uint64_t key : keys) overlay_[key].push_back(node);
-    overlay_postings_ += keys.size();
-    overlay_keys_[node] = std::move(keys);
+    for (std::uint64_t key : KeysOf(walk_graph, id)) postings.emplace_back(key, node);
   }
-  if (overlay_postings_ > std::max<std::size_t>(4096, base_keys_.size() / 8)) Compact();
+  if (!postings.empty()) {
+    std::sort(postings.begin(), postings.end());
+    runs_.push_back(MakeRun(postings, gen, gen));
+  }
+  // Merge the newest two while the older is at most twice the newer: run
+  // sizes then at least double towards the oldest, ≤ log2(overlay) runs.
+  while (runs_.size() >= 2 && runs_[runs_.size() - 2]->size() <= 2 * runs_.back()->size()) {
+    std::shared_ptr<const Run> merged = Merge({runs_[runs_.size() - 2].get(), runs_.back().get()});
+    runs_.pop_back();
+    runs_.back() = std::move(merged);
+  }
+  const auto floor = static_cast<std::size_t>(std::max(options_.compaction_min_postings, 0));
+  if (overlay_postings() > std::max(floor, base_->size() / 8)) Compact();
   return Status::Ok();
 }
 
 std::size_t WalkIndex::DocumentFrequency(std::uint64_t key) const {
   std::size_t df = 0;
-  if (!base_keys_.empty()) {
-    const std::size_t b = static_cast<std::size_t>(key >> (64 - directory_bits_));
-    auto first = base_keys_.begin() + directory_[b];
-    auto last = base_keys_.begin() + directory_[b + 1];
-    auto range = std::equal_range(first, last, key);
-    df += static_cast<std::size_t>(range.second - range.first);
+  if (base_) {
+    const auto [lo, hi] = base_->Range(key);
+    df += hi - lo;
   }
-  if (auto it = overlay_.find(key); it != overlay_.end()) df += it->second.size();
+  for (const auto& r : runs_) {
+    const auto [lo, hi] = r->Range(key);
+    df += hi - lo;
+  }
   return df;
 }
 
 std::size_t WalkIndex::Lookup(std::uint64_t key, std::vector<NodeId>* out, bool* stop_word) const {
   if (stop_word) *stop_word = false;
-  std::size_t lo = 0, hi = 0;
-  if (!base_keys_.empty()) {
-    const std::size_t b = static_cast<std::size_t>(key >> (64 - directory_bits_));
-    auto first = base_keys_.begin() + directory_[b];
-    auto last = base_keys_.begin() + directory_[b + 1];
-    auto range = std::equal_range(first, last, key);
-    lo = static_cast<std::size_t>(range.first - base_keys_.begin());
-    hi = static_cast<std::size_t>(range.second - base_keys_.begin());
+  if (!base_) return 0;
+  // The base, then the newer runs; at most one of them holds a node's live
+  // postings.
+  std::array<std::pair<std::size_t, std::size_t>, 64> ranges{};
+  const std::size_t runs = std::min<std::size_t>(runs_.size(), ranges.size() - 1);
+  ranges[0] = base_->Range(key);
+  std::size_t df = ranges[0].second - ranges[0].first;
+  for (std::size_t r = 0; r < runs; ++r) {
+    ranges[r + 1] = runs_[r]->Range(key);
+    df += ranges[r + 1].second - ranges[r + 1].first;
   }
-  const auto overlay = overlay_.find(key);
-  const std::size_t df = (hi - lo) + (overlay == overlay_.end() ? 0 : overlay->second.size());
   if (df > static_cast<std::size_t>(options_.stop_posting_length)) {
     if (stop_word) *stop_word = true;
     return 0;
   }
-  for (std::size_t i = lo; i < hi; ++i) {
-    if (!nodes_[base_nodes_[i] - 1].stale) out->push_back(NodeId{base_nodes_[i]});
-  }
-  if (overlay != overlay_.end()) {
-    for (std::uint32_t n : overlay->second) out->push_back(NodeId{n});
+  for (std::size_t r = 0; r <= runs; ++r) {
+    const Run& run = r == 0 ? *base_ : *runs_[r - 1];
+    for (std::size_t i = ranges[r].first; i < ranges[r].second; ++i)
+      if (Live(run, run.nodes[i])) out->push_back(NodeId{run.nodes[i]});
   }
   return df;
 }
@@ -315,17 +342,24 @@ double WalkIndex::Idf(std::size_t df) const {
   return std::log(1.0 + n / static_cast<double>(std::max<std::size_t>(df, 1)));
 }
 
+std::size_t WalkIndex::overlay_postings() const {
+  std::size_t n = 0;
+  for (const auto& r : runs_) n += r->size();
+  return n;
+}
+
 std::size_t WalkIndex::posting_count() const {
-  return base_keys_.size() + overlay_postings_;
+  return (base_ ? base_->size() : 0) + overlay_postings();
 }
 
 std::size_t WalkIndex::ApproxBytes() const {
-  std::size_t bytes = sizeof(*this);
-  bytes += base_keys_.capacity() * sizeof(std::uint64_t) + base_nodes_.capacity() * sizeof(std::uint32_t);
-  bytes += directory_.capacity() * sizeof(std::uint32_t);
-  bytes += nodes_.capacity() * sizeof(NodeInfo);
-  // Overlay: a hash node per key and per node, plus the vectors.
-  bytes += overlay_.size() * 64 + overlay_keys_.size() * 64 + overlay_postings_ * 12;
+  std::size_t bytes = sizeof(*this) + nodes_.ApproxBytes();
+  auto run_bytes = [](const Run& r) {
+    return sizeof(Run) + r.keys.capacity() * sizeof(std::uint64_t) + r.nodes.capacity() * sizeof(std::uint32_t) +
+           r.directory.capacity() * sizeof(std::uint32_t);
+  };
+  if (base_) bytes += run_bytes(*base_);
+  for (const auto& r : runs_) bytes += run_bytes(*r);
   return bytes;
 }
 

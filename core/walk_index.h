@@ -14,17 +14,31 @@
 //
 // The index holds topology only (keys → node ids, a topology signature per
 // node, a union-find of components); vectors are read from the graph
-// snapshot when scoring. Storage: an immutable sorted base (keys, nodes and a
-// radix directory) plus a small overlay for incremental updates, folded into
-// the base when it grows past a fraction of it.
+// snapshot when scoring.
+//
+// Storage is persistent, so a copy (the one each published snapshot carries)
+// costs O(runs + N/64), not O(index): postings live in immutable runs sorted
+// by (key, node) — the base, written by Build and by compaction, and a few
+// newer runs, one per Update, merged pairwise while the older of the last two
+// is at most twice the newer (sizes halve towards the newest, so there are
+// O(log) of them) and folded into the base when they together pass 1/8 of
+// it. Runs are shared_ptr<const>: a copy shares every run, and an update
+// never writes one. Per-node state sits in copy-on-write chunks of 64 nodes
+// (ChunkedVector): an update un-shares only the chunks of the nodes it
+// touches. A run holds the postings of generations [first, last] (the Build
+// is generation 0, each Update the next); a posting of node n is live iff the
+// generation that last wrote n's postings lies in the run's range, so an
+// update supersedes a node's old postings by stamping its generation, without
+// touching the runs that hold them; merges drop what is no longer live.
 //
 // Not thread-safe for writes; const methods may run concurrently on a copy
-// that is no longer written.
+// that is no longer written, while the original goes on being updated.
 
 #include <cstdint>
-#include <unordered_map>
+#include <memory>
 #include <vector>
 
+#include "core/chunked_vector.h"
 #include "core/graph.h"
 #include "core/ids.h"
 #include "core/status.h"
@@ -41,6 +55,9 @@ struct WalkIndexOptions {
   // consecutive objects seen). 0 disables.
   int short_length = 3;
   int short_walks_per_node = 16;
+  // Runs newer than the base are folded into it once they hold more than
+  // max(compaction_min_postings, base postings / 8).
+  int compaction_min_postings = 4096;
 };
 
 // The walk lengths a node is described by: options.walks.length, then
@@ -50,7 +67,9 @@ std::vector<WalkOptions> DescriptorWalkOptions(const WalkIndexOptions& options);
 // Posting-list key of a walk with its bearings rotated by offset_deg.
 std::uint64_t WalkIndexKey(const Walk& walk, double offset_deg = 0.0);
 // The keys of `walk` under each of `offsets_deg` (same values as
-// WalkIndexKey, bearings computed once), appended to `out`.
+// WalkIndexKey, bearings computed once), appended to `out`; an offset whose
+// key equals the previous offset's appends nothing (pass offsets in
+// ascending order and most repeats go).
 void WalkIndexKeys(const Walk& walk, const std::vector<double>& offsets_deg, std::vector<std::uint64_t>* out);
 
 class WalkIndex {
@@ -70,11 +89,12 @@ class WalkIndex {
   // their postings.
   Status Update(const Graph& graph, const std::vector<NodeId>& changed);
 
-  // The postings of `key`: appends node ids to `out` and returns how many
-  // were read. A stop word (df > stop_posting_length) reads nothing and
+  // The live postings of `key`: appends node ids to `out` and returns how
+  // many were read (superseded ones are read and skipped). A stop word (df > stop_posting_length) reads nothing and
   // returns 0; `*stop_word` is set when non-null.
   std::size_t Lookup(std::uint64_t key, std::vector<NodeId>* out, bool* stop_word = nullptr) const;
-  // Postings of `key` (stale ones included), without reading them.
+  // Postings of `key` (superseded ones not yet merged away included),
+  // without reading them.
   std::size_t DocumentFrequency(std::uint64_t key) const;
   // ln(1 + N / df).
   double Idf(std::size_t df) const;
@@ -87,41 +107,53 @@ class WalkIndex {
   const WalkIndexOptions& options() const { return options_; }
   std::size_t indexed_nodes() const { return indexed_nodes_; }
   std::size_t posting_count() const;
-  std::size_t overlay_postings() const { return overlay_postings_; }
+  // Postings in the runs newer than the base (folded into it past 1/8).
+  std::size_t overlay_postings() const;
+  // Runs newer than the base.
+  std::size_t overlay_runs() const { return runs_.size(); }
   // Nodes whose walks were recomputed by the last Update.
   std::size_t last_update_recomputed() const { return last_recomputed_; }
-  // Approximate heap bytes held.
+  // Approximate heap bytes held (shared runs and chunks counted fully).
   std::size_t ApproxBytes() const;
 
  private:
   struct NodeInfo {
-    std::uint64_t signature = 0;  // topology signature
-    std::int64_t parent = 0;      // union-find parent (node id value)
-    bool stale = false;           // base postings ignored (overlay has them)
+    std::uint64_t signature = 0;   // topology signature
+    std::int64_t parent = 0;       // union-find parent (node id value)
+    std::uint32_t generation = 0;  // the Build (0) or Update that last wrote its postings
     bool indexed = false;
   };
+  // Immutable postings sorted by (key, node), of generations [first, last];
+  // directory[top `bits` bits of a key] = index of its first posting.
+  struct Run {
+    std::vector<std::uint64_t> keys;
+    std::vector<std::uint32_t> nodes;
+    std::vector<std::uint32_t> directory;
+    int bits = 0;
+    std::uint32_t first = 0, last = 0;
+    std::size_t size() const { return keys.size(); }
+    // [lo, hi) of `key`'s postings.
+    std::pair<std::size_t, std::size_t> Range(std::uint64_t key) const;
+  };
+  using Postings = std::vector<std::pair<std::uint64_t, std::uint32_t>>;
   Status Init(const WalkIndexOptions& options);
   NodeInfo& Info(NodeId id);
   const NodeInfo* FindInfo(NodeId id) const;
+  bool Live(const Run& run, std::uint32_t node) const;
   std::int64_t Find(std::int64_t v) const;
   void Union(std::int64_t a, std::int64_t b);
   std::vector<std::uint64_t> KeysOf(WalkGraph& walk_graph, NodeId id) const;
-  void RemoveOverlay(std::uint32_t node);
+  // A run of `postings` (sorted) for generations [first, last].
+  static std::shared_ptr<const Run> MakeRun(const Postings& postings, std::uint32_t first, std::uint32_t last);
+  // The live postings of runs, merged into one run over their generations.
+  std::shared_ptr<const Run> Merge(const std::vector<const Run*>& runs) const;
   void Compact();
-  void BuildDirectory();
 
   WalkIndexOptions options_;
-  // Base: postings sorted by (key, node); directory_[top bits] = first index.
-  std::vector<std::uint64_t> base_keys_;
-  std::vector<std::uint32_t> base_nodes_;
-  std::vector<std::uint32_t> directory_;
-  int directory_bits_ = 0;
-  // Overlay: postings of nodes updated since the last compaction.
-  std::unordered_map<std::uint64_t, std::vector<std::uint32_t>> overlay_;
-  std::unordered_map<std::uint32_t, std::vector<std::uint64_t>> overlay_keys_;
-  std::size_t overlay_postings_ = 0;
-  std::size_t stale_postings_ = 0;
-  std::vector<NodeInfo> nodes_;  // index = id − 1
+  std::shared_ptr<const Run> base_;
+  std::vector<std::shared_ptr<const Run>> runs_;  // newer than the base, oldest first
+  ChunkedVector<NodeInfo> nodes_;                 // index = id − 1
+  std::uint32_t generation_ = 0;
   std::size_t indexed_nodes_ = 0;
   std::size_t last_recomputed_ = 0;
 };

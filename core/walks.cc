@@ -10,8 +10,13 @@ int BearingSector(const Eigen::Vector3d& d, double offset_deg) {
 }
 
 int SectorOfBearing(double bearing_deg, double offset_deg) {
-  double b = std::fmod(bearing_deg + offset_deg, 360.0);
-  if (b < 0) b += 360.0;
+  // b = (bearing + offset) mod 360; fmod only off the common range (it
+  // returns its argument unchanged there).
+  double b = bearing_deg + offset_deg;
+  if (!(b >= 0.0 && b < 360.0)) {
+    b = std::fmod(b, 360.0);
+    if (b < 0) b += 360.0;
+  }
   const int s = static_cast<int>(b / (360.0 / kBearingSectors));
   return std::clamp(s, 0, kBearingSectors - 1);
 }
@@ -25,7 +30,7 @@ WalkGraph WalkGraph::FromQuery(const QueryGraph& query) {
     v.expanded = true;
     for (int k : query.Neighbours(static_cast<int>(i))) {
       const Eigen::Vector3d d = query.Vector(static_cast<int>(i), k);
-      v.steps.push_back(WalkStep{k, d, BearingSector(d)});
+      v.steps.push_back(WalkStep{k, d, BearingSector(d), query.nodes()[static_cast<std::size_t>(k)].class_id.value});
     }
     g.vertices_.push_back(std::move(v));
   }
@@ -72,135 +77,192 @@ const std::vector<WalkStep>& WalkGraph::Steps(int v) {
   for (const auto& [k, d] : nbrs) {
     const int to = VertexOf(k);  // may grow vertices_ (a deque: vx stays valid)
     if (to < 0) continue;
-    steps.push_back(WalkStep{to, d, BearingSector(d)});
+    steps.push_back(WalkStep{to, d, BearingSector(d), ClassOf(to).value});
   }
   vx.steps = std::move(steps);
   return vx.steps;
 }
 
-namespace {
-
-struct Candidate {
-  std::uint64_t code_hash;
-  std::uint64_t sector_hash;
-  std::uint32_t sectors;
-  std::uint32_t order;
-  std::uint64_t code;
-  std::array<int, kMaxWalkLength> v;
-  std::array<std::uint16_t, kMaxWalkLength - 1> step;
-};
-
-std::uint64_t CodeHash(int length, std::uint64_t code) {
-  return MixHash(code ^ MixHash(static_cast<std::uint64_t>(length)));
+CodeTrie CodeTrie::Build(const std::vector<std::uint64_t>& codes, int length, std::uint64_t radix) {
+  CodeTrie trie;
+  trie.length_ = length;
+  if (length < 1 || radix < 2) return trie;
+  std::vector<std::uint64_t> sorted = codes;
+  std::sort(sorted.begin(), sorted.end());
+  sorted.erase(std::unique(sorted.begin(), sorted.end()), sorted.end());
+  // Children as lists while building, flattened after.
+  std::vector<std::vector<std::pair<std::uint64_t, std::uint32_t>>> children(1);
+  std::vector<std::uint64_t> digits(static_cast<std::size_t>(length));
+  for (std::uint64_t code : sorted) {
+    // S = Σ d_i · B^(L−1−i): the digits, most significant first.
+    std::uint64_t rest = code;
+    for (int i = length - 1; i >= 0; --i) {
+      digits[static_cast<std::size_t>(i)] = rest % radix;
+      rest /= radix;
+    }
+    if (rest != 0) continue;  // more digits than `length`: not a code of it
+    std::uint32_t at = 0;
+    for (std::uint64_t d : digits) {
+      auto& list = children[at];
+      auto it = std::find_if(list.begin(), list.end(), [&](const auto& e) { return e.first == d; });
+      if (it == list.end()) {
+        const auto child = static_cast<std::uint32_t>(children.size());
+        list.emplace_back(d, child);
+        children.emplace_back();
+        at = child;
+      } else {
+        at = it->second;
+      }
+    }
+  }
+  trie.nodes_.resize(children.size());
+  for (std::size_t n = 0; n < children.size(); ++n) {
+    trie.nodes_[n].first = static_cast<std::uint32_t>(trie.edges_.size());
+    trie.nodes_[n].count = static_cast<std::uint32_t>(children[n].size());
+    for (const auto& [d, child] : children[n]) trie.edges_.push_back(TrieEdge{d, child});
+  }
+  return trie;
 }
 
-}  // namespace
+// Shared by EnumerateWalks and EnumerateMatchingWalks: `codes` (null = all)
+// filters the class codes followed, `capped` keeps the bottom-k of cap (else
+// 4 × cap).
+class WalkEnumerator {
+ public:
+  static std::vector<Walk> Run(WalkGraph& graph, int root, const WalkOptions& options, const CodeTrie* codes,
+                               bool capped);
+};
 
-namespace {
-
-// Shared by EnumerateWalks and EnumerateMatchingWalks: `codes` (sorted, or
-// null = all) filters the class codes followed, `capped` keeps the bottom-k.
-std::vector<Walk> Enumerate(WalkGraph& graph, int root, const WalkOptions& options,
-                            const std::vector<std::uint64_t>* codes, bool capped) {
+std::vector<Walk> WalkEnumerator::Run(WalkGraph& graph, int root, const WalkOptions& options,
+                                      const CodeTrie* codes, bool capped) {
+  using Candidate = WalkGraph::Candidate;
   std::vector<Walk> out;
   const int R = options.length;
   if (root < 0 || static_cast<std::size_t>(root) >= graph.size() || R < 2 || R > kMaxWalkLength ||
       options.cap <= 0 || !CheckClassCodeBound(options.radix, R).ok()) {
     return out;
   }
+  if (codes && (codes->empty() || codes->length() != R)) return out;
   // Depth-first over simple paths of R nodes; each level keeps the Horner
-  // prefix of S^C and the packed sectors (3 bits per edge). With a code
-  // filter, a prefix P of k digits is followed only when some code S lies in
-  // [P·B^(R−k), (P+1)·B^(R−k)), i.e. S's first k digits are P.
-  std::array<std::uint64_t, kMaxWalkLength + 1> power{};
-  power[0] = 1;
-  for (int k = 1; k <= R; ++k) power[static_cast<std::size_t>(k)] = power[static_cast<std::size_t>(k - 1)] * options.radix;
-  auto feasible = [&](std::uint64_t prefix, int nodes) {
-    if (!codes) return true;
-    const std::uint64_t scale = power[static_cast<std::size_t>(R - nodes)];
-    auto it = std::lower_bound(codes->begin(), codes->end(), prefix * scale);
-    return it != codes->end() && *it < (prefix + 1) * scale;
-  };
-  if (codes && codes->empty()) return out;
-  std::vector<Candidate> all;
-  all.reserve(static_cast<std::size_t>(options.cap) * 4);
-  Candidate cur{};
-  cur.v[0] = root;
-  std::array<std::uint64_t, kMaxWalkLength> code{};
-  std::array<std::uint64_t, kMaxWalkLength> sectors{};
-  code[0] = ExtendClassCode(0, graph.ClassOf(root), options.radix);
-  if (!feasible(code[0], 1)) return out;
-  std::array<std::size_t, kMaxWalkLength> next{};
-  int depth = 0;  // index of the last vertex in cur.v
-  std::uint32_t order = 0;
-  while (depth >= 0) {
-    const auto d = static_cast<std::size_t>(depth);
-    if (depth == R - 1) {  // a complete walk; leaves are never expanded
-      cur.code = code[d];
-      cur.code_hash = CodeHash(R, cur.code);
-      cur.sector_hash = MixHash(sectors[d] ^ (std::uint64_t{0x5ec} << 40));
-      cur.sectors = static_cast<std::uint32_t>(sectors[d]);
-      cur.order = order++;
-      all.push_back(cur);
-      --depth;
-      continue;
-    }
-    const std::vector<WalkStep>& steps = graph.Steps(cur.v[d]);
-    if (next[d] >= steps.size()) {
-      --depth;
-      continue;
-    }
-    const std::size_t si = next[d]++;
-    const WalkStep& s = steps[si];
-    bool visited = false;
-    for (std::size_t k = 0; k <= d; ++k) visited = visited || cur.v[k] == s.to;
-    if (visited) continue;
-    code[d + 1] = ExtendClassCode(code[d], graph.ClassOf(s.to), options.radix);
-    if (!feasible(code[d + 1], depth + 2)) continue;
-    cur.step[d] = static_cast<std::uint16_t>(si);
-    cur.v[d + 1] = s.to;
-    sectors[d + 1] = sectors[d] * kBearingSectors + static_cast<std::uint64_t>(s.sector);
-    ++depth;
-    next[d + 1] = 0;
-  }
+  // prefix of S^C, S ← S·B + (c + 1), the packed sectors (3 bits per edge)
+  // and the range of steps still to try. With a code filter, each level also
+  // keeps its trie node: a step is followed only when some code continues
+  // the prefix with the step's class (−1: none does).
+  std::array<int, kMaxWalkLength> trie{};
+  // Bottom-k by (code_hash, sector_hash, enumeration order) in a bounded
+  // max-heap: a walk is kept only while it beats the largest kept, so the
+  // many walks past the cap cost a hash and a compare each, no copy.
   auto less = [](const Candidate& a, const Candidate& b) {
     if (a.code_hash != b.code_hash) return a.code_hash < b.code_hash;
     if (a.sector_hash != b.sector_hash) return a.sector_hash < b.sector_hash;
     return a.order < b.order;
   };
-  // Matching walks keep a wider bottom-k (4 × cap): a place of one class
-  // repeated (a corridor of doors) must not make a node's list unbounded.
   const std::size_t limit = static_cast<std::size_t>(options.cap) * (capped ? 1 : 4);
-  const std::size_t keep = std::min<std::size_t>(all.size(), limit);
-  std::partial_sort(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(keep), all.end(), less);
-  out.reserve(keep);
-  for (std::size_t w = 0; w < keep; ++w) {
-    const Candidate& c = all[w];
-    Walk walk;
+  std::vector<Candidate>& heap = graph.heap_;
+  heap.clear();
+  const std::uint64_t length_hash = MixHash(static_cast<std::uint64_t>(R));
+  std::uint32_t order = 0;
+
+  struct Level {
+    const WalkStep* next;
+    const WalkStep* end;
+  };
+  std::array<Level, kMaxWalkLength> level{};
+  std::array<int, kMaxWalkLength> vertex{};
+  std::array<std::uint64_t, kMaxWalkLength> code{};
+  std::array<std::uint64_t, kMaxWalkLength> sectors{};
+  std::array<const WalkStep*, kMaxWalkLength - 1> path{};
+  vertex[0] = root;
+  code[0] = ExtendClassCode(0, graph.ClassOf(root), options.radix);
+  if (codes) {
+    trie[0] = codes->Child(0, code[0]);
+    if (trie[0] < 0) return out;
+  }
+  {
+    const std::vector<WalkStep>& steps = graph.Steps(root);
+    level[0] = Level{steps.data(), steps.data() + steps.size()};
+  }
+  int depth = 0;  // index of the last vertex of the path
+  while (depth >= 0) {
+    const auto d = static_cast<std::size_t>(depth);
+    Level& at = level[d];
+    if (at.next == at.end) {
+      --depth;
+      continue;
+    }
+    const WalkStep* s = at.next++;
+    bool visited = false;
+    for (std::size_t k = 0; k <= d; ++k) visited = visited || vertex[k] == s->to;
+    if (visited) continue;
+    const auto digit = static_cast<std::uint64_t>(s->to_class + 1);
+    int t = 0;
+    if (codes) {
+      t = codes->Child(trie[d], digit);
+      if (t < 0) continue;
+    }
+    const std::uint64_t c = code[d] * options.radix + digit;
+    path[d] = s;
+    const std::uint64_t sec = sectors[d] * kBearingSectors + static_cast<std::uint64_t>(s->sector);
+    if (depth + 2 == R) {  // a complete walk; leaves are never expanded
+      Candidate cand;
+      cand.code_hash = MixHash(c ^ length_hash);
+      cand.order = order++;
+      if (heap.size() >= limit && cand.code_hash > heap.front().code_hash) continue;
+      cand.sector_hash = MixHash(sec ^ (std::uint64_t{0x5ec} << 40));
+      cand.sectors = static_cast<std::uint32_t>(sec);
+      cand.code = c;
+      cand.steps = path;
+      if (heap.size() < limit) {
+        heap.push_back(cand);
+        std::push_heap(heap.begin(), heap.end(), less);
+      } else if (less(cand, heap.front())) {
+        std::pop_heap(heap.begin(), heap.end(), less);
+        heap.back() = cand;
+        std::push_heap(heap.begin(), heap.end(), less);
+      }
+      continue;
+    }
+    trie[d + 1] = t;
+    vertex[d + 1] = s->to;
+    code[d + 1] = c;
+    sectors[d + 1] = sec;
+    const std::vector<WalkStep>& steps = graph.Steps(s->to);  // stable: vertices live in a deque
+    level[d + 1] = Level{steps.data(), steps.data() + steps.size()};
+    ++depth;
+  }
+  std::sort_heap(heap.begin(), heap.end(), less);
+  out.resize(heap.size());
+  for (std::size_t w = 0; w < heap.size(); ++w) {
+    const Candidate& c = heap[w];
+    Walk& walk = out[w];
     walk.length = R;
     walk.code = ClassCode{R, c.code};
     walk.code_hash = c.code_hash;
     walk.sector_hash = c.sector_hash;
     walk.sectors = c.sectors;
-    for (int k = 0; k < R; ++k) walk.vertices[static_cast<std::size_t>(k)] = c.v[static_cast<std::size_t>(k)];
+    walk.vertices[0] = root;
     for (int e = 0; e + 1 < R; ++e) {
-      const auto& steps = graph.Steps(c.v[static_cast<std::size_t>(e)]);
-      walk.vectors[static_cast<std::size_t>(e)] = steps[c.step[static_cast<std::size_t>(e)]].d;
+      const WalkStep* s = c.steps[static_cast<std::size_t>(e)];
+      walk.vertices[static_cast<std::size_t>(e + 1)] = s->to;
+      walk.vectors[static_cast<std::size_t>(e)] = s->d;
     }
-    out.push_back(walk);
   }
   return out;
 }
 
-}  // namespace
-
 std::vector<Walk> EnumerateWalks(WalkGraph& graph, int root, const WalkOptions& options) {
-  return Enumerate(graph, root, options, nullptr, /*capped=*/true);
+  return WalkEnumerator::Run(graph, root, options, nullptr, /*capped=*/true);
 }
 
 std::vector<Walk> EnumerateMatchingWalks(WalkGraph& graph, int root, const WalkOptions& options,
                                          const std::vector<std::uint64_t>& codes) {
-  return Enumerate(graph, root, options, &codes, /*capped=*/false);
+  const CodeTrie trie = CodeTrie::Build(codes, options.length, options.radix);
+  return WalkEnumerator::Run(graph, root, options, &trie, /*capped=*/false);
+}
+
+std::vector<Walk> EnumerateMatchingWalks(WalkGraph& graph, int root, const WalkOptions& options,
+                                         const CodeTrie& codes) {
+  return WalkEnumerator::Run(graph, root, options, &codes, /*capped=*/false);
 }
 
 }  // namespace oltsm::core

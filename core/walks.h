@@ -41,6 +41,7 @@ struct WalkStep {
   int to = -1;                                  // vertex index
   Eigen::Vector3d d = Eigen::Vector3d::Zero();  // vector from → to
   int sector = 0;                               // BearingSector(d), computed once
+  std::int32_t to_class = 0;                    // ClassOf(to), read once
 };
 
 // The graph walks run on: vertices with classes and oriented vectors. Built
@@ -62,6 +63,16 @@ class WalkGraph {
   std::size_t size() const { return vertices_.size(); }
 
  private:
+  friend class WalkEnumerator;  // walks.cc: reuses the buffers below
+  // A complete walk during enumeration: its bottom-k order and its steps.
+  struct Candidate {
+    std::uint64_t code_hash;
+    std::uint64_t sector_hash;
+    std::uint32_t order;
+    std::uint32_t sectors;
+    std::uint64_t code;
+    std::array<const WalkStep*, kMaxWalkLength - 1> steps;
+  };
   struct Vertex {
     NodeId node;
     ClassId class_id;
@@ -71,11 +82,15 @@ class WalkGraph {
   const Graph* graph_ = nullptr;
   std::deque<Vertex> vertices_;  // deque: Steps() references stay valid as vertices are added
   std::unordered_map<NodeId, int> index_;
+  std::vector<Candidate> heap_;  // the bottom-k kept so far (a max-heap)
 };
 
 struct Walk {
+  // Vectors past edges() are unspecified (not zeroed: enumeration writes
+  // hundreds of walks per node, and zeroing them was a measurable cost).
+  Walk() {}  // NOLINT(modernize-use-equals-default): = default would zero on value-initialization
   std::array<int, kMaxWalkLength> vertices{};  // vertices[0] = root
-  std::array<Eigen::Vector3d, kMaxWalkLength - 1> vectors{};  // e: v[e] → v[e+1]
+  std::array<Eigen::Vector3d, kMaxWalkLength - 1> vectors;  // e: v[e] → v[e+1]
   int length = 0;                // R (nodes)
   ClassCode code;                // S^C, keyed with L
   std::uint64_t code_hash = 0;   // MixHash of (L, S^C): the sampling order
@@ -88,6 +103,39 @@ struct Walk {
 // (code_hash, sector_hash, enumeration order). Empty for an invalid root.
 std::vector<Walk> EnumerateWalks(WalkGraph& graph, int root, const WalkOptions& options);
 
+// The class codes of one walk length as a trie over their digits (class + 1,
+// most significant first): the enumeration of matching walks follows a step
+// only where the trie has that class next, so a code filter costs a short
+// scan per step instead of a search over all codes.
+class CodeTrie {
+ public:
+  CodeTrie() = default;
+  // The trie of `codes` (any order, duplicates allowed), each of `length`
+  // digits in `radix`.
+  static CodeTrie Build(const std::vector<std::uint64_t>& codes, int length, std::uint64_t radix);
+  bool empty() const { return nodes_.size() <= 1; }
+  // The child of trie node `at` (0 = the empty prefix) by `digit`; -1 if none.
+  int Child(int at, std::uint64_t digit) const {
+    const TrieNode& n = nodes_[static_cast<std::size_t>(at)];
+    for (std::uint32_t k = n.first; k < n.first + n.count; ++k)
+      if (edges_[k].digit == digit) return static_cast<int>(edges_[k].child);
+    return -1;
+  }
+  int length() const { return length_; }
+
+ private:
+  struct TrieNode {
+    std::uint32_t first = 0, count = 0;  // children: edges_[first, first + count)
+  };
+  struct TrieEdge {
+    std::uint64_t digit;
+    std::uint32_t child;
+  };
+  std::vector<TrieNode> nodes_;
+  std::vector<TrieEdge> edges_;
+  int length_ = 0;
+};
+
 // The walks of R nodes rooted at `root` whose class code S^C is one of
 // `codes` (values for length R, sorted ascending), at most 4 × cap of them
 // in the same bottom-k order as EnumerateWalks. The search follows only
@@ -97,5 +145,9 @@ std::vector<Walk> EnumerateWalks(WalkGraph& graph, int root, const WalkOptions& 
 // over a superset): the cap binds on EnumerateWalks' set first.
 std::vector<Walk> EnumerateMatchingWalks(WalkGraph& graph, int root, const WalkOptions& options,
                                          const std::vector<std::uint64_t>& codes);
+// The same with the codes as a trie built for options.length (an empty
+// result for a trie of another length).
+std::vector<Walk> EnumerateMatchingWalks(WalkGraph& graph, int root, const WalkOptions& options,
+                                         const CodeTrie& codes);
 
 }  // namespace oltsm::core

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <ctime>
 #include <map>
 #include <memory>
@@ -136,6 +137,52 @@ void BM_QueryDescriptors(benchmark::State& state) {
   benchmark::DoNotOptimize(walks);
 }
 
+// Publishing a snapshot copies the walk index (api/map_runtime): the cost
+// of one copy of the whole index.
+void BM_IndexCopy(benchmark::State& state) {
+  Map& m = MapOf(static_cast<int>(state.range(0)));
+  for (auto _ : state) {
+    WalkIndex copy = m.index;
+    benchmark::DoNotOptimize(copy);
+  }
+  state.counters["index_bytes_per_node"] = static_cast<double>(m.index.ApproxBytes()) / m.world.graph.node_count();
+}
+// The writer's cycle: one new node joined to two map nodes, the incremental
+// update, then the copy published with the snapshot (update and copy timed
+// apart: copy_us is the publishing cost).
+void BM_IndexUpdateAndCopy(benchmark::State& state) {
+  Map& m = MapOf(static_cast<int>(state.range(0)));
+  Graph graph = m.world.graph;  // copy-on-write: the other cases keep theirs
+  WalkIndex index = m.index;
+  std::mt19937_64 rng(9);
+  std::uniform_int_distribution<std::size_t> pick(0, m.world.ids.size() - 1);
+  double copy_us = 0, update_us = 0, n = 0;
+  for (auto _ : state) {
+    const NodeId a = m.world.ids[pick(rng)];
+    std::vector<NodeId> nbrs = graph.Neighbours(a);
+    Node node;
+    node.class_id = ClassId{static_cast<std::int32_t>(pick(rng) % 10)};
+    const NodeId added = graph.AddNode(node);
+    (void)graph.SetEdge(Edge{a, added, {1.0, 0.5, 0}, Eigen::Matrix3d::Identity() * 0.01, 1, 0});
+    std::vector<NodeId> changed{added, a};
+    if (!nbrs.empty()) {
+      (void)graph.SetEdge(Edge{nbrs.front(), added, {-0.5, 1.0, 0}, Eigen::Matrix3d::Identity() * 0.01, 1, 0});
+      changed.push_back(nbrs.front());
+    }
+    const double t0 = ThreadCpuMs();
+    (void)index.Update(graph, changed);
+    const double t1 = ThreadCpuMs();
+    auto published = std::make_shared<const WalkIndex>(index);
+    const double t2 = ThreadCpuMs();
+    benchmark::DoNotOptimize(published);
+    update_us += (t1 - t0) * 1e3;
+    copy_us += (t2 - t1) * 1e3;
+    n += 1;
+  }
+  state.counters["update_cpu_us"] = update_us / n;
+  state.counters["copy_cpu_us"] = copy_us / n;
+}
+
 void Sizes(benchmark::internal::Benchmark* b) {
   const char* full = std::getenv("BENCH_LOC_FULL");
   b->Arg(1000)->Arg(10000);
@@ -144,11 +191,26 @@ void Sizes(benchmark::internal::Benchmark* b) {
   b->Unit(benchmark::kMillisecond);
 }
 
+// Every one of the 64 fixed queries exactly once (BENCH_LOC_QUERIES to run
+// fewer): the same work in every run, so p99 is over the same queries and a
+// callgrind run of it counts the same instructions each time.
+void FixedQueries(benchmark::internal::Benchmark* b) {
+  Sizes(b);
+  const char* q = std::getenv("BENCH_LOC_QUERIES");
+  b->Iterations(q ? std::max(1, std::atoi(q)) : 64);
+}
+void BM_OursFixed(benchmark::State& state) { BM_OursHeading(state); }
+void BM_OursFixedWithheld(benchmark::State& state) { BM_OursHeadingWithheld(state); }
+
 BENCHMARK(BM_QueryDescriptors)->Apply(Sizes);
+BENCHMARK(BM_OursFixed)->Apply(FixedQueries);
+BENCHMARK(BM_OursFixedWithheld)->Apply(FixedQueries);
 BENCHMARK(BM_OursHeading)->Apply(Sizes);
 BENCHMARK(BM_OursHeadingWithheld)->Apply(Sizes);
 BENCHMARK(BM_XView)->Apply(Sizes);
 BENCHMARK(BM_SemanticHistogram)->Apply(Sizes);
+BENCHMARK(BM_IndexCopy)->Apply(Sizes);
+BENCHMARK(BM_IndexUpdateAndCopy)->Apply(Sizes);
 
 }  // namespace
 

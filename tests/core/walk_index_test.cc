@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <optional>
 #include <random>
 
 #include "tests/core/test_worlds.h"
@@ -118,6 +119,60 @@ TEST(WalkIndexTest, StopWordsReadNothing) {
   EXPECT_EQ(index->Lookup(key, &hits, &stop), 0u);
   EXPECT_TRUE(stop);
   EXPECT_TRUE(hits.empty());
+}
+
+// Many small updates (runs merged, then folded into the base) still answer
+// exactly like a rebuild; a copy taken midway keeps answering as the index
+// did when it was copied, while the original goes on being updated.
+TEST(WalkIndexTest, CopiesAreSnapshotsAcrossMergesAndCompaction) {
+  testing::World w = testing::RandomWorld(200, 14);
+  WalkIndexOptions o;
+  o.compaction_min_postings = 16000;  // a few updates' worth of runs before folding
+  Result<WalkIndex> index = WalkIndex::Build(w.graph, o);
+  ASSERT_TRUE(index.ok());
+  Graph& g = w.graph;
+  std::mt19937_64 rng(3);
+  std::uniform_int_distribution<std::size_t> pick(0, w.ids.size() - 1);
+  std::optional<WalkIndex> copy;
+  std::optional<Graph> copied_graph;
+  std::size_t max_runs = 0;
+  bool compacted = false;
+  for (int k = 0; k < 16; ++k) {
+    const NodeId a = w.ids[pick(rng)];
+    const NodeId b = w.ids[pick(rng)];
+    if (k % 5 == 3) {  // a retirement now and then
+      g.MutableNode(a)->state = NodeState::kRetired;
+      ASSERT_TRUE(index->Update(g, {a}).ok());
+    } else {
+      Node n;
+      n.class_id = ClassId{static_cast<std::int32_t>(k % 10)};
+      const NodeId added = g.AddNode(n);
+      ASSERT_TRUE(g.SetEdge(Edge{a, added, {1.0, 0.5 + 0.1 * k, 0}, Eigen::Matrix3d::Identity() * 0.01, 1, 0}).ok());
+      if (a != b) {
+        ASSERT_TRUE(g.SetEdge(Edge{b, added, {-0.5, 1.0, 0}, Eigen::Matrix3d::Identity() * 0.01, 1, 0}).ok());
+      }
+      ASSERT_TRUE(index->Update(g, {added, a, b}).ok());
+    }
+    max_runs = std::max(max_runs, index->overlay_runs());
+    compacted = compacted || (k > 0 && index->overlay_runs() == 0);
+    if (k == 6) {
+      copy = *index;
+      copied_graph = g;
+    }
+  }
+  EXPECT_GE(max_runs, 2u);  // runs were kept apart, then merged
+  EXPECT_TRUE(compacted);   // and folded into the base
+  EXPECT_LE(max_runs, 12u);
+  Result<WalkIndex> rebuilt = WalkIndex::Build(g, o);
+  ASSERT_TRUE(rebuilt.ok());
+  EXPECT_EQ(index->indexed_nodes(), rebuilt->indexed_nodes());
+  for (NodeId id : g.NodeIds()) EXPECT_EQ(PostingsOf(*index, g, id), PostingsOf(*rebuilt, g, id)) << id.value;
+  // The copy still answers for the graph it was taken with.
+  Result<WalkIndex> rebuilt_then = WalkIndex::Build(*copied_graph, o);
+  ASSERT_TRUE(rebuilt_then.ok());
+  EXPECT_EQ(copy->indexed_nodes(), rebuilt_then->indexed_nodes());
+  for (NodeId id : copied_graph->NodeIds())
+    EXPECT_EQ(PostingsOf(*copy, *copied_graph, id), PostingsOf(*rebuilt_then, *copied_graph, id)) << id.value;
 }
 
 // Bad options are refused.

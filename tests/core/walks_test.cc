@@ -73,6 +73,45 @@ TEST(WalksTest, CappedSampleIsTheSameForTheSamePlace) {
   for (std::size_t k = 0; k < again.size(); ++k) EXPECT_EQ(again[k].vertices, map_walks[k].vertices);
 }
 
+// Matching walks are exactly the node's walks whose class code is listed
+// (uncapped), in the same order, with the codes given as a list or a trie.
+TEST(WalksTest, MatchingWalksAreTheWalksWithListedCodes) {
+  testing::World w = testing::RandomWorld(300, 6);
+  WalkGraph g = WalkGraph::OverMap(w.graph);
+  WalkOptions all;
+  all.cap = 1 << 20;
+  const int root = g.VertexOf(w.ids[77]);
+  const std::vector<Walk> every = EnumerateWalks(g, root, all);
+  ASSERT_GT(every.size(), 20u);
+  // Every third distinct code, plus one no walk has.
+  std::set<std::uint64_t> distinct;
+  for (const Walk& x : every) distinct.insert(x.code.value);
+  std::vector<std::uint64_t> codes;
+  int k = 0;
+  for (std::uint64_t c : distinct)
+    if (k++ % 3 == 0) codes.push_back(c);
+  codes.push_back(*distinct.rbegin() + 1);
+  std::sort(codes.begin(), codes.end());
+  std::vector<Walk> expected;
+  for (const Walk& x : every)
+    if (std::binary_search(codes.begin(), codes.end(), x.code.value)) expected.push_back(x);
+  ASSERT_FALSE(expected.empty());
+  ASSERT_LT(expected.size(), every.size());
+  WalkOptions o = all;
+  o.cap = static_cast<int>(expected.size());  // 4 × cap is ample
+  const std::vector<Walk> listed = EnumerateMatchingWalks(g, root, o, codes);
+  const std::vector<Walk> by_trie = EnumerateMatchingWalks(g, root, o, CodeTrie::Build(codes, o.length, o.radix));
+  ASSERT_EQ(listed.size(), expected.size());
+  ASSERT_EQ(by_trie.size(), expected.size());
+  for (std::size_t i = 0; i < expected.size(); ++i) {
+    EXPECT_EQ(listed[i].vertices, expected[i].vertices);
+    EXPECT_EQ(by_trie[i].vertices, expected[i].vertices);
+    EXPECT_EQ(by_trie[i].code, expected[i].code);
+  }
+  // A trie of another length matches nothing.
+  EXPECT_TRUE(EnumerateMatchingWalks(g, root, o, CodeTrie::Build(codes, 3, o.radix)).empty());
+}
+
 // Bearing sectors: 8 of 45°, clockwise from north.
 TEST(WalksTest, BearingSectorsFollowTheCompass) {
   EXPECT_EQ(BearingSector(Eigen::Vector3d(0, 1, 0)), 0);    // north

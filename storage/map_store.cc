@@ -55,6 +55,8 @@ std::int64_t FileBytes(const std::string& path) {
   return static_cast<std::int64_t>(st.st_size);
 }
 
+double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
+
 const char* StateName(std::int64_t state) { return state == 1 ? "retired" : "active"; }
 
 constexpr const char* kNodeColumns =
@@ -106,10 +108,35 @@ struct MapStore::Impl {
   std::size_t queued_batches = 0;
   bool closing = false;
 
+  // A transaction's outcome on its way to the callbacks: written (COMMIT
+  // returned; acknowledged once the WAL is synced) or an error for its jobs.
+  struct Committed {
+    std::vector<Job> jobs;
+    core::Status status;  // !written: what the jobs are answered
+    bool written = false;
+    Clock::time_point committed;
+    sqlite3_file* wal = nullptr;  // the writer connection's WAL handle
+    CommitInfo info;
+  };
+
+  // Pipelined sync (options.pipelined_sync with Durability::kFull).
+  bool pipelined = false;
+  std::size_t unsynced = 0;  // handed to the sync thread, not yet answered; guarded by queue_mutex
+  std::mutex sync_mutex;     // guards sync_queue, sync_stop
+  std::condition_variable sync_cv;
+  std::vector<Committed> sync_queue;
+  bool sync_stop = false;
+
   std::mutex ckpt_mutex;  // guards commits, ckpt_stop
   std::condition_variable ckpt_cv;
   std::uint64_t commits = 0;
   bool ckpt_stop = false;
+
+  // Frames in the WAL since its last restart, from the writer's wal hook
+  // (what decides a checkpoint: the -wal file keeps its size after a
+  // restart, so its size says nothing), and the page size.
+  std::atomic<std::int64_t> wal_frames{0};
+  std::int64_t page_size = 4096;
 
   std::atomic<bool> read_only{false};
   std::atomic<std::int64_t> revision{0};
@@ -117,6 +144,7 @@ struct MapStore::Impl {
   std::mutex close_mutex;  // serializes Close
   bool closed = false;
   std::thread writer;
+  std::thread syncer;
   std::thread checkpointer;
 
   ~Impl() {
@@ -129,14 +157,20 @@ struct MapStore::Impl {
   void Enqueue(Job job);
   void WriterLoop();
   void CommitGroup(std::vector<Job>& jobs);
+  // Checks `batches` against the class table (`class_count_io`, `names_io`),
+  // and on success adds their new classes to both. `names_io` is written
+  // only when `adds_classes`.
   core::Status Validate(const std::vector<WriteBatch>& batches, std::int64_t& class_count_io,
-                        std::set<std::string>& names_io) const;
+                        std::set<std::string>& names_io, bool adds_classes) const;
   core::Status WriteOne(const WriteBatch& b);
+  static Committed Outcome(std::vector<Job> jobs, core::Status status);
+  // Answers `c` now (not pipelined) or hands it to the sync thread, which
+  // answers every outcome in the order it was handed over.
+  void Answer(Committed c);
+  // Runs `c`'s callbacks: Ok and its revision if written and `status` ok.
+  void Finish(Committed& c, const core::Status& status);
+  void SyncLoop();
   void CheckpointLoop();
-  void Fail(std::vector<Job>& jobs, const core::Status& s) {
-    for (Job& j : jobs)
-      if (j.done) j.done(s, revision.load());
-  }
 };
 
 core::Status MapStore::Impl::Prepare() {
@@ -192,9 +226,10 @@ core::Status MapStore::Impl::Prepare() {
 }
 
 core::Status MapStore::Impl::Validate(const std::vector<WriteBatch>& batches, std::int64_t& class_count_io,
-                                      std::set<std::string>& names_io) const {
+                                      std::set<std::string>& names_io, bool adds_classes) const {
   std::int64_t count = class_count_io;
-  std::set<std::string> names = names_io;
+  std::set<std::string> names;
+  if (adds_classes) names = names_io;
   for (const WriteBatch& b : batches) {
     for (const std::string& c : b.new_classes) {
       if (c.empty()) return core::InvalidArgument("class name is empty", "new_classes");
@@ -230,7 +265,7 @@ core::Status MapStore::Impl::Validate(const std::vector<WriteBatch>& batches, st
     }
   }
   class_count_io = count;
-  names_io = std::move(names);
+  if (adds_classes) names_io = std::move(names);
   return core::Status::Ok();
 }
 
@@ -355,12 +390,22 @@ void MapStore::Impl::WriterLoop() {
       std::unique_lock<std::mutex> lock(queue_mutex);
       queue_cv.wait(lock, [&] { return closing || !queue.empty(); });
       if (queue.empty()) return;  // closing, drained
-      // Group commit: the transaction waits until `window` after its first
-      // batch was queued (batches that queued during the previous commit
-      // waited already), or until it is full, or until Close.
       const Clock::time_point deadline = queue.front().queued + window;
-      while (!closing && queued_batches < max_batches && Clock::now() < deadline) {
-        queue_cv.wait_until(lock, deadline);
+      if (pipelined) {
+        // Pipelined: the next sync can start only when the running one
+        // returned, so commit at once when none runs; while one runs, commit
+        // when it returns or at the window, so the batches are in the WAL
+        // (ready for the next sync) without one small commit per batch.
+        while (!closing && queued_batches < max_batches && unsynced > 0 && Clock::now() < deadline) {
+          queue_cv.wait_until(lock, deadline);
+        }
+      } else {
+        // Group commit: the transaction waits until `window` after its first
+        // batch was queued (batches that queued during the previous commit
+        // waited already), or until it is full, or until Close.
+        while (!closing && queued_batches < max_batches && Clock::now() < deadline) {
+          queue_cv.wait_until(lock, deadline);
+        }
       }
       std::size_t taken = 0;
       while (!queue.empty() && (jobs.empty() || taken + queue.front().batches.size() <= max_batches)) {
@@ -377,27 +422,45 @@ void MapStore::Impl::WriterLoop() {
 
 void MapStore::Impl::CommitGroup(std::vector<Job>& jobs) {
   if (read_only.load()) {
-    Fail(jobs, core::Unavailable("map is read-only after a failed commit; restart the server to reload it",
-                                 kReadOnlyRetryAfterMs));
+    Answer(Outcome(std::move(jobs),
+                   core::Unavailable("map is read-only after a failed commit; restart the server to reload it",
+                                     kReadOnlyRetryAfterMs)));
     return;
   }
-  // Malformed jobs are answered now and leave the transaction.
+  const Clock::time_point begin = Clock::now();
+  // Malformed jobs are answered (in order with the others) and leave the
+  // transaction. The class-name set is copied only for a group that adds
+  // classes, not once per frame.
   std::int64_t count = class_count;
-  std::set<std::string> names = class_names;
+  std::set<std::string> names;
+  bool names_copied = false;
   std::vector<Job> accepted;
   accepted.reserve(jobs.size());
+  std::size_t batches = 0;
+  Clock::time_point oldest = begin;
   for (Job& j : jobs) {
-    core::Status s = Validate(j.batches, count, names);
+    const bool adds_classes =
+        std::any_of(j.batches.begin(), j.batches.end(), [](const WriteBatch& b) { return !b.new_classes.empty(); });
+    if (adds_classes && !names_copied) {
+      names = class_names;
+      names_copied = true;
+    }
+    core::Status s = Validate(j.batches, count, names_copied ? names : class_names, adds_classes);
     if (!s.ok()) {
-      if (j.done) j.done(s, revision.load());
+      std::vector<Job> one;
+      one.push_back(std::move(j));
+      Answer(Outcome(std::move(one), std::move(s)));
       continue;
     }
+    batches += j.batches.size();
+    oldest = std::min(oldest, j.queued);
     accepted.push_back(std::move(j));
   }
   if (accepted.empty()) return;
 
   const std::int64_t class_count_before = class_count;
-  const std::set<std::string> class_names_before = class_names;
+  std::set<std::string> class_names_before;
+  if (names_copied) class_names_before = class_names;
   std::int64_t new_revision = 0;
   core::Status s = Exec(writer_db, "BEGIN IMMEDIATE");
   for (std::size_t k = 0; s.ok() && k < accepted.size(); ++k) {
@@ -416,26 +479,131 @@ void MapStore::Impl::CommitGroup(std::vector<Job>& jobs) {
       sqlite3_reset(bump_revision.get());
     }
   }
+  const Clock::time_point written = Clock::now();
   if (s.ok()) s = Exec(writer_db, "COMMIT");
+  const Clock::time_point committed = Clock::now();
   if (!s.ok()) {
     // Never retried and acknowledged: the in-memory graph of the caller has
     // diverged from the file, so the map turns read-only until a restart
     // reloads what the file holds.
     if (!sqlite3_get_autocommit(writer_db)) (void)Exec(writer_db, "ROLLBACK");
     class_count = class_count_before;
-    class_names = class_names_before;
+    if (names_copied) class_names = std::move(class_names_before);
     read_only.store(true);
-    Fail(accepted, core::Unavailable("commit failed, map is now read-only: " + s.message(), kReadOnlyRetryAfterMs));
+    Answer(Outcome(std::move(accepted),
+                   core::Unavailable("commit failed, map is now read-only: " + s.message(), kReadOnlyRetryAfterMs)));
     return;
   }
-  revision.store(new_revision);
+  Committed c;
+  c.jobs = std::move(accepted);
+  c.written = true;
+  c.committed = committed;
+  c.info.batches = static_cast<int>(batches);
+  c.info.revision = new_revision;
+  c.info.queue_ms = Ms(begin - oldest);
+  c.info.write_ms = Ms(written - begin);
+  c.info.commit_ms = Ms(committed - written);
+  if (options.commit_observer) c.info.wal_bytes = FileBytes(path + "-wal");
+  if (pipelined) {
+    // The WAL's file handle of the writer connection: the sync thread
+    // fsyncs it through the VFS (what SQLite does inside COMMIT with FULL).
+    if (sqlite3_file_control(writer_db, "main", SQLITE_FCNTL_JOURNAL_POINTER, &c.wal) != SQLITE_OK) c.wal = nullptr;
+  }
+  Answer(std::move(c));
+}
+
+MapStore::Impl::Committed MapStore::Impl::Outcome(std::vector<Job> jobs, core::Status status) {
+  Committed c;
+  c.jobs = std::move(jobs);
+  c.status = std::move(status);
+  return c;
+}
+
+void MapStore::Impl::Answer(Committed c) {
+  if (!pipelined) {
+    Finish(c, c.status);
+    return;
+  }
+  // Everything goes through the sync thread, so answers keep the order of
+  // the commits (a failure is not answered before an earlier success).
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex);
+    ++unsynced;
+  }
+  {
+    std::lock_guard<std::mutex> lock(sync_mutex);
+    sync_queue.push_back(std::move(c));
+  }
+  sync_cv.notify_one();
+}
+
+void MapStore::Impl::Finish(Committed& c, const core::Status& status) {
+  if (!c.written || !status.ok()) {
+    for (Job& j : c.jobs)
+      if (j.done) j.done(status, revision.load());
+    return;
+  }
+  revision.store(c.info.revision);
   {
     std::lock_guard<std::mutex> lock(ckpt_mutex);
     ++commits;
   }
   ckpt_cv.notify_one();
-  for (Job& j : accepted)
-    if (j.done) j.done(core::Status::Ok(), new_revision);
+  for (Job& j : c.jobs)
+    if (j.done) j.done(core::Status::Ok(), c.info.revision);
+  if (options.commit_observer) options.commit_observer(c.info);
+}
+
+void MapStore::Impl::SyncLoop() {
+  std::vector<Committed> group;
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> lock(sync_mutex);
+      sync_cv.wait(lock, [&] { return sync_stop || !sync_queue.empty(); });
+      if (sync_queue.empty()) return;  // stopping, drained
+      group.swap(sync_queue);
+    }
+    // One fsync covers every commit that returned before it began: their
+    // WAL frames were written (to the page cache) before this call.
+    sqlite3_file* wal = nullptr;
+    int written = 0;
+    for (const Committed& c : group) {
+      if (c.written) {
+        wal = c.wal;
+        ++written;
+      }
+    }
+    const Clock::time_point start = Clock::now();
+    core::Status synced_status;
+    if (written > 0) {
+      const int rc = wal && wal->pMethods ? wal->pMethods->xSync(wal, SQLITE_SYNC_NORMAL) : SQLITE_IOERR_FSYNC;
+      if (rc != SQLITE_OK) {
+        // The commits are in the file but maybe not on disk: never
+        // acknowledged; a restart reloads whatever the disk kept.
+        read_only.store(true);
+        synced_status = core::Unavailable(
+            "WAL sync failed (SQLite error " + std::to_string(rc) + "), map is now read-only", kReadOnlyRetryAfterMs);
+      }
+    }
+    const Clock::time_point synced = Clock::now();
+    for (Committed& c : group) {
+      if (!c.written) {
+        Finish(c, c.status);
+        continue;
+      }
+      c.info.sync_wait_ms = Ms(start - c.committed);
+      c.info.sync_ms = Ms(synced - start);
+      c.info.commits_per_sync = written;
+      Finish(c, synced_status);
+    }
+    const std::size_t n = group.size();
+    group.clear();
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex);
+      unsynced -= n;
+    }
+    queue_cv.notify_one();
+  }
 }
 
 void MapStore::Impl::CheckpointLoop() {
@@ -450,7 +618,12 @@ void MapStore::Impl::CheckpointLoop() {
     if (commits != seen) {
       seen = commits;
       truncated = false;
-      if (options.checkpoint_wal_bytes > 0 && FileBytes(path + "-wal") < options.checkpoint_wal_bytes) continue;
+      // A PASSIVE checkpoint that could not copy everything (commits kept
+      // coming) runs again after the next commit, copying only the new
+      // frames, until it completes and the writer restarts the WAL from its
+      // start: the WAL neither grows without bound under steady load nor is
+      // checkpointed after every commit once its file reached the limit.
+      if (options.checkpoint_wal_bytes > 0 && wal_frames.load() * page_size < options.checkpoint_wal_bytes) continue;
       mode = SQLITE_CHECKPOINT_PASSIVE;
     } else if (!truncated) {
       mode = SQLITE_CHECKPOINT_TRUNCATE;
@@ -491,10 +664,27 @@ core::Result<std::unique_ptr<MapStore>> MapStore::Open(const std::string& path, 
     if (mode->Text(0) != "wal") return core::Internal("cannot switch " + path + " to WAL: " + mode->Text(0));
   }
   const std::string limit = "PRAGMA journal_size_limit = " + std::to_string(options.journal_size_limit);
-  OLTSM_RETURN_IF_ERROR(Exec(db, SynchronousPragma(options.durability)));
+  // Pipelined sync: COMMIT writes the WAL without an fsync and the sync
+  // thread fsyncs it before any acknowledgement (docs/STORAGE.md).
+  impl->pipelined = options.pipelined_sync && options.durability == Durability::kFull;
+  OLTSM_RETURN_IF_ERROR(
+      Exec(db, impl->pipelined ? SynchronousPragma(Durability::kNormal) : SynchronousPragma(options.durability)));
   OLTSM_RETURN_IF_ERROR(Exec(db, "PRAGMA wal_autocheckpoint = 0"));
   OLTSM_RETURN_IF_ERROR(Exec(db, limit.c_str()));
   OLTSM_RETURN_IF_ERROR(Exec(db, "PRAGMA cache_size = -16000"));
+  {
+    auto ps = QueryInt(db, "PRAGMA page_size");
+    if (!ps.ok()) return ps.status();
+    impl->page_size = *ps;
+  }
+  // After every commit on the writer connection: the WAL's frame count.
+  sqlite3_wal_hook(
+      db,
+      [](void* arg, sqlite3*, const char*, int frames) {
+        static_cast<Impl*>(arg)->wal_frames.store(frames);
+        return SQLITE_OK;
+      },
+      impl.get());
 
   auto rev = QueryInt(db, "SELECT value FROM meta WHERE key = 'revision'");
   if (!rev.ok()) return rev.status();
@@ -527,6 +717,7 @@ core::Result<std::unique_ptr<MapStore>> MapStore::Open(const std::string& path, 
 
   Impl* p = impl.get();
   impl->writer = std::thread([p] { p->WriterLoop(); });
+  if (impl->pipelined) impl->syncer = std::thread([p] { p->SyncLoop(); });
   impl->checkpointer = std::thread([p] { p->CheckpointLoop(); });
   return std::unique_ptr<MapStore>(new MapStore(std::move(impl)));
 }
@@ -542,6 +733,13 @@ void MapStore::Close() {
   }
   m.queue_cv.notify_all();
   if (m.writer.joinable()) m.writer.join();
+  // The writer handed its last commits over; the sync thread answers them.
+  {
+    std::lock_guard<std::mutex> lock(m.sync_mutex);
+    m.sync_stop = true;
+  }
+  m.sync_cv.notify_all();
+  if (m.syncer.joinable()) m.syncer.join();
   {
     std::lock_guard<std::mutex> lock(m.ckpt_mutex);
     m.ckpt_stop = true;

@@ -3,10 +3,14 @@
 // results with group commit, read pages and stats, take online snapshots.
 //
 // Threads and connections (docs/STORAGE.md):
-//   - one writer thread owns the write connection (WAL, synchronous per
-//     Durability, wal_autocheckpoint = 0, journal_size_limit); batches that
-//     arrive within group_commit_window_us of the first queued one share one
-//     transaction; each batch's callback runs after the COMMIT that holds it;
+//   - one writer thread owns the write connection (WAL, wal_autocheckpoint =
+//     0, journal_size_limit) and commits whatever is queued as soon as the
+//     previous commit's WAL sync has returned (or group_commit_window_us after
+//     the oldest queued batch while that sync still runs);
+//   - with pipelined_sync (the default for Durability::kFull) one sync thread
+//     fsyncs the WAL (through the VFS) for every commit that returned since
+//     its last sync, while the writer already builds the next transaction;
+//     each batch's callback runs after the sync that covers its COMMIT;
 //   - one checkpointer thread with its own connection runs PASSIVE checkpoints
 //     after commits, off the commit path, and TRUNCATE when the map is idle;
 //   - one read connection (guarded by a mutex) for Load, Stats, NodesByClass
@@ -14,7 +18,9 @@
 //     writer's transaction is open.
 //
 // Data-loss rules: a batch is acknowledged (done(Ok, revision)) only after
-// the COMMIT holding it returned SQLITE_OK; after any failed transaction the
+// the COMMIT holding it returned SQLITE_OK and the WAL holding that COMMIT
+// was fsynced (by SQLite inside COMMIT with synchronous = FULL, or by the sync
+// thread after it); after any failed transaction or WAL sync the
 // store is read-only (every later write fails with Unavailable and a
 // retry-after) and nothing is retried; a restart (Open + Load) reloads the
 // committed state from disk.
@@ -81,14 +87,41 @@ struct MapStats {
   std::int64_t wal_bytes = 0;   // its -wal file (0 if absent)
 };
 
-// Never renumber: maps to PRAGMA synchronous = FULL / NORMAL / OFF.
+// Never renumber: maps to PRAGMA synchronous = FULL / NORMAL / OFF. kFull
+// means "acknowledged only once fsynced"; with pipelined_sync the writer
+// connection runs NORMAL and the store fsyncs the WAL itself before the
+// acknowledgement (docs/STORAGE.md), which is what FULL does in WAL mode.
 enum class Durability { kFull, kNormal, kOff };
+
+// Timings of one transaction, for benchmarks and metrics (milliseconds,
+// steady clock).
+struct CommitInfo {
+  int batches = 0;               // batches in the transaction
+  std::int64_t revision = 0;     // the revision it committed
+  double queue_ms = 0;           // oldest batch: queued -> BEGIN
+  double write_ms = 0;           // BEGIN -> COMMIT called (rows written)
+  double commit_ms = 0;          // the COMMIT call (with FULL, SQLite's fsync is inside)
+  double sync_wait_ms = 0;       // pipelined: COMMIT returned -> our WAL sync began
+  double sync_ms = 0;            // pipelined: the WAL sync that covers it (0 otherwise)
+  int commits_per_sync = 0;      // pipelined: commits that sync covered (0 otherwise)
+  std::int64_t wal_bytes = 0;    // the -wal file's size after the COMMIT
+};
 
 struct MapStoreOptions {
   Durability durability = Durability::kFull;
-  // A transaction waits this long after its first batch was queued for more
-  // batches to join it (0 = commit whatever is queued at once).
+  // Without pipelined_sync: a transaction waits this long after its first
+  // batch was queued for more batches to join it (0 = commit whatever is
+  // queued at once). With pipelined_sync: a batch that finds no WAL sync
+  // running commits at once; while a sync runs, queued batches are committed
+  // when the sync returns or this long after the oldest was queued,
+  // whichever is first (so they are ready for the next sync).
   int group_commit_window_us = 2000;
+  // Durability::kFull only: the writer connection runs synchronous = NORMAL
+  // and a sync thread fsyncs the WAL file (through the same VFS, so fault
+  // shims see it) once per group of commits, acknowledging only after it
+  // returned; the next transaction is written while the fsync runs. false =
+  // synchronous = FULL, one fsync inside every COMMIT on the writer thread.
+  bool pipelined_sync = true;
   // Most batches in one transaction.
   int max_batches_per_commit = 1024;
   // Bytes the WAL is truncated to when it is reset (PRAGMA journal_size_limit).
@@ -102,6 +135,10 @@ struct MapStoreOptions {
   // SQLite VFS to open every connection with ("" = default); tests plug a
   // fault-injecting VFS in here.
   std::string vfs_name;
+  // Called after every successful commit, once its batches' callbacks ran,
+  // on the thread that ran them. Must be cheap and must not call back into
+  // the store. Empty = none.
+  std::function<void(const CommitInfo&)> commit_observer;
 };
 
 // Thread-safe: every public method may be called from any thread.
@@ -132,18 +169,24 @@ class MapStore {
   // a core::Graph, and Load reports DataLoss for an edge to a missing node.
   core::Result<std::int64_t> Apply(const std::vector<WriteBatch>& batches);
 
-  // Group commit: queues `batch`; `done(status, revision)` runs on the writer
-  // thread after the COMMIT that holds the batch returned (Ok and the new
-  // revision), or when the batch is rejected (InvalidArgument, nothing
-  // written) or its transaction failed (Unavailable; the store is then
-  // read-only). After Close(), `done` runs at once on the caller's thread
-  // with Unavailable. `done` must not call back into this MapStore's
-  // Apply/Close (it would deadlock the writer); Submit from `done` is fine.
+  // Group commit: queues `batch`; `done(status, revision)` runs on one of
+  // the store's threads (the writer, or the sync thread with pipelined_sync)
+  // after the COMMIT that holds the batch returned and was fsynced (Ok and
+  // the new revision), or when the batch is rejected (InvalidArgument,
+  // nothing written) or its transaction or WAL sync failed (Unavailable; the
+  // store is then read-only). Callbacks of successful commits run in commit
+  // order, one at a time; a slow `done` delays later acknowledgements (not
+  // the next transaction, with pipelined_sync). After Close(), `done` runs at
+  // once on the caller's thread with Unavailable. `done` must not call back
+  // into this MapStore's Apply/Close (it would deadlock the store); Submit
+  // from `done` is fine.
   void Submit(WriteBatch batch, std::function<void(core::Status, std::int64_t revision)> done);
 
   // True after a failed transaction: writes are refused until a restart.
   bool read_only() const;
-  // The revision of the last commit (what Load would return).
+  // The revision of the last acknowledged commit. With pipelined_sync,
+  // Load/Stats/NodesByClass may already see the next commit(s) while their
+  // WAL sync runs (at most the commits of one sync ahead).
   std::int64_t revision() const;
 
   // Online snapshot of the committed state to `dest_path`: VACUUM INTO

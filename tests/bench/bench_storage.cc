@@ -1,12 +1,16 @@
 // bench_storage: the storage numbers of issue 5 (docs/STORAGE.md).
-//   bench_storage --dir DIR [--smoke]
+//   bench_storage --dir DIR [--smoke] [--paced-only] [--paced-seconds S]
+//                 [--window-us N] [--checkpoint-bytes N]
 // A frame writes what mapping writes for a typical frame: 8 node updates, 20
 // edge refinements, a new node every 10 frames, and the robot's seq, through
-// MapStore::Submit (the call the service uses). Prints: fsync latency of DIR,
-// acknowledged frames/s with group commit vs one commit per frame, p50/p99
-// acknowledgement latency at a paced 960 frames/s, and the bytes of a
+// MapStore::Submit (the call the service uses). Prints: fsync latency of DIR
+// (appending and overwriting), acknowledged frames/s with group commit vs one
+// commit per frame, p50/p99 acknowledgement latency at a paced 960 frames/s
+// for the pipelined sync (default) and the serial FULL commit, with where the
+// time went per commit (MapStoreOptions::commit_observer), and the bytes of a
 // 150-object / 375-edge map after checkpoint and VACUUM (default and 1 KB
-// pages).
+// pages) beside its JSON export (api::ExportJson, the body of
+// GET /v1/maps/{map}/export?format=json).
 
 #include <fcntl.h>
 #include <sqlite3.h>
@@ -26,12 +30,15 @@
 #include <thread>
 #include <vector>
 
+#include "api/export.h"
+#include "core/map_settings.h"
 #include "storage/map_store.h"
 #include "storage/migrations.h"
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
+using oltsm::storage::CommitInfo;
 using oltsm::storage::MapStore;
 using oltsm::storage::MapStoreOptions;
 using oltsm::storage::RobotRecord;
@@ -42,12 +49,25 @@ constexpr int kRobots = 32;
 int g_window_us = MapStoreOptions{}.group_commit_window_us;
 std::int64_t g_checkpoint_bytes = MapStoreOptions{}.checkpoint_wal_bytes;
 
-MapStoreOptions Options() {
+MapStoreOptions Options(bool pipelined = true) {
   MapStoreOptions opt;
   opt.group_commit_window_us = g_window_us;
   opt.checkpoint_wal_bytes = g_checkpoint_bytes;
+  opt.pipelined_sync = pipelined;
   return opt;
 }
+
+// Collects every commit's timings (MapStoreOptions::commit_observer).
+struct CommitLog {
+  std::mutex mu;
+  std::vector<CommitInfo> commits;
+  void Attach(MapStoreOptions& opt) {
+    opt.commit_observer = [this](const CommitInfo& c) {
+      std::lock_guard<std::mutex> lock(mu);
+      commits.push_back(c);
+    };
+  }
+};
 constexpr int kInitialNodes = 150;
 
 double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
@@ -144,21 +164,63 @@ std::unique_ptr<MapStore> FreshStore(const std::string& path, MapStoreOptions op
   return std::move(*store);
 }
 
+// fsync latency of `dir`: 4 KiB written then synced, n times, (a) appending
+// (the file grows: metadata too, like a growing WAL) with fsync, and (b)
+// overwriting a preallocated file in place with fdatasync (what SQLite's
+// unix VFS calls, on a WAL that was reset and is reused).
 void MeasureFsync(const std::string& dir, int n) {
   const std::string p = dir + "/fsync_probe";
-  const int fd = ::open(p.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  std::vector<double> lat;
   char buf[4096];
   std::memset(buf, 'x', sizeof buf);
-  for (int i = 0; i < n; ++i) {
-    if (::pwrite(fd, buf, sizeof buf, static_cast<off_t>(i) * 4096) != static_cast<ssize_t>(sizeof buf)) break;
-    const auto t0 = Clock::now();
-    ::fsync(fd);
-    lat.push_back(Ms(Clock::now() - t0));
+  for (int overwrite = 0; overwrite < 2; ++overwrite) {
+    const int fd = ::open(p.c_str(), O_RDWR | O_CREAT | O_TRUNC, 0644);
+    if (overwrite) {
+      for (int i = 0; i < n; ++i) {
+        if (::pwrite(fd, buf, sizeof buf, static_cast<off_t>(i) * 4096) != static_cast<ssize_t>(sizeof buf)) break;
+      }
+      ::fsync(fd);
+    }
+    std::vector<double> lat;
+    for (int i = 0; i < n; ++i) {
+      if (::pwrite(fd, buf, sizeof buf, static_cast<off_t>(i) * 4096) != static_cast<ssize_t>(sizeof buf)) break;
+      const auto t0 = Clock::now();
+      if (overwrite) {
+        ::fdatasync(fd);
+      } else {
+        ::fsync(fd);
+      }
+      lat.push_back(Ms(Clock::now() - t0));
+    }
+    ::close(fd);
+    std::filesystem::remove(p);
+    const char* name = overwrite ? "fdatasync_overwrite" : "fsync_append";
+    std::printf("%s_ms_p50: %.2f\n%s_ms_p90: %.2f\n%s_ms_p99: %.2f\n", name, Percentile(lat, 0.5), name,
+                Percentile(lat, 0.9), name, Percentile(lat, 0.99));
   }
-  ::close(fd);
-  std::filesystem::remove(p);
-  std::printf("fsync_ms_p50: %.2f\nfsync_ms_p99: %.2f\n", Percentile(lat, 0.5), Percentile(lat, 0.99));
+}
+
+// Percentiles of one CommitInfo field over `log`, printed as prefix_name_*.
+template <typename F>
+void PrintCommitField(const std::string& prefix, const char* name, const std::vector<CommitInfo>& log, F field) {
+  std::vector<double> v;
+  v.reserve(log.size());
+  for (const CommitInfo& c : log) v.push_back(static_cast<double>(field(c)));
+  std::printf("%s_%s_p50: %.2f\n%s_%s_p99: %.2f\n%s_%s_max: %.2f\n", prefix.c_str(), name, Percentile(v, 0.5),
+              prefix.c_str(), name, Percentile(v, 0.99), prefix.c_str(), name, Percentile(v, 1.0));
+}
+
+void PrintCommits(const std::string& prefix, CommitLog& log) {
+  std::lock_guard<std::mutex> lock(log.mu);
+  const auto& c = log.commits;
+  std::printf("%s_commits: %zu\n", prefix.c_str(), c.size());
+  PrintCommitField(prefix, "batches_per_commit", c, [](const CommitInfo& i) { return i.batches; });
+  PrintCommitField(prefix, "queue_ms", c, [](const CommitInfo& i) { return i.queue_ms; });
+  PrintCommitField(prefix, "write_ms", c, [](const CommitInfo& i) { return i.write_ms; });
+  PrintCommitField(prefix, "commit_call_ms", c, [](const CommitInfo& i) { return i.commit_ms; });
+  PrintCommitField(prefix, "sync_wait_ms", c, [](const CommitInfo& i) { return i.sync_wait_ms; });
+  PrintCommitField(prefix, "sync_ms", c, [](const CommitInfo& i) { return i.sync_ms; });
+  PrintCommitField(prefix, "commits_per_sync", c, [](const CommitInfo& i) { return i.commits_per_sync; });
+  PrintCommitField(prefix, "wal_kib", c, [](const CommitInfo& i) { return static_cast<double>(i.wal_bytes) / 1024; });
 }
 
 // Submits `frames` frames with up to `in_flight` outstanding; returns frames/s.
@@ -190,25 +252,50 @@ double Throughput(MapStore& store, int frames, int in_flight) {
 }
 
 // Paced open loop: frame f is due at t0 + f / rate; latency is from the due
-// time to the acknowledgement.
-void Paced(MapStore& store, double rate, double seconds) {
+// time to the acknowledgement. The next frame is built right after a submit,
+// before sleeping, so building it is not counted; the submit's lateness
+// (the generator's own delay on a busy machine) is printed as send lag.
+void Paced(const std::string& prefix, MapStore& store, double rate, double seconds) {
   FrameMaker maker;
   const int frames = static_cast<int>(rate * seconds);
   std::vector<double> lat(static_cast<std::size_t>(frames), -1);
+  std::vector<double> lag(static_cast<std::size_t>(frames), 0);
   std::atomic<int> done{0};
   const auto t0 = Clock::now() + std::chrono::milliseconds(5);
+  WriteBatch next = maker.Make(0);
   for (int f = 0; f < frames; ++f) {
     const auto due = t0 + std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 * f / rate));
     std::this_thread::sleep_until(due);
-    store.Submit(maker.Make(f), [&lat, &done, due, f](core::Status s, std::int64_t) {
+    lag[static_cast<std::size_t>(f)] = Ms(Clock::now() - due);
+    store.Submit(std::move(next), [&lat, &done, due, f](core::Status s, std::int64_t) {
       lat[static_cast<std::size_t>(f)] = s.ok() ? Ms(Clock::now() - due) : 1e9;
       done.fetch_add(1);
     });
+    if (f + 1 < frames) next = maker.Make(f + 1);
   }
   while (done.load() < frames) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  std::printf("paced_rate_fps: %.0f\npaced_frames: %d\npaced_ack_ms_p50: %.2f\npaced_ack_ms_p99: %.2f\n"
-              "paced_ack_ms_max: %.2f\n",
-              rate, frames, Percentile(lat, 0.5), Percentile(lat, 0.99), Percentile(lat, 1.0));
+  const char* p = prefix.c_str();
+  std::printf("%s_rate_fps: %.0f\n%s_frames: %d\n%s_ack_ms_p50: %.2f\n%s_ack_ms_p90: %.2f\n%s_ack_ms_p99: %.2f\n"
+              "%s_ack_ms_max: %.2f\n%s_send_lag_ms_p99: %.2f\n",
+              p, rate, p, frames, p, Percentile(lat, 0.5), p, Percentile(lat, 0.9), p, Percentile(lat, 0.99), p,
+              Percentile(lat, 1.0), p, Percentile(lag, 0.99));
+}
+
+// One paced run on a fresh store, with its commit log.
+void PacedRun(const std::string& prefix, const std::string& path, MapStoreOptions opt, double seconds) {
+  CommitLog log;
+  log.Attach(opt);
+  auto store = FreshStore(path, opt);
+  {
+    std::lock_guard<std::mutex> lock(log.mu);
+    log.commits.clear();  // the initial map's commit
+  }
+  Paced(prefix, *store, 960.0, seconds);
+  auto st = store->Stats();
+  std::printf("%s_revisions: %lld\n%s_wal_bytes_at_end: %lld\n", prefix.c_str(), static_cast<long long>(st->revision),
+              prefix.c_str(), static_cast<long long>(st->wal_bytes));
+  store->Close();
+  PrintCommits(prefix, log);
 }
 
 std::int64_t FileSize(const std::string& p) {
@@ -233,6 +320,19 @@ void MapBytes(const std::string& dir) {
     auto st = store->Stats();
     std::printf("bytes_map_nodes: %lld\nbytes_map_edges: %lld\n", static_cast<long long>(st->nodes),
                 static_cast<long long>(st->edges));
+    // The export the service answers GET /v1/maps/{map}/export?format=json
+    // with: api::ExportJson over the committed graph and the map's settings.
+    auto map = store->Load();
+    core::MapSettings settings;
+    settings.name = "hallway";
+    settings.landmark_classes = map->class_table;
+    const oltsm::api::ExportInput in{&settings, &map->graph, map->revision};
+    auto json = oltsm::api::ExportJson(in);
+    if (json.ok()) {
+      std::printf("bytes_export_json: %zu\n", json->size());
+    } else {
+      std::printf("bytes_export_json: error %s\n", json.status().ToString().c_str());
+    }
     store->Close();  // TRUNCATE checkpoint
   }
   sqlite3* db = nullptr;
@@ -253,6 +353,8 @@ void MapBytes(const std::string& dir) {
 int main(int argc, char** argv) {
   std::string dir = "var/bench-storage";
   bool smoke = false;
+  bool paced_only = false;
+  double paced_seconds = -1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--dir" && i + 1 < argc) {
@@ -261,13 +363,20 @@ int main(int argc, char** argv) {
       g_window_us = std::atoi(argv[++i]);
     } else if (a == "--checkpoint-bytes" && i + 1 < argc) {
       g_checkpoint_bytes = std::atoll(argv[++i]);
+    } else if (a == "--paced-seconds" && i + 1 < argc) {
+      paced_seconds = std::atof(argv[++i]);
+    } else if (a == "--paced-only") {
+      paced_only = true;
     } else if (a == "--smoke") {
       smoke = true;
     } else {
-      std::fprintf(stderr, "usage: bench_storage [--dir DIR] [--smoke] [--window-us N] [--checkpoint-bytes N]\n");
+      std::fprintf(stderr,
+                   "usage: bench_storage [--dir DIR] [--smoke] [--paced-only] [--paced-seconds S] [--window-us N] "
+                   "[--checkpoint-bytes N]\n");
       return 2;
     }
   }
+  if (paced_seconds <= 0) paced_seconds = smoke ? 3.0 : 20.0;
   std::filesystem::create_directories(dir);
   std::printf("sqlite_version: %s\nmode: %s\ndir: %s\nwindow_us: %d\ncheckpoint_wal_bytes: %lld\n",
               sqlite3_libversion(), smoke ? "smoke" : "full", dir.c_str(), g_window_us,
@@ -275,30 +384,36 @@ int main(int argc, char** argv) {
   MeasureFsync(dir, smoke ? 30 : 200);
 
   const std::string path = dir + "/bench.oltsm";
-  {
-    auto store = FreshStore(path, Options());
-    const int frames = smoke ? 3000 : 30000;
-    std::printf("group_commit_frames: %d\ngroup_commit_in_flight: 256\n", frames);
-    std::printf("group_commit_acked_fps: %.0f\n", Throughput(*store, frames, 256));
-    auto st = store->Stats();
-    std::printf("group_commit_revisions: %lld\n", static_cast<long long>(st->revision));
+  if (!paced_only) {
+    for (const bool pipelined : {true, false}) {
+      const std::string prefix = pipelined ? "group_commit" : "group_commit_serial";
+      auto store = FreshStore(path, Options(pipelined));
+      const int frames = smoke ? 3000 : 30000;
+      std::printf("%s_frames: %d\n%s_in_flight: 256\n", prefix.c_str(), frames, prefix.c_str());
+      std::printf("%s_acked_fps: %.0f\n", prefix.c_str(), Throughput(*store, frames, 256));
+      auto st = store->Stats();
+      std::printf("%s_revisions: %lld\n", prefix.c_str(), static_cast<long long>(st->revision));
+    }
+    {
+      MapStoreOptions opt = Options(false);
+      opt.group_commit_window_us = 0;
+      auto store = FreshStore(path, opt);
+      const int frames = smoke ? 100 : 1000;
+      std::printf("single_commit_frames: %d\n", frames);
+      std::printf("single_commit_acked_fps: %.0f\n", Throughput(*store, frames, 1));
+    }
   }
+  // The paced comparison: the default (pipelined WAL sync) against the
+  // serial FULL commit with its 2 ms window (the store before issue 5's
+  // second round) and with no window, in the same run.
+  PacedRun("paced", path, Options(true), paced_seconds);
+  PacedRun("paced_serial", path, Options(false), paced_seconds);
   {
-    MapStoreOptions opt = Options();
+    MapStoreOptions opt = Options(false);
     opt.group_commit_window_us = 0;
-    auto store = FreshStore(path, opt);
-    const int frames = smoke ? 100 : 1000;
-    std::printf("single_commit_frames: %d\n", frames);
-    std::printf("single_commit_acked_fps: %.0f\n", Throughput(*store, frames, 1));
-  }
-  {
-    auto store = FreshStore(path, Options());
-    Paced(*store, 960.0, smoke ? 3.0 : 20.0);
-    auto st = store->Stats();
-    std::printf("paced_revisions: %lld\npaced_wal_bytes_at_end: %lld\n", static_cast<long long>(st->revision),
-                static_cast<long long>(st->wal_bytes));
+    PacedRun("paced_serial_window0", path, opt, paced_seconds);
   }
   for (const char* s : {"", "-wal", "-shm"}) std::filesystem::remove(path + s);
-  MapBytes(dir);
+  if (!paced_only) MapBytes(dir);
   return 0;
 }

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Storage benchmark (docs/STORAGE.md). Usage: bench_storage.sh BUILD MODE OUTDIR
-#   MODE smoke: each measurement briefly (< 30 s); full: the reported numbers,
-#   plus the process-crash test at 1000 iterations.
+#   MODE smoke: each measurement briefly (< 1 min) and the process-crash test
+#   at 5 iterations; full: the reported numbers, plus the process-crash test at
+#   1000 iterations (OLTSM_CRASH_ITERATIONS; `make test` runs it at 50).
 # Files go under ./var of the repository root (the real disk, never tmpfs).
 set -euo pipefail
 build=${1:-build}
@@ -24,9 +25,15 @@ report="$out/bench_storage.txt"
     "$build/bin/bench_storage" --dir "$dir"
   fi
 } | tee "$report"
-if [[ "$mode" == full ]]; then
-  echo "== process crash test, 1000 iterations"
-  OLTSM_CRASH_ITERATIONS=1000 "$build/bin/oltsm_storage_tests" \
-    --gtest_filter='CrashTest.*' --gtest_brief=1 | tee -a "$report"
-fi
+crash_iterations=1000
+[[ "$mode" == smoke ]] && crash_iterations=5
+echo "== process crash test, $crash_iterations iterations" | tee -a "$report"
+start=$(date +%s)
+OLTSM_CRASH_ITERATIONS=$crash_iterations "$build/bin/oltsm_storage_tests" \
+  --gtest_filter='CrashTest.*' --gtest_brief=1 \
+  --gtest_output="xml:$out/crash_test.xml" | tee -a "$report"
+echo "crash_iterations: $crash_iterations" | tee -a "$report"
+echo "crash_acknowledged_batches: $(grep -oE 'acknowledged_batches"?( value)?="[0-9]+' "$out/crash_test.xml" | grep -oE '[0-9]+$')" \
+  | tee -a "$report"
+echo "crash_seconds: $(( $(date +%s) - start ))" | tee -a "$report"
 rm -rf "$dir"

@@ -2,11 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <filesystem>
 #include <mutex>
 #include <set>
 #include <thread>
+#include <vector>
 
 #include "storage/catalog.h"
 #include "tests/storage/test_util.h"
@@ -289,6 +291,76 @@ TEST(MapStoreTest, GroupCommitUnderConcurrentSubmitters) {
   EXPECT_EQ(map->revision, static_cast<std::int64_t>(revisions.size()));
   // Close checkpointed with TRUNCATE: the WAL is empty.
   EXPECT_EQ(std::filesystem::file_size(path + "-wal"), 0u);
+}
+
+// In both sync modes (pipelined WAL sync, serial FULL commit) callbacks run
+// one at a time in commit order, each after its commit was synced, and the
+// commit observer accounts for every batch.
+TEST(MapStoreTest, AcknowledgementsFollowCommitOrderInBothSyncModes) {
+  for (const bool pipelined : {true, false}) {
+    SCOPED_TRACE(pipelined ? "pipelined" : "serial");
+    const std::string path = NewMap(testing::FreshDir(pipelined ? "_pipelined" : "_serial"));
+    constexpr int kBatches = 300;
+    std::mutex mu;
+    std::vector<CommitInfo> commits;
+    std::vector<std::int64_t> ack_revisions;
+    std::atomic<bool> concurrent_callback{false};
+    std::atomic<int> in_callback{0};
+    MapStoreOptions opt;
+    opt.pipelined_sync = pipelined;
+    opt.group_commit_window_us = 500;
+    opt.commit_observer = [&](const CommitInfo& c) {
+      std::lock_guard<std::mutex> lock(mu);
+      commits.push_back(c);
+    };
+    {
+      auto store = MapStore::Open(path, opt);
+      ASSERT_TRUE(store.ok());
+      MapStore* raw = store->get();
+      std::vector<std::thread> threads;
+      for (int t = 0; t < 2; ++t) {
+        threads.emplace_back([&, t] {
+          for (int k = 0; k < kBatches / 2; ++k) {
+            WriteBatch b;
+            b.delta.upserted_nodes.push_back(MakeNode(1 + t * (kBatches / 2) + k, 0));
+            raw->Submit(std::move(b), [&](core::Status s, std::int64_t rev) {
+              if (in_callback.fetch_add(1) != 0) concurrent_callback = true;
+              EXPECT_TRUE(s.ok()) << s.ToString();
+              // The acknowledged revision is already the store's revision.
+              EXPECT_GE(raw->revision(), rev);
+              {
+                std::lock_guard<std::mutex> lock(mu);
+                ack_revisions.push_back(rev);
+              }
+              in_callback.fetch_sub(1);
+            });
+            if (k % 25 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+          }
+        });
+      }
+      for (auto& th : threads) th.join();
+      (*store)->Close();
+    }
+    EXPECT_FALSE(concurrent_callback);
+    ASSERT_EQ(ack_revisions.size(), static_cast<std::size_t>(kBatches));
+    EXPECT_TRUE(std::is_sorted(ack_revisions.begin(), ack_revisions.end()));
+    int observed = 0;
+    for (const CommitInfo& c : commits) {
+      observed += c.batches;
+      if (pipelined) {
+        EXPECT_GE(c.commits_per_sync, 1);
+      } else {
+        EXPECT_EQ(c.commits_per_sync, 0);
+      }
+    }
+    EXPECT_EQ(observed, kBatches);
+    EXPECT_EQ(static_cast<std::int64_t>(commits.size()), ack_revisions.back());
+    auto store = MapStore::Open(path);
+    ASSERT_TRUE(store.ok());
+    auto map = (*store)->Load();
+    ASSERT_TRUE(map.ok());
+    EXPECT_EQ(map->graph.node_count(), static_cast<std::size_t>(kBatches));
+  }
 }
 
 // Submit after Close answers Unavailable at once on the caller's thread.

@@ -8,6 +8,7 @@ add_library(oltsm_api
   json_util.cc
   map_handlers.cc
   map_json.cc
+  index_maintainer.cc
   map_runtime.cc
   events.cc
   exchange_handlers.cc

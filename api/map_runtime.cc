@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "api/result_json.h"
+#include <algorithm>
 
 namespace oltsm::api {
 
@@ -27,23 +28,34 @@ core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRec
   for (const storage::RobotRecord& r : loaded->robots) robots.push_back({r.robot_id, r.boot_id, r.last_seq});
   if (core::Status st = (*mapper)->LoadFrom(loaded->graph, robots); !st.ok()) return st;
 
-  auto matcher = std::make_unique<core::LocalizerPlaceMatcher>();
-  core::LocalizerPlaceMatcher* matcher_raw = matcher.get();
-  std::unique_ptr<core::LocalizerPlaceMatcher> own;
-  if (options.loop_closure) (*mapper)->SetPlaceMatcher(std::move(matcher));
-  else own = std::move(matcher);
+  core::LocalizerPlaceMatcher* matcher_raw = nullptr;
+  if (options.loop_closure) {
+    // The mapper matches against the index on the strand: the index lives
+    // there too, updated before each match.
+    auto matcher = std::make_unique<core::LocalizerPlaceMatcher>();
+    matcher_raw = matcher.get();
+    (*mapper)->SetPlaceMatcher(std::move(matcher));
+  }
   std::unique_ptr<MapRuntime> rt(new MapRuntime(record, options, std::move(*store), std::move(*mapper)));
   rt->matcher_ = matcher_raw;
-  rt->own_matcher_ = std::move(own);
-  auto index = rt->matcher_->Index(rt->mapper_->graph());
-  if (!index.ok()) return index.status();
+  if (rt->matcher_) {
+    auto index = rt->matcher_->Index(rt->mapper_->graph());
+    if (!index.ok()) return index.status();
+  } else {
+    // Readers only: the index follows the graph on a thread of its own.
+    auto maintainer = IndexMaintainer::Start(
+        rt->mapper_->graph(), std::chrono::milliseconds(std::max(options.index_refresh_ms, 0)),
+        [raw = rt.get()](std::shared_ptr<const core::WalkIndex> index) { raw->PublishIndex(std::move(index)); });
+    if (!maintainer.ok()) return maintainer.status();
+    rt->maintainer_ = std::move(*maintainer);
+  }
   for (const storage::RobotRecord& r : loaded->robots) {
     rt->applied_[r.robot_id] = {r.boot_id, r.last_seq};
     rt->committed_[r.robot_id] = {r.boot_id, r.last_seq};
   }
   auto snap = std::make_shared<MapSnapshot>();
   snap->graph = rt->mapper_->graph();
-  snap->index = rt->IndexCopy();
+  rt->AttachIndex(*snap, /*force=*/true);
   snap->revision = loaded->revision;
   snap->robots = rt->RobotViews();
   rt->published_revision_ = loaded->revision;
@@ -60,12 +72,68 @@ MapRuntime::~MapRuntime() { Close(); }
 
 std::shared_ptr<const MapSnapshot> MapRuntime::snapshot() const { return std::atomic_load(&snapshot_); }
 
-void MapRuntime::Publish(std::shared_ptr<const MapSnapshot> snapshot) {
+void MapRuntime::Publish(std::shared_ptr<MapSnapshot> snapshot) {
   std::lock_guard lock(publish_mutex_);
-  // Commits complete in order, but keep the newest even if callbacks race.
-  if (snapshot->revision < published_revision_) return;
+  // Index copies are made on the strand in generation order; commits
+  // complete in revision order. A snapshot keeps the newest of both, even
+  // when its commit callback races an index refresh.
+  const bool newer_index = snapshot->index_generation > published_index_generation_;
+  if (newer_index) {
+    published_index_ = snapshot->index;
+    published_index_generation_ = snapshot->index_generation;
+  }
+  if (snapshot->revision < published_revision_) {
+    if (!newer_index) return;
+    auto current = std::make_shared<MapSnapshot>(*std::atomic_load(&snapshot_));
+    current->index = published_index_;
+    current->index_generation = published_index_generation_;
+    std::atomic_store(&snapshot_, std::shared_ptr<const MapSnapshot>(std::move(current)));
+    return;
+  }
+  snapshot->index = published_index_;
+  snapshot->index_generation = published_index_generation_;
   published_revision_ = snapshot->revision;
-  std::atomic_store(&snapshot_, std::move(snapshot));
+  std::atomic_store(&snapshot_, std::shared_ptr<const MapSnapshot>(std::move(snapshot)));
+}
+
+void MapRuntime::PublishIndex(std::shared_ptr<const core::WalkIndex> index) {
+  std::lock_guard lock(publish_mutex_);
+  published_index_ = std::move(index);
+  ++published_index_generation_;
+  auto current = std::atomic_load(&snapshot_);
+  if (!current) return;  // Open publishes the first snapshot with it
+  auto next = std::make_shared<MapSnapshot>(*current);
+  next->index = published_index_;
+  next->index_generation = published_index_generation_;
+  std::atomic_store(&snapshot_, std::shared_ptr<const MapSnapshot>(std::move(next)));
+}
+
+void MapRuntime::AttachIndex(MapSnapshot& snapshot, bool force) {
+  if (maintainer_) {
+    // Publish() gives the snapshot the maintainer's newest index.
+    if (force && !snapshot.index) {
+      snapshot.index = maintainer_->initial();
+      snapshot.index_generation = ++index_generation_;
+    }
+    return;
+  }
+  const auto now = std::chrono::steady_clock::now();
+  const bool due = force || !index_copy_ || options_.index_refresh_ms <= 0 ||
+                   now - index_copied_at_ >= std::chrono::milliseconds(options_.index_refresh_ms);
+  if (due && (force || index_stale_ || !index_copy_)) {
+    index_copy_ = IndexCopy();
+    ++index_generation_;
+    index_copied_at_ = now;
+    index_stale_ = false;
+  }
+  snapshot.index = index_copy_;
+  snapshot.index_generation = index_generation_;
+}
+
+void MapRuntime::RefreshIndex() {
+  auto snap = std::make_shared<MapSnapshot>(*snapshot());
+  AttachIndex(*snap, /*force=*/true);
+  Publish(std::move(snap));
 }
 
 std::shared_ptr<const core::WalkIndex> MapRuntime::IndexCopy() {
@@ -111,10 +179,14 @@ void MapRuntime::EditGraph(GraphEdit edit, std::function<void(core::Result<std::
     std::vector<core::RobotState> robots;
     for (const auto& [robot, seq] : applied_) robots.push_back({robot, seq.boot_id, seq.applied_seq});
     if (core::Status st = mapper.LoadFrom(graph, robots); !st.ok()) return (*shared_done)(st);
-    matcher_->Reset();
+    if (maintainer_) {
+      if (core::Status st = maintainer_->Rebuild(mapper.graph()); !st.ok()) return (*shared_done)(st);
+    } else {
+      matcher_->Reset();
+    }
     auto snap = std::make_shared<MapSnapshot>();
     snap->graph = mapper.graph();
-    snap->index = IndexCopy();
+    if (!maintainer_) AttachIndex(*snap, /*force=*/true);
     snap->robots = RobotViews();
     storage::WriteBatch batch;
     batch.delta = std::move(*delta);
@@ -143,6 +215,15 @@ void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) 
     if (queued_frames_ + n > options_.max_queued_frames) {
       return pending->done(core::Unavailable("map writer is over capacity", 100));
     }
+    // queued work = (frames queued) · (strand time per frame)
+    const double queued_us = static_cast<double>(queued_frames_) * frame_cost_us_;
+    if (options_.max_queue_delay_ms > 0 && queued_frames_ > 0 &&
+        queued_us > 1000.0 * options_.max_queue_delay_ms) {
+      return pending->done(core::Unavailable(
+          "map writer is over capacity: " + std::to_string(queued_frames_) + " frames (about " +
+              std::to_string(static_cast<int>(queued_us / 1000.0)) + " ms of mapping) are queued ahead",
+          static_cast<int>(std::clamp(queued_us / 1000.0, 10.0, 1000.0))));
+    }
     queued_frames_ += n;
     queue_.push_back([this, pending] { ProcessOnStrand(pending); });
   }
@@ -154,7 +235,25 @@ void MapRuntime::RunStrand() {
     std::function<void()> task;
     {
       std::unique_lock lock(queue_mutex_);
-      queue_cv_.wait(lock, [&] { return closing_ || !queue_.empty(); });
+      const auto ready = [&] { return closing_ || !queue_.empty(); };
+      if (index_due_) {
+        // Idle with index changes noted: hand them over when due.
+        if (!queue_cv_.wait_until(lock, *index_due_, ready)) {
+          lock.unlock();
+          index_due_ = maintainer_->Offer(mapper_->graph());
+          continue;
+        }
+      } else if (index_stale_ && options_.index_refresh_ms > 0) {
+        // Idle with index updates pending: publish them when due.
+        const auto due = index_copied_at_ + std::chrono::milliseconds(options_.index_refresh_ms);
+        if (!queue_cv_.wait_until(lock, due, ready)) {
+          lock.unlock();
+          RefreshIndex();
+          continue;
+        }
+      } else {
+        queue_cv_.wait(lock, ready);
+      }
       if (queue_.empty()) return;  // closing and drained
       task = std::move(queue_.front());
       queue_.pop_front();
@@ -164,6 +263,7 @@ void MapRuntime::RunStrand() {
 }
 
 void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
+  const auto started = std::chrono::steady_clock::now();
   {
     std::lock_guard lock(queue_mutex_);
     queued_frames_ -= pending->frames.size();
@@ -196,7 +296,12 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
     applied = {frame.boot_id, frame.seq};
     out.state = result->state;
     const core::GraphDelta& d = result->delta;
-    if (own_matcher_ && !d.empty()) own_matcher_->OnGraphChanged(mapper_->graph(), d);
+    if (!d.empty()) {
+      // Deferred either way: the maintainer's next round, or (loop closure)
+      // the matcher's next read, recomputes the touched regions once.
+      if (maintainer_) maintainer_->Note(d);
+      else index_stale_ = true;
+    }
     batch.delta.upserted_nodes.insert(batch.delta.upserted_nodes.end(), d.upserted_nodes.begin(),
                                       d.upserted_nodes.end());
     batch.delta.upserted_edges.insert(batch.delta.upserted_edges.end(), d.upserted_edges.begin(),
@@ -217,22 +322,33 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
   }
   if (!failure.ok() && outcomes->empty()) return pending->done(failure);
 
-  // The matcher's walk index followed the graph inside ProcessFrame.
   for (auto& [_, row] : robot_rows) batch.robots.push_back(std::move(row));
+  if (maintainer_) index_due_ = maintainer_->Offer(mapper_->graph());
+  if (!pending->frames.empty()) {
+    // cost ← 0.9 · cost + 0.1 · (strand time of this batch / its frames)
+    const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - started).count() /
+                      static_cast<double>(pending->frames.size());
+    std::lock_guard lock(queue_mutex_);
+    frame_cost_us_ = 0.9 * frame_cost_us_ + 0.1 * us;
+  }
 
-  // The snapshot this batch makes visible once committed. Taken only when no
-  // more work is queued: a burst publishes once, at its end.
+  // The snapshot this batch makes visible once committed. Taken when no more
+  // work is queued (a burst publishes once, at its end), and at least every
+  // kMaxSnapshotAge under a sustained backlog so readers never fall far behind.
   std::shared_ptr<MapSnapshot> snap;
   bool idle;
   {
     std::lock_guard lock(queue_mutex_);
     idle = queue_.empty();
   }
-  if (idle && !robot_rows.empty()) {
+  constexpr auto kMaxSnapshotAge = std::chrono::milliseconds(50);
+  const auto taken_at = std::chrono::steady_clock::now();
+  if ((idle || taken_at - snapshot_taken_at_ >= kMaxSnapshotAge) && !robot_rows.empty()) {
     snap = std::make_shared<MapSnapshot>();
     snap->graph = mapper_->graph();
-    snap->index = IndexCopy();
+    AttachIndex(*snap, /*force=*/false);
     snap->robots = RobotViews();
+    snapshot_taken_at_ = taken_at;
   }
 
   auto finish = [this, pending, outcomes, failure](std::int64_t revision) {
@@ -324,6 +440,7 @@ void MapRuntime::Close() {
   }
   queue_cv_.notify_all();
   if (strand_.joinable()) strand_.join();
+  if (maintainer_) maintainer_->Stop();
   if (store_) store_->Close();
 }
 

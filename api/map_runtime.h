@@ -12,6 +12,7 @@
 // (boot_id, seq) is answered with duplicate: true once the original is
 // committed, and changes nothing.
 
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -25,6 +26,7 @@
 #include <vector>
 
 #include "api/events.h"
+#include "api/index_maintainer.h"
 #include "core/frame.h"
 #include "core/graph.h"
 #include "core/map_settings.h"
@@ -50,7 +52,11 @@ struct RobotView {
 // What readers see: the last committed state. Immutable once published.
 struct MapSnapshot {
   core::Graph graph;
+  // May trail `graph` by up to MapRuntimeOptions::index_refresh_ms, or lead
+  // it by frames not yet committed: it holds only keys and node ids, and the
+  // localizer drops postings of nodes the graph does not hold (yet).
   std::shared_ptr<const core::WalkIndex> index;
+  std::uint64_t index_generation = 0;  // grows with each index copy
   std::int64_t revision = 0;
   std::map<std::string, RobotView> robots;
 };
@@ -70,11 +76,22 @@ using FramesDone = std::function<void(core::Result<std::vector<FrameOutcome>>)>;
 
 struct MapRuntimeOptions {
   std::size_t max_queued_frames = 4096;  // beyond: Unavailable (503) at once
+  // Admission by queued work: a frame is refused at once (503, Retry-After)
+  // when the frames queued ahead of it would take longer than this to map,
+  // at the strand's measured cost per frame. Past capacity, admitted frames
+  // keep their latency and the excess is told to come back (DESIGN §8).
+  // 0 = only max_queued_frames bounds the queue.
+  int max_queue_delay_ms = 40;
   // Loop closure and relocalization through the localizer (DESIGN §3.5–3.6).
   // Off by default until the matcher stops fusing look-alike places of a
   // repetitive corridor (docs/MAPPING.md "Known gaps"); the walk index is
   // kept for readers either way.
   bool loop_closure = false;
+  // The walk index readers localize against follows the graph at most this
+  // late (ms): index updates of a burst of frames are folded into one, and
+  // the index is copied into a snapshot at most this often (DESIGN §4:
+  // mapping cost per frame must not grow with the map). 0 = every snapshot.
+  int index_refresh_ms = 250;
   storage::MapStoreOptions store;
 };
 
@@ -124,7 +141,15 @@ class MapRuntime {
              std::unique_ptr<core::Mapper> mapper);
   void RunStrand();
   void ProcessOnStrand(std::shared_ptr<Pending> pending);
-  void Publish(std::shared_ptr<const MapSnapshot> snapshot);
+  void Publish(std::shared_ptr<MapSnapshot> snapshot);
+  // The maintainer's newest index replaces the published one (any thread).
+  void PublishIndex(std::shared_ptr<const core::WalkIndex> index);
+  // The index for a snapshot taken now: a fresh copy when the refresh
+  // interval passed (or `force`), else the last copy (strand only).
+  void AttachIndex(MapSnapshot& snapshot, bool force);
+  // Publishes the last snapshot with a fresh index once deferred index
+  // updates are due and the strand is idle (strand only).
+  void RefreshIndex();
   std::map<std::string, RobotView> RobotViews() const;  // strand only
 
   const storage::MapRecord record_;
@@ -134,13 +159,20 @@ class MapRuntime {
 
   // Strand state: touched only by the strand thread.
   std::unique_ptr<core::Mapper> mapper_;
-  // Owned by mapper_: loop closure's matcher, whose walk index readers share.
+  // Owned by mapper_ when loop closure is on: its matcher, whose walk index
+  // readers share (copied on the strand).
   core::LocalizerPlaceMatcher* matcher_ = nullptr;
-  // Set when loop closure is off: the runtime keeps the matcher (and so the
-  // index) itself and feeds it each frame's delta.
-  std::unique_ptr<core::LocalizerPlaceMatcher> own_matcher_;
+  // When loop closure is off: the index on a thread of its own.
+  std::unique_ptr<IndexMaintainer> maintainer_;
+  // When the maintainer wants the graph next though the strand is idle.
+  std::optional<std::chrono::steady_clock::time_point> index_due_;  // strand only
   // A copy of the matcher's index for the next snapshot (strand only).
   std::shared_ptr<const core::WalkIndex> IndexCopy();
+  std::shared_ptr<const core::WalkIndex> index_copy_;  // strand only
+  std::uint64_t index_generation_ = 0;                  // strand only
+  std::chrono::steady_clock::time_point index_copied_at_;  // strand only
+  bool index_stale_ = false;  // the graph changed since index_copy_ (strand only)
+  std::chrono::steady_clock::time_point snapshot_taken_at_;  // strand only
   struct RobotSeq {
     std::string boot_id;
     std::int64_t applied_seq = -1;
@@ -163,10 +195,14 @@ class MapRuntime {
   std::deque<std::function<void()>> queue_;
   std::size_t queued_frames_ = 0;
   bool closing_ = false;
+  // Strand time per frame (µs), an exponential average over batches.
+  double frame_cost_us_ = 500.0;
   std::thread strand_;
 
   std::shared_ptr<const MapSnapshot> snapshot_;  // std::atomic_load / atomic_store
   std::int64_t published_revision_ = 0;          // guarded by publish_mutex_
+  std::uint64_t published_index_generation_ = 0;  // guarded by publish_mutex_
+  std::shared_ptr<const core::WalkIndex> published_index_;  // guarded by publish_mutex_
   std::mutex publish_mutex_;
 };
 

@@ -103,6 +103,15 @@ class Graph {
     }
   }
 
+  // Calls f(const Edge&) for each edge of `id` (aliases resolved), in edge
+  // insertion order; no allocation. Nothing for an unknown id.
+  template <typename F>
+  void ForEachIncidentEdge(NodeId id, F&& f) const {
+    const Slot* s = SlotOf(Resolve(id));
+    if (!s) return;
+    for (std::uint32_t e : s->edges) f(edges_[e].edge);
+  }
+
   // Merges `merged` into `survivor`: edges move to the survivor (a shared
   // neighbour's two edges are fused by inverse-variance weighting; the edge
   // between the two is dropped), counts and first/last seen combine, and

@@ -1,5 +1,6 @@
 #include "core/localizer_place_matcher.h"
 
+#include <algorithm>
 #include <unordered_set>
 
 #include "core/query_graph.h"
@@ -9,11 +10,8 @@ namespace oltsm::core {
 Result<PlaceMatch> LocalizerPlaceMatcher::Match(const Graph& graph, const ComponentLayouts& layouts,
                                                 const PlaceQuery& query) {
   (void)layouts;  // the localizer lays out candidate regions itself
-  if (!index_) {
-    Result<WalkIndex> built = WalkIndex::Build(graph, index_options_);
-    if (!built.ok()) return built.status();
-    index_ = std::move(built).value();
-  }
+  Result<const WalkIndex*> index = Index(graph);
+  if (!index.ok()) return index.status();
   // The query frame M_q has its origin at the robot.
   std::vector<QueryNode> nodes;
   for (const PlaceQueryItem& item : query.items) {
@@ -29,7 +27,7 @@ Result<PlaceMatch> LocalizerPlaceMatcher::Match(const Graph& graph, const Compon
   const std::unordered_set<NodeId> excluded(query.excluded.begin(), query.excluded.end());
   LocalizeOptions lo;
   lo.query_yaw_enu_rad = query.robot_yaw_enu_rad;
-  Result<LocalizationResult> r = MatchAgainstMap(graph, *index_, *q, excluded, lo, options_);
+  Result<LocalizationResult> r = MatchAgainstMap(graph, **index, *q, excluded, lo, options_);
   if (!r.ok()) return r.status();
   PlaceMatch m;
   switch (r->status) {
@@ -51,6 +49,7 @@ Result<PlaceMatch> LocalizerPlaceMatcher::Match(const Graph& graph, const Compon
 }
 
 Result<const WalkIndex*> LocalizerPlaceMatcher::Index(const Graph& graph) {
+  Flush(graph);
   if (!index_) {
     Result<WalkIndex> built = WalkIndex::Build(graph, index_options_);
     if (!built.ok()) return built.status();
@@ -59,24 +58,42 @@ Result<const WalkIndex*> LocalizerPlaceMatcher::Index(const Graph& graph) {
   return &*index_;
 }
 
-void LocalizerPlaceMatcher::OnGraphChanged(const Graph& graph, const GraphDelta& delta) {
-  if (!index_) return;  // built on first use, from the graph as it is then
-  std::vector<NodeId> changed;
-  for (const Node& n : delta.upserted_nodes) changed.push_back(n.id);
+void AppendTouchedNodes(const GraphDelta& delta, std::vector<NodeId>* out) {
+  for (const Node& n : delta.upserted_nodes) out->push_back(n.id);
   for (const Edge& e : delta.upserted_edges) {
-    changed.push_back(e.i);
-    changed.push_back(e.j);
+    out->push_back(e.i);
+    out->push_back(e.j);
   }
   for (auto [a, b] : delta.removed_edges) {
-    changed.push_back(a);
-    changed.push_back(b);
+    out->push_back(a);
+    out->push_back(b);
   }
   for (auto [merged, survivor] : delta.aliases) {
-    changed.push_back(merged);
-    changed.push_back(survivor);
+    out->push_back(merged);
+    out->push_back(survivor);
   }
-  // On failure drop the index: the next Match rebuilds it from scratch.
-  if (!index_->Update(graph, changed).ok()) index_.reset();
+}
+
+void LocalizerPlaceMatcher::OnGraphChanged(const Graph& graph, const GraphDelta& delta) {
+  (void)graph;  // read at the flush: the deferred ids are resolved against the graph then
+  if (!index_) return;  // built on first use, from the graph as it is then
+  AppendTouchedNodes(delta, &deferred_);
+}
+
+void LocalizerPlaceMatcher::Note(const std::vector<NodeId>& ids) {
+  if (!index_) return;
+  deferred_.insert(deferred_.end(), ids.begin(), ids.end());
+}
+
+void LocalizerPlaceMatcher::Flush(const Graph& graph) {
+  if (deferred_.empty()) return;
+  std::sort(deferred_.begin(), deferred_.end());
+  deferred_.erase(std::unique(deferred_.begin(), deferred_.end()), deferred_.end());
+  // WalkIndex::Update resolves each id against the graph as it is now, so a
+  // node merged away after it was noted loses its postings, and one noted
+  // twice is recomputed once.
+  if (index_ && !index_->Update(graph, deferred_).ok()) index_.reset();
+  deferred_.clear();
 }
 
 }  // namespace oltsm::core

@@ -2,17 +2,26 @@
 // The real PlaceMatcher: loop closure and relocalization (DESIGN §3.5–3.6)
 // through the localization engine (core/localizer.h, DESIGN §5). Keeps a
 // WalkIndex over the mapper's live graph, built on first use and updated
-// incrementally from each frame's GraphDelta. Not thread-safe (the map's
-// writer calls it).
+// incrementally from the frames' GraphDeltas. Updates are deferred: the ids a
+// delta touched are collected, and the index recomputes their regions once,
+// when it is next read (Match, Index, Flush). Consecutive frames of a robot
+// touch the same region, so a burst of frames costs one recomputation of it
+// instead of one per frame. Not thread-safe (the map's writer calls it).
 
 #include <memory>
 #include <optional>
+#include <vector>
 
 #include "core/localizer.h"
 #include "core/loop_closure.h"
 #include "core/walk_index.h"
 
 namespace oltsm::core {
+
+// The ids of the nodes a delta touched (upserted nodes, both ends of upserted
+// and removed edges, both sides of aliases), appended to `out`: what the
+// walk index must revisit. May repeat ids.
+void AppendTouchedNodes(const GraphDelta& delta, std::vector<NodeId>* out);
 
 class LocalizerPlaceMatcher : public PlaceMatcher {
  public:
@@ -23,19 +32,31 @@ class LocalizerPlaceMatcher : public PlaceMatcher {
   // core::MatchAgainstMap, excluding query.excluded; maps its answer to a
   // PlaceMatch (q_to_component = robot in the component − robot in W).
   Result<PlaceMatch> Match(const Graph& graph, const ComponentLayouts& layouts, const PlaceQuery& query) override;
-  // Updates the walk index for the nodes the delta touched.
+  // Notes the nodes the delta touched; the index follows at the next read.
   void OnGraphChanged(const Graph& graph, const GraphDelta& delta) override;
+  // Notes ids collected with AppendTouchedNodes (possibly elsewhere).
+  void Note(const std::vector<NodeId>& ids);
+  // True when changes are noted that the index does not reflect yet.
+  bool has_deferred() const { return !deferred_.empty(); }
+  // Brings the index up to date with `graph` (the graph the deltas were made
+  // on). A failed update drops the index; the next read rebuilds it.
+  void Flush(const Graph& graph);
 
-  // The walk index kept over `graph`, built now if not yet. The map's
-  // readers publish copies of it, so a map holds one index, not two.
+  // The walk index kept over `graph`, flushed, built now if not yet. The
+  // map's readers publish copies of it, so a map holds one index, not two.
   Result<const WalkIndex*> Index(const Graph& graph);
-  // Forgets the index (after the graph was replaced wholesale).
-  void Reset() { index_.reset(); }
+  // Forgets the index and what was deferred (after the graph was replaced
+  // wholesale).
+  void Reset() {
+    index_.reset();
+    deferred_.clear();
+  }
 
  private:
   LocalizerOptions options_;
   WalkIndexOptions index_options_;
   std::optional<WalkIndex> index_;
+  std::vector<NodeId> deferred_;  // touched since the last flush (may repeat)
 };
 
 }  // namespace oltsm::core

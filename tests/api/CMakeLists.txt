@@ -3,6 +3,7 @@
 add_executable(oltsm_api_tests
   auth_test.cc
   exchange_test.cc
+  index_maintainer_test.cc
   maps_api_test.cc
   router_test.cc
 )

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "core/frames.h"
+#include "core/localizer_place_matcher.h"
 #include "core/mapper.h"
 
 namespace oltsm::core {
@@ -191,6 +192,48 @@ void BM_MappingFrame(benchmark::State& state) {
   state.counters["map_nodes"] = static_cast<double>(f.mapper->graph().node_count());
 }
 BENCHMARK(BM_MappingFrame)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(benchmark::kMicrosecond);
+
+// The same frames with the map's walk index following the graph, as the
+// server keeps it (api/map_runtime): each frame's delta is noted, and the
+// index recomputes the touched regions every range(1) frames (1 = after every
+// frame; 8 ≈ one robot at 30 frames/s with a 250 ms refresh). The time per
+// frame includes the amortized index update.
+void BM_MappingFrameIndexed(benchmark::State& state) {
+  Fixture& f = Get(static_cast<int>(state.range(0)));
+  const int flush_every = static_cast<int>(state.range(1));
+  LocalizerPlaceMatcher matcher;
+  if (!matcher.Index(f.mapper->graph()).ok()) {
+    state.SkipWithError("index build failed");
+    return;
+  }
+  std::size_t frames = 0, flushes = 0, recomputed = 0;
+  for (auto _ : state) {
+    Result<MappingResult> r = f.mapper->ProcessFrame(Render(f));
+    if (!r.ok()) {
+      state.SkipWithError("frame failed");
+      break;
+    }
+    matcher.OnGraphChanged(f.mapper->graph(), r->delta);
+    if (++frames % static_cast<std::size_t>(flush_every) == 0) {
+      matcher.Flush(f.mapper->graph());
+      ++flushes;
+      if (auto idx = matcher.Index(f.mapper->graph()); idx.ok()) recomputed += (*idx)->last_update_recomputed();
+    }
+  }
+  matcher.Flush(f.mapper->graph());
+  auto index = matcher.Index(f.mapper->graph());
+  state.counters["index_postings"] = index.ok() ? static_cast<double>((*index)->posting_count()) : 0;
+  state.counters["map_nodes"] = static_cast<double>(f.mapper->graph().node_count());
+  state.counters["flushes"] = static_cast<double>(flushes);
+  state.counters["recomputed_per_frame"] = frames ? static_cast<double>(recomputed) / frames : 0;
+}
+BENCHMARK(BM_MappingFrameIndexed)
+    ->Args({1000, 1})
+    ->Args({1000, 8})
+    ->Args({10000, 1})
+    ->Args({10000, 8})
+    ->Args({100000, 8})
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace oltsm::core

@@ -1,0 +1,113 @@
+#include "api/index_maintainer.h"
+
+#include <algorithm>
+
+namespace oltsm::api {
+
+core::Result<std::unique_ptr<IndexMaintainer>> IndexMaintainer::Start(const core::Graph& graph,
+                                                                      std::chrono::milliseconds refresh,
+                                                                      PublishIndex publish) {
+  std::unique_ptr<IndexMaintainer> m(new IndexMaintainer(refresh, std::move(publish)));
+  core::Result<const core::WalkIndex*> index = m->matcher_.Index(graph);
+  if (!index.ok()) return index.status();
+  m->initial_ = std::make_shared<const core::WalkIndex>(**index);
+  m->thread_ = std::thread([raw = m.get()] { raw->Run(); });
+  return m;
+}
+
+IndexMaintainer::~IndexMaintainer() { Stop(); }
+
+void IndexMaintainer::Note(const core::GraphDelta& delta) {
+  std::lock_guard lock(mutex_);
+  core::AppendTouchedNodes(delta, &noted_);
+}
+
+std::optional<std::chrono::steady_clock::time_point> IndexMaintainer::Offer(const core::Graph& graph) {
+  std::lock_guard lock(mutex_);
+  if (noted_.empty() || stop_) return std::nullopt;
+  const auto now = std::chrono::steady_clock::now();
+  if (busy_ || handed_) return now + std::max(refresh_, std::chrono::milliseconds(5));  // a round is running: offer again later
+  if (now < next_due_) return next_due_;
+  handed_ = graph;  // copy-on-write: cheap until the strand writes again
+  handed_ids_.swap(noted_);
+  noted_.clear();
+  cv_.notify_one();
+  return std::nullopt;
+}
+
+core::Status IndexMaintainer::Rebuild(const core::Graph& graph) {
+  std::shared_ptr<const core::WalkIndex> copy;
+  {
+    std::unique_lock lock(mutex_);
+    cv_.wait(lock, [&] { return !busy_; });
+    handed_.reset();
+    handed_ids_.clear();
+    noted_.clear();
+    matcher_.Reset();
+    core::Result<const core::WalkIndex*> index = matcher_.Index(graph);
+    if (!index.ok()) return index.status();
+    copy = std::make_shared<const core::WalkIndex>(**index);
+    initial_ = copy;
+  }
+  publish_(std::move(copy));
+  return core::Status::Ok();
+}
+
+void IndexMaintainer::Run() {
+  for (;;) {
+    core::Graph graph;
+    std::vector<core::NodeId> ids;
+    {
+      std::unique_lock lock(mutex_);
+      cv_.wait(lock, [&] { return stop_ || handed_.has_value(); });
+      if (stop_) return;
+      graph = std::move(*handed_);
+      handed_.reset();
+      ids.swap(handed_ids_);
+      busy_ = true;
+    }
+    // One round: the regions around every node touched since the last round,
+    // recomputed once against the graph as it is now.
+    matcher_.Note(ids);
+    core::Result<const core::WalkIndex*> index = matcher_.Index(graph);
+    std::shared_ptr<const core::WalkIndex> copy;
+    std::size_t recomputed = 0;
+    if (index.ok()) {
+      copy = std::make_shared<const core::WalkIndex>(**index);
+      recomputed = (*index)->last_update_recomputed();
+    }
+    {
+      std::lock_guard lock(mutex_);
+      ++rounds_;
+      recomputed_ += recomputed;
+    }
+    if (copy) publish_(std::move(copy));
+    {
+      std::lock_guard lock(mutex_);
+      busy_ = false;
+      next_due_ = std::chrono::steady_clock::now() + refresh_;
+    }
+    cv_.notify_all();  // a Rebuild may be waiting
+  }
+}
+
+void IndexMaintainer::Stop() {
+  {
+    std::lock_guard lock(mutex_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+std::size_t IndexMaintainer::rounds() const {
+  std::lock_guard lock(mutex_);
+  return rounds_;
+}
+
+std::size_t IndexMaintainer::recomputed_nodes() const {
+  std::lock_guard lock(mutex_);
+  return recomputed_;
+}
+
+}  // namespace oltsm::api

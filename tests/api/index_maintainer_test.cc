@@ -1,0 +1,186 @@
+// The walk index kept off the writer strand (api/index_maintainer.h): noted
+// changes reach the published index in rounds, not before a round is due,
+// and a rebuild replaces the index.
+
+#include "api/index_maintainer.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include "core/walks.h"
+
+namespace oltsm::api {
+namespace {
+
+using namespace std::chrono_literals;
+
+// Collects what the maintainer publishes.
+struct Published {
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::vector<std::shared_ptr<const core::WalkIndex>> indexes;
+
+  IndexMaintainer::PublishIndex Sink() {
+    return [this](std::shared_ptr<const core::WalkIndex> index) {
+      std::lock_guard lock(mutex);
+      indexes.push_back(std::move(index));
+      cv.notify_all();
+    };
+  }
+  // Waits until `n` indexes were published (false after 20 s).
+  bool WaitFor(std::size_t n) {
+    std::unique_lock lock(mutex);
+    return cv.wait_for(lock, 20s, [&] { return indexes.size() >= n; });
+  }
+  std::size_t count() {
+    std::lock_guard lock(mutex);
+    return indexes.size();
+  }
+};
+
+core::NodeId AddObject(core::Graph& g, int cls) {
+  core::Node n;
+  n.class_id = core::ClassId{cls};
+  n.mean_score = 0.9;
+  n.observations = 5;
+  return g.AddNode(n);
+}
+
+void Connect(core::Graph& g, core::NodeId a, core::NodeId b, const Eigen::Vector3d& d, core::GraphDelta* delta) {
+  core::Edge e;
+  e.i = a;
+  e.j = b;
+  e.d = d;
+  e.cov = Eigen::Matrix3d::Identity() * 0.01;
+  e.n_obs = 3;
+  ASSERT_TRUE(g.SetEdge(e).ok());
+  if (delta) delta->upserted_edges.push_back(*g.FindEdge(a, b));
+}
+
+// A chain of 6 objects of mixed classes, 2 m apart along x.
+core::Graph Chain(std::vector<core::NodeId>* ids) {
+  core::Graph g;
+  for (int k = 0; k < 6; ++k) ids->push_back(AddObject(g, k % 3));
+  for (int k = 0; k + 1 < 6; ++k) Connect(g, (*ids)[k], (*ids)[k + 1], Eigen::Vector3d(2, 0, 0), nullptr);
+  return g;
+}
+
+// Whether `index` posts `node` under the key of one of its own walks.
+bool Posts(const core::WalkIndex& index, const core::Graph& g, core::NodeId node) {
+  core::WalkGraph wg = core::WalkGraph::OverMap(g);
+  const int v = wg.VertexOf(node);
+  if (v < 0) return false;
+  for (const core::WalkOptions& wo : core::DescriptorWalkOptions(index.options())) {
+    for (const core::Walk& w : core::EnumerateWalks(wg, v, wo)) {
+      std::vector<core::NodeId> hits;
+      index.Lookup(core::WalkIndexKey(w), &hits);
+      if (std::find(hits.begin(), hits.end(), node) != hits.end()) return true;
+    }
+  }
+  return false;
+}
+
+// Intent: a new object noted on the strand is in the index published by the
+// next round, and absent from the index the maintainer started with.
+TEST(IndexMaintainerTest, RoundFoldsNotedChangesAndPublishes) {
+  std::vector<core::NodeId> ids;
+  core::Graph g = Chain(&ids);
+  Published published;
+  auto m = IndexMaintainer::Start(g, 0ms, published.Sink());
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+
+  core::GraphDelta delta;
+  const core::NodeId fresh = AddObject(g, 4);
+  delta.upserted_nodes.push_back(*g.FindNode(fresh));
+  Connect(g, ids[5], fresh, Eigen::Vector3d(0, 2, 0), &delta);
+  Connect(g, ids[4], fresh, Eigen::Vector3d(2, 2, 0), &delta);
+  EXPECT_FALSE(Posts(*(*m)->initial(), g, fresh));
+
+  (*m)->Note(delta);
+  EXPECT_FALSE((*m)->Offer(g).has_value());  // due at once: handed over
+  ASSERT_TRUE(published.WaitFor(1));
+  std::shared_ptr<const core::WalkIndex> index;
+  {
+    std::lock_guard lock(published.mutex);
+    index = published.indexes.back();
+  }
+  EXPECT_TRUE(Posts(*index, g, fresh));
+  EXPECT_TRUE(Posts(*index, g, ids[0]));  // the rest of the map is still there
+  EXPECT_EQ((*m)->rounds(), 1u);
+  EXPECT_GT((*m)->recomputed_nodes(), 0u);
+}
+
+// Intent: within the refresh interval after a round, an offer only says when
+// the next round is due; nothing is published before then.
+TEST(IndexMaintainerTest, OfferBeforeTheRoundIsDueWaits) {
+  std::vector<core::NodeId> ids;
+  core::Graph g = Chain(&ids);
+  Published published;
+  auto m = IndexMaintainer::Start(g, 60s, published.Sink());
+  ASSERT_TRUE(m.ok());
+  core::GraphDelta first;
+  const core::NodeId a = AddObject(g, 1);
+  first.upserted_nodes.push_back(*g.FindNode(a));
+  Connect(g, ids[2], a, Eigen::Vector3d(0, 3, 0), &first);
+  (*m)->Note(first);
+  EXPECT_FALSE((*m)->Offer(g).has_value());
+  ASSERT_TRUE(published.WaitFor(1));
+
+  core::GraphDelta second;
+  const core::NodeId b = AddObject(g, 2);
+  second.upserted_nodes.push_back(*g.FindNode(b));
+  Connect(g, ids[3], b, Eigen::Vector3d(0, -3, 0), &second);
+  (*m)->Note(second);
+  // The round's end may race the offer: retry until the due time is the interval's.
+  std::optional<std::chrono::steady_clock::time_point> due;
+  for (int k = 0; k < 200; ++k) {
+    due = (*m)->Offer(g);
+    if (due && *due - std::chrono::steady_clock::now() > 30s) break;
+    std::this_thread::sleep_for(10ms);
+  }
+  ASSERT_TRUE(due.has_value());
+  EXPECT_GT(*due - std::chrono::steady_clock::now(), 30s);
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(published.count(), 1u);
+  EXPECT_EQ((*m)->rounds(), 1u);
+}
+
+// Intent: an offer with nothing noted hands nothing over.
+TEST(IndexMaintainerTest, NothingNotedNothingHandedOver) {
+  std::vector<core::NodeId> ids;
+  core::Graph g = Chain(&ids);
+  Published published;
+  auto m = IndexMaintainer::Start(g, 0ms, published.Sink());
+  ASSERT_TRUE(m.ok());
+  EXPECT_FALSE((*m)->Offer(g).has_value());
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(published.count(), 0u);
+  EXPECT_EQ((*m)->rounds(), 0u);
+}
+
+// Intent: Rebuild replaces the index by one over the new graph and publishes it.
+TEST(IndexMaintainerTest, RebuildPublishesAnIndexOverTheNewGraph) {
+  std::vector<core::NodeId> ids;
+  core::Graph g = Chain(&ids);
+  Published published;
+  auto m = IndexMaintainer::Start(g, 0ms, published.Sink());
+  ASSERT_TRUE(m.ok());
+  core::Graph other = g;
+  const core::NodeId extra = AddObject(other, 5);
+  Connect(other, ids[1], extra, Eigen::Vector3d(0, 2, 0), nullptr);
+  Connect(other, ids[2], extra, Eigen::Vector3d(-2, 2, 0), nullptr);
+  ASSERT_TRUE((*m)->Rebuild(other).ok());
+  ASSERT_TRUE(published.WaitFor(1));
+  std::lock_guard lock(published.mutex);
+  EXPECT_TRUE(Posts(*published.indexes.back(), other, extra));
+  EXPECT_TRUE(Posts(*(*m)->initial(), other, extra));
+}
+
+}  // namespace
+}  // namespace oltsm::api

@@ -10,10 +10,12 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
+#include <unistd.h>
 
 #include "clients/client/client.h"
 #include "clients/eval/eval_dataset.h"
 #include "clients/eval/evaluation.h"
+#include "clients/eval/remote.h"
 #include "clients/eval/report.h"
 
 namespace oltsm::tool {
@@ -425,10 +427,6 @@ int RunLocalize(const Common& common, const LocalizeArgs& args) {
 }
 
 int RunEval(const Common& common, const EvalArgs& args) {
-  if (!args.server.empty()) {
-    std::cerr << "eval against a server is not implemented yet; run in process (omit --eval-server)\n";
-    return kExitUsage;
-  }
   auto world = eval::LoadWorld(args.dataset);
   if (!world.ok()) {
     std::cerr << world.status().ToString() << "\n";
@@ -444,7 +442,25 @@ int RunEval(const Common& common, const EvalArgs& args) {
   options.machine = eval::MachineDescription();
   eval::DirectorySessionSource sessions(args.dataset);
   const auto start = Clock::now();
-  auto report = eval::RunEvaluation(*world, sessions, options);
+  // --eval-server: ours through the server, on a temporary map deleted afterwards.
+  std::unique_ptr<eval::RemoteOurs> remote;
+  if (!args.server.empty()) {
+    const std::string map = fmt::format(
+        "eval-{}-{}", static_cast<long long>(getpid()),
+        std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+                .count() %
+            100000000);
+    auto connected = eval::ConnectServer(args.server, common.token, map);
+    if (!connected.ok()) {
+      std::cerr << "server " << args.server << ": " << connected.status().ToString() << "\n";
+      return kExitRefused;
+    }
+    remote = std::move(*connected);
+  }
+  auto report = eval::RunEvaluation(*world, sessions, options, remote.get());
+  if (remote) {
+    if (core::Status st = remote->Cleanup(); !st.ok()) std::cerr << "deleting the temporary map: " << st.ToString() << "\n";
+  }
   if (!report.ok()) {
     std::cerr << "evaluation failed: " << report.status().ToString() << "\n";
     return kExitRefused;
@@ -493,6 +509,13 @@ int RunEval(const Common& common, const EvalArgs& args) {
                                r.median_error_m ? fmt::format("{:.2f}", *r.median_error_m) : std::string("-"),
                                r.median_total_ms);
     }
+  }
+  if (report->server) {
+    const eval::MappingReport& sm = report->server->mapping;
+    std::cout << fmt::format("ours answered by {} (map {}, deleted): {} nodes, {} components; node precision {:.3f}, "
+                             "object recall {:.3f}, duplicates {:.3f}, layout RMSE {:.2f} m; baselines in process\n",
+                             report->server->url, report->server->map, sm.nodes, sm.components, sm.node_precision,
+                             sm.object_recall, sm.duplicate_rate, sm.layout_rmse_m);
   }
   std::cout << fmt::format("(* = the base session's own windows, where the threshold is chosen)\nwrote {} and {} in {:.1f} s\n",
                            args.out, svg_path, seconds);

@@ -50,7 +50,7 @@ struct EvalArgs {
   std::vector<std::string> queries;
   std::string out = "report.json";
   std::string svg;          // default: <out without .json>.pr.svg
-  std::string server;       // stretch: not implemented
+  std::string server;       // non-empty: ours through this server (baselines in process)
   int max_queries = 0;
   bool no_baselines = false;
 };

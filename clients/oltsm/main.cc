@@ -8,6 +8,7 @@
 
 #include "clients/dataset/dataset_cli.h"
 #include "clients/oltsm/commands.h"
+#include "clients/oltsm/perceive.h"
 
 namespace {
 
@@ -32,6 +33,8 @@ int main(int argc, char** argv) {
   using namespace oltsm::tool;
   // `dataset ...` has its own parser (clients/dataset/dataset_cli.h).
   if (argc >= 2 && std::strcmp(argv[1], "dataset") == 0) return oltsm::dataset::RunDatasetCommand(argc - 1, argv + 1);
+  // `perceive ...` too (clients/oltsm/perceive.h).
+  if (argc >= 2 && std::strcmp(argv[1], "perceive") == 0) return oltsm::tool::RunPerceiveCommand(argc - 1, argv + 1);
 
   CLI::App app{"oltsm — object-level topological semantic maps: client, replay and evaluation"};
   app.require_subcommand(1);
@@ -42,6 +45,7 @@ int main(int argc, char** argv) {
   app.add_option("--token", common.token, "bearer token (default: $OLTSM_TOKEN)");
   app.add_option("--format", format, "output: table or json")->check(CLI::IsMember({"table", "json"}));
   app.add_subcommand("dataset", "dataset tools: generate, import, stats, checksum (see `oltsm dataset --help`)");
+  app.add_subcommand("perceive", "detector boxes + depth images to frames (see `oltsm perceive --help`)");
 
   ReplayArgs replay;
   std::string sessions_csv, robots_csv;
@@ -97,7 +101,7 @@ int main(int argc, char** argv) {
 
   EvalArgs ev;
   std::string queries_csv;
-  auto* evc = app.add_subcommand("eval", "the evaluation of DESIGN §7 (in process)");
+  auto* evc = app.add_subcommand("eval", "the evaluation of DESIGN §7 (in process, or ours through a server)");
   evc->add_option("--dataset", ev.dataset, "dataset folder")->required();
   evc->add_option("--base", ev.base, "mapping session")->required();
   evc->add_option("--queries", queries_csv, "query sessions, comma separated");
@@ -105,7 +109,7 @@ int main(int argc, char** argv) {
   evc->add_option("--svg", ev.svg, "PR curves SVG path (default: next to --out)");
   evc->add_option("--max-queries", ev.max_queries, "windows per session (0 = all)")->check(CLI::NonNegativeNumber);
   evc->add_flag("--no-baselines", ev.no_baselines, "ours only");
-  evc->add_option("--eval-server", ev.server, "run against a server (not implemented)");
+  evc->add_option("--server,--eval-server", ev.server, "ours through this running server (baselines stay in process)");
 
   try {
     app.parse(argc, argv);

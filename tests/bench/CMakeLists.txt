@@ -3,3 +3,4 @@
 include(${CMAKE_CURRENT_SOURCE_DIR}/storage.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/mapping.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/localization.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/perception.cmake OPTIONAL)

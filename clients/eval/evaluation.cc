@@ -6,11 +6,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <memory>
+#include <optional>
 #include <set>
 #include <unordered_map>
 
 #include "clients/eval/frame_decoder.h"
+#include "clients/eval/remote.h"
 #include "core/baselines/semantic_histogram.h"
 #include "core/baselines/xview.h"
 #include "core/frames.h"
@@ -44,15 +47,81 @@ std::uint64_t SplitMix(std::uint64_t x) {
   return x ^ (x >> 31);
 }
 
+// How one map's nodes are tied to the world by the mapping ground truth.
+struct Ties {
+  std::unordered_map<core::NodeId, std::int64_t> object_of;  // node → true object (tied nodes only)
+  std::map<std::int64_t, RigidYaw> alignment;                 // component → world
+  std::set<std::int64_t> mapped_objects;                      // objects some node is tied to
+  // The component of an answer's anchor node (merged-away ids resolved); 0 if unknown.
+  std::function<std::int64_t(core::NodeId)> anchor_component;
+};
+
+// What TieAndAlign needs of a map node.
+struct NodeFacts {
+  std::string cls;                         // landmark class name
+  std::int64_t component = 0;
+  std::optional<Eigen::Vector3d> position;  // component frame
+};
+
 // The map after mapping the base session, with its ground-truth ties.
 struct MappedBase {
   std::unique_ptr<core::Mapper> mapper;
   core::Positions positions;                          // every live node, component frame
-  std::unordered_map<core::NodeId, std::int64_t> object_of;  // node → true object (tied nodes only)
-  std::map<std::int64_t, RigidYaw> alignment;          // component → world
-  std::set<std::int64_t> mapped_objects;               // objects some node is tied to
+  Ties ties;
   std::set<std::int64_t> detected_objects;             // static objects detected in the base session
 };
+
+// Ties nodes to true objects and aligns each component (Method steps 2–3):
+// `votes` are per live node the detections of each true object associated to
+// it. A node is tied to the object that holds the majority of its associated
+// detections, if that object is static and of the node's class; each
+// component is aligned with its tied nodes. Fills the mapping-quality fields
+// of `report` (not nodes/components/frames).
+void TieAndAlign(const WorldTruth& world, const std::unordered_map<core::NodeId, std::map<std::int64_t, int>>& votes,
+                 const std::unordered_map<core::NodeId, NodeFacts>& facts, std::int64_t nodes,
+                 std::int64_t detected_objects, Ties* ties, MappingReport* report) {
+  for (const auto& [node, by_object] : votes) {
+    int total = 0, best_n = 0;
+    std::int64_t best = 0;
+    for (const auto& [object, n] : by_object) {
+      total += n;
+      if (n > best_n) best_n = n, best = object;
+    }
+    auto f = facts.find(node);
+    const TrueObject* o = best != 0 ? world.FindStatic(best) : nullptr;
+    if (f == facts.end() || !o || 2 * best_n < total) continue;
+    if (f->second.cls != o->cls) continue;
+    ties->object_of[node] = best;
+    ties->mapped_objects.insert(best);
+  }
+  // Per-component alignment by the mapping ground truth.
+  std::map<std::int64_t, std::pair<std::vector<Eigen::Vector3d>, std::vector<Eigen::Vector3d>>> pairs;
+  for (const auto& [node, object] : ties->object_of) {
+    const NodeFacts& f = facts.at(node);
+    if (!f.position) continue;
+    auto& [map_pts, world_pts] = pairs[f.component];
+    map_pts.push_back(*f.position);
+    world_pts.push_back(world.FindStatic(object)->position);
+  }
+  double sq = 0.0;
+  int tied = 0;
+  for (const auto& [c, pts] : pairs) {
+    auto fit = FitYawTranslation(pts.first, pts.second);
+    if (!fit.ok()) continue;
+    ties->alignment[c] = *fit;
+    sq += fit->rmse_m * fit->rmse_m * fit->points;
+    tied += fit->points;
+  }
+  report->true_objects = detected_objects;
+  report->node_precision = nodes > 0 ? static_cast<double>(ties->object_of.size()) / nodes : 0.0;
+  report->object_recall =
+      report->true_objects > 0 ? static_cast<double>(ties->mapped_objects.size()) / report->true_objects : 0.0;
+  report->duplicate_rate =
+      ties->object_of.empty()
+          ? 0.0
+          : static_cast<double>(ties->object_of.size() - ties->mapped_objects.size()) / ties->object_of.size();
+  report->layout_rmse_m = tied > 0 ? std::sqrt(sq / tied) : 0.0;
+}
 
 // Decodes every frame of a session.
 core::Result<std::vector<core::Frame>> DecodeSession(const SessionData& s, const core::MapSettings& settings) {
@@ -106,54 +175,84 @@ core::Result<MappedBase> MapBase(const WorldTruth& world, const core::MapSetting
   for (core::NodeId id : graph.NodeIds()) {
     if (auto p = layouts.Position(id)) m.positions[id] = *p;
   }
-  // A node is tied to the object that holds the majority of its associated
-  // detections, if that object is static and of the node's class.
-  for (const auto& [node, by_object] : resolved) {
-    int total = 0, best_n = 0;
-    std::int64_t best = 0;
-    for (const auto& [object, n] : by_object) {
-      total += n;
-      if (n > best_n) best_n = n, best = object;
-    }
-    const core::Node* n = graph.FindNode(node);
-    const TrueObject* o = best != 0 ? world.FindStatic(best) : nullptr;
-    if (!n || !o || 2 * best_n < total) continue;
+  std::unordered_map<core::NodeId, NodeFacts> facts;
+  for (core::NodeId id : graph.NodeIds()) {
+    const core::Node* n = graph.FindNode(id);
     const auto cls = static_cast<std::size_t>(n->class_id.value);
-    if (cls >= settings.landmark_classes.size() || settings.landmark_classes[cls] != o->cls) continue;
-    m.object_of[node] = best;
-    m.mapped_objects.insert(best);
+    NodeFacts f;
+    f.cls = cls < settings.landmark_classes.size() ? settings.landmark_classes[cls] : std::string();
+    f.component = layouts.ComponentOf(id).value;
+    if (auto p = m.positions.find(id); p != m.positions.end()) f.position = p->second;
+    facts[id] = std::move(f);
   }
-  // Per-component alignment by the mapping ground truth.
-  std::map<std::int64_t, std::pair<std::vector<Eigen::Vector3d>, std::vector<Eigen::Vector3d>>> pairs;
-  for (const auto& [node, object] : m.object_of) {
-    auto p = m.positions.find(node);
-    if (p == m.positions.end()) continue;
-    auto& [map_pts, world_pts] = pairs[layouts.ComponentOf(node).value];
-    map_pts.push_back(p->second);
-    world_pts.push_back(world.FindStatic(object)->position);
-  }
-  double sq = 0.0;
-  int tied = 0;
-  for (const auto& [c, pts] : pairs) {
-    auto fit = FitYawTranslation(pts.first, pts.second);
-    if (!fit.ok()) continue;
-    m.alignment[c] = *fit;
-    sq += fit->rmse_m * fit->rmse_m * fit->points;
-    tied += fit->points;
-  }
-
   report->nodes = static_cast<std::int64_t>(graph.node_count());
   report->edges = static_cast<std::int64_t>(graph.edge_count());
   report->components = static_cast<std::int64_t>(layouts.component_count());
-  report->true_objects = static_cast<std::int64_t>(m.detected_objects.size());
-  report->node_precision = report->nodes > 0 ? static_cast<double>(m.object_of.size()) / report->nodes : 0.0;
-  report->object_recall =
-      report->true_objects > 0 ? static_cast<double>(m.mapped_objects.size()) / report->true_objects : 0.0;
-  report->duplicate_rate =
-      m.object_of.empty() ? 0.0
-                          : static_cast<double>(m.object_of.size() - m.mapped_objects.size()) / m.object_of.size();
-  report->layout_rmse_m = tied > 0 ? std::sqrt(sq / tied) : 0.0;
+  TieAndAlign(world, resolved, facts, report->nodes, static_cast<std::int64_t>(m.detected_objects.size()), &m.ties,
+              report);
+  const core::Mapper* mapper_raw = m.mapper.get();
+  m.ties.anchor_component = [mapper_raw](core::NodeId anchor) {
+    return mapper_raw->layouts().ComponentOf(mapper_raw->graph().Resolve(anchor)).value;
+  };
   return m;
+}
+
+// The base session mapped by the server: the same ties and alignment,
+// from the server's associations (frame answers) and its export.
+core::Result<Ties> TieRemote(const WorldTruth& world, const core::MapSettings& settings, const SessionData& base,
+                             RemoteOurs& remote, MappingReport* report, std::string* map_name) {
+  auto mapped = remote.MapBase(base, settings);
+  if (!mapped.ok()) return mapped.status();
+  *map_name = mapped->map;
+  if (mapped->associations.size() != base.truth.size()) return core::Internal("server mapped a different frame count");
+  std::unordered_map<std::int64_t, std::int64_t> alias(mapped->aliases.begin(), mapped->aliases.end());
+  auto resolve = [alias](std::int64_t id) {
+    for (int hops = 0; hops < 64; ++hops) {
+      auto it = alias.find(id);
+      if (it == alias.end()) break;
+      id = it->second;
+    }
+    return id;
+  };
+  std::unordered_map<core::NodeId, NodeFacts> facts;
+  std::unordered_map<std::int64_t, std::int64_t> component_of;
+  for (const RemoteMap::Node& n : mapped->nodes) {
+    NodeFacts f;
+    f.cls = n.cls;
+    f.component = n.component;
+    if (n.component != 0) f.position = n.position;
+    facts[core::NodeId{n.id}] = std::move(f);
+    component_of[n.id] = n.component;
+  }
+  // votes[node][object] = detections of `object` associated to `node`;
+  // merged-away ids vote for their survivor.
+  std::unordered_map<core::NodeId, std::map<std::int64_t, int>> votes;
+  std::set<std::int64_t> detected;
+  for (std::size_t i = 0; i < base.truth.size(); ++i) {
+    const std::vector<std::int64_t>& truth = base.truth[i].detection_objects;
+    for (const auto& [det, node] : mapped->associations[i]) {
+      const core::NodeId live{resolve(node)};
+      if (!facts.count(live)) continue;
+      votes[live][det < truth.size() ? truth[det] : 0]++;
+    }
+    for (std::int64_t object : truth) {
+      if (object != 0 && world.FindStatic(object)) detected.insert(object);
+    }
+  }
+  report->frames = static_cast<std::int64_t>(base.truth.size());
+  report->nodes = static_cast<std::int64_t>(mapped->nodes.size());
+  report->components = mapped->components;
+  report->edges = mapped->edges;
+  report->map_bytes = mapped->map_bytes;
+  report->export_bytes = mapped->export_bytes;
+  report->mapping_ms_per_frame = mapped->mapping_ms_per_frame;
+  Ties ties;
+  TieAndAlign(world, votes, facts, report->nodes, static_cast<std::int64_t>(detected.size()), &ties, report);
+  ties.anchor_component = [resolve, component_of](core::NodeId anchor) {
+    auto it = component_of.find(resolve(anchor.value));
+    return it == component_of.end() ? std::int64_t{0} : it->second;
+  };
+  return ties;
 }
 
 // The compact export: nodes (id, class, colour) and edges (i, j, d in mm).
@@ -208,7 +307,8 @@ struct PreparedQuery {
   core::QueryGraph rotated;  // the same graph turned by an unknown yaw
   double heading_deg = 0.0;
   double build_ms = 0.0;
-  bool in_map = false;
+  bool in_map = false;         // against the in-process map
+  bool in_map_remote = false;  // against the server's map (--server)
   Eigen::Vector3d truth = Eigen::Vector3d::Zero();
 };
 
@@ -223,8 +323,11 @@ core::Result<core::QueryGraph> Rotated(const core::QueryGraph& q, double yaw_rad
 
 class Runner {
  public:
-  Runner(const WorldTruth& world, const core::MapSettings& settings, const EvalOptions& options, MappedBase& base)
-      : world_(world), settings_(settings), options_(options), base_(base) {}
+  // `remote` (may be null) answers ours' queries over HTTP, judged with
+  // `remote_ties`; the baselines always run here.
+  Runner(const WorldTruth& world, const core::MapSettings& settings, const EvalOptions& options, MappedBase& base,
+         RemoteOurs* remote, const Ties* remote_ties)
+      : world_(world), settings_(settings), options_(options), base_(base), remote_(remote), remote_ties_(remote_ties) {}
 
   core::Status Init(EvalReport* report) {
     auto index = core::WalkIndex::Build(base_.mapper->graph());
@@ -286,13 +389,15 @@ class Runner {
                         std::uint64_t yaw_bits) {
     PreparedQuery q;
     q.truth = session.truth[w.last].position;
-    std::set<std::int64_t> seen;
+    std::set<std::int64_t> seen, seen_remote;
     for (std::size_t i = w.first; i <= w.last; ++i) {
       for (std::int64_t object : session.truth[i].detection_objects) {
-        if (object != 0 && base_.mapped_objects.count(object)) seen.insert(object);
+        if (object != 0 && base_.ties.mapped_objects.count(object)) seen.insert(object);
+        if (object != 0 && remote_ties_ && remote_ties_->mapped_objects.count(object)) seen_remote.insert(object);
       }
     }
     q.in_map = static_cast<int>(seen.size()) >= options_.min_mapped_objects;
+    q.in_map_remote = static_cast<int>(seen_remote.size()) >= options_.min_mapped_objects;
     const std::vector<core::Frame> window(frames.begin() + static_cast<std::ptrdiff_t>(w.first),
                                           frames.begin() + static_cast<std::ptrdiff_t>(w.last + 1));
     const auto start = Clock::now();
@@ -311,6 +416,8 @@ class Runner {
   }
 
   core::Result<QueryOutcome> Answer(const std::string& method, const PreparedQuery& q) {
+    const bool ours = method == kOurs || method == kOursNoHeading;
+    if (ours && remote_) return AnswerRemote(method, q);
     QueryOutcome o;
     o.in_map = q.in_map;
     if (!q.built) return o;
@@ -349,7 +456,7 @@ class Runner {
       o.total_ms = MsSince(t0);
       if (!r.ok()) return r.status();
       o.verification_ms = std::max(0.0, o.total_ms - rank_ms);
-      Judge(*r, q, &o);
+      Judge(*r, q, base_.ties, &o);
       return o;
     }
     const auto t0 = Clock::now();
@@ -359,11 +466,30 @@ class Runner {
     // the total (matching −1 is left out of the medians).
     o.matching_ms = recognizer == ours_.get() ? -1.0 : o.total_ms;
     if (!r.ok()) return r.status();
-    Judge(*r, q, &o);
+    Judge(*r, q, base_.ties, &o);
     return o;
   }
 
-  void Judge(const core::LocalizationResult& r, const PreparedQuery& q, QueryOutcome* o) const {
+  // Ours through the server: the same query graph (heading-aligned, or the
+  // same graph turned by the same random yaw), one POST /localize; timed as
+  // a whole (HTTP included), so only the total is reported.
+  core::Result<QueryOutcome> AnswerRemote(const std::string& method, const PreparedQuery& q) {
+    QueryOutcome o;
+    o.in_map = q.in_map_remote;
+    o.matching_ms = -1.0;
+    if (!q.built) return o;
+    core::LocalizeOptions lo;
+    lo.heading_known = method == kOurs;
+    lo.query_yaw_enu_rad = lo.heading_known ? core::YawEnuFromCompassDeg(q.heading_deg) : 0.0;
+    const auto t0 = Clock::now();
+    auto r = remote_->Localize(lo.heading_known ? q.aligned : q.rotated, lo, q.heading_deg);
+    o.total_ms = MsSince(t0);
+    if (!r.ok()) return r.status();
+    Judge(*r, q, *remote_ties_, &o);
+    return o;
+  }
+
+  void Judge(const core::LocalizationResult& r, const PreparedQuery& q, const Ties& ties, QueryOutcome* o) const {
     o->status = r.status;
     o->score = r.score;
     if (r.status == core::LocalizationStatus::kNotLocalized) return;
@@ -371,11 +497,11 @@ class Runner {
     // passed to every recognizer is ours, so the frames agree).
     std::int64_t component = r.component.value;
     if (r.anchor.valid()) {
-      const core::ComponentId c = base_.mapper->layouts().ComponentOf(base_.mapper->graph().Resolve(r.anchor));
-      if (c.value != 0) component = c.value;
+      const std::int64_t c = ties.anchor_component(r.anchor);
+      if (c != 0) component = c;
     }
-    auto it = base_.alignment.find(component);
-    if (it == base_.alignment.end()) return;  // unaligned component: cannot be judged correct
+    auto it = ties.alignment.find(component);
+    if (it == ties.alignment.end()) return;  // unaligned component: cannot be judged correct
     o->aligned = true;
     o->error_m = (it->second.Apply(r.position) - q.truth).norm();
     o->correct = o->error_m <= options_.success_radius_m;
@@ -387,6 +513,8 @@ class Runner {
   const core::MapSettings& settings_;
   const EvalOptions& options_;
   MappedBase& base_;
+  RemoteOurs* remote_;
+  const Ties* remote_ties_;
   core::WalkIndex index_;
   std::unique_ptr<core::Localizer> ours_;
   std::unique_ptr<core::baselines::XView> xview_;
@@ -455,6 +583,11 @@ std::vector<Window> QueryWindows(const SessionData& session, const EvalOptions& 
 }
 
 core::Result<EvalReport> RunEvaluation(const WorldTruth& world, SessionSource& sessions, const EvalOptions& options) {
+  return RunEvaluation(world, sessions, options, nullptr);
+}
+
+core::Result<EvalReport> RunEvaluation(const WorldTruth& world, SessionSource& sessions, const EvalOptions& options,
+                                       RemoteOurs* remote) {
   EvalReport report;
   report.dataset = world.world;
   report.seed = world.seed;
@@ -475,7 +608,19 @@ core::Result<EvalReport> RunEvaluation(const WorldTruth& world, SessionSource& s
   report.mapping.export_bytes = CompactExportBytes(mapped->mapper->graph(), settings);
   report.mapping.grid_bytes = GridBytes(world);
 
-  Runner runner(world, settings, options, *mapped);
+  std::optional<Ties> remote_ties;
+  if (remote) {
+    ServerRun server;
+    server.url = remote->Describe();
+    auto ties = TieRemote(world, settings, *base, *remote, &server.mapping, &server.map);
+    if (!ties.ok()) return ties.status();
+    server.mapping.grid_bytes = report.mapping.grid_bytes;
+    remote_ties = std::move(*ties);
+    report.server = std::move(server);
+    report.trace.push_back("server-mapped:" + options.base);
+  }
+
+  Runner runner(world, settings, options, *mapped, remote, remote_ties ? &*remote_ties : nullptr);
   if (core::Status st = runner.Init(&report); !st.ok()) return st;
 
   // 2. Calibrate every method on the base session's own windows.

@@ -105,6 +105,13 @@ struct MappingReport {
   double mapping_ms_per_frame = 0.0;
 };
 
+// `oltsm eval --server`: where ours ran and the map the server built.
+struct ServerRun {
+  std::string url;
+  std::string map;        // the temporary map (deleted afterwards)
+  MappingReport mapping;  // the server's map, tied and aligned as in process
+};
+
 struct EvalReport {
   std::string dataset;
   std::int64_t seed = 0;
@@ -118,6 +125,7 @@ struct EvalReport {
   std::map<std::string, SessionResult> base_windows;       // per method: the calibration windows
   std::map<std::string, std::map<std::string, SessionResult>> localization;  // method → session
   std::vector<std::string> queries;                        // session names, in order
+  std::optional<ServerRun> server;                         // set when ours ran through a server
   // What the run did, in order ("load:LH0", "calibrated", "load:LH1", ...).
   std::vector<std::string> trace;
 };
@@ -126,5 +134,16 @@ struct EvalReport {
 // through; a query session that cannot be read is an error too.
 [[nodiscard]] core::Result<EvalReport> RunEvaluation(const WorldTruth& world, SessionSource& sessions,
                                                      const EvalOptions& options);
+
+class RemoteOurs;  // remote.h
+// The same with ours (heading known and withheld) answered by `remote`: the
+// base session is also mapped there (step 1 on the server, its nodes tied and
+// aligned by the same rule), and ours' queries — the same query graphs as in
+// process — go to the server; "place in the map" for ours is judged against
+// the server's map. The baselines run in process on the same windows.
+// `mapping` stays the in-process map's (the baselines'); the server's is in
+// `server`. The caller cleans up the remote map.
+[[nodiscard]] core::Result<EvalReport> RunEvaluation(const WorldTruth& world, SessionSource& sessions,
+                                                     const EvalOptions& options, RemoteOurs* remote);
 
 }  // namespace oltsm::eval

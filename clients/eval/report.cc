@@ -42,23 +42,8 @@ json SessionJson(const SessionResult& r, double threshold) {
   return out;
 }
 
-core::Status Require(const json& j, const std::string& pointer, const char* key, bool nullable) {
-  if (!j.is_object() || !j.contains(key)) return core::InvalidArgument("missing", pointer + "/" + key);
-  const json& v = j.at(key);
-  if (v.is_number() || (nullable && v.is_null())) return core::Status::Ok();
-  return core::InvalidArgument(nullable ? "must be a number or null" : "must be a number", pointer + "/" + key);
-}
-
-}  // namespace
-
-json ReportToJson(const EvalReport& report) {
-  const MappingReport& m = report.mapping;
-  json out;
-  out["dataset"] = report.dataset;
-  out["seed"] = report.seed;
-  out["base"] = report.base;
-  out["machine"] = report.machine;
-  out["mapping"] = {
+json MappingJson(const MappingReport& m) {
+  return {
       {"frames", m.frames},
       {"nodes", m.nodes},
       {"edges", m.edges},
@@ -75,6 +60,25 @@ json ReportToJson(const EvalReport& report) {
       {"grid_png_bytes", m.grid_png_bytes ? json(*m.grid_png_bytes) : json(nullptr)},
       {"mapping_ms_per_frame", m.mapping_ms_per_frame},
   };
+}
+
+core::Status Require(const json& j, const std::string& pointer, const char* key, bool nullable) {
+  if (!j.is_object() || !j.contains(key)) return core::InvalidArgument("missing", pointer + "/" + key);
+  const json& v = j.at(key);
+  if (v.is_number() || (nullable && v.is_null())) return core::Status::Ok();
+  return core::InvalidArgument(nullable ? "must be a number or null" : "must be a number", pointer + "/" + key);
+}
+
+}  // namespace
+
+json ReportToJson(const EvalReport& report) {
+  const MappingReport& m = report.mapping;
+  json out;
+  out["dataset"] = report.dataset;
+  out["seed"] = report.seed;
+  out["base"] = report.base;
+  out["machine"] = report.machine;
+  out["mapping"] = MappingJson(m);
   json loc = json::object();
   json params = json::object();
   for (const std::string& method : report.methods) {
@@ -103,6 +107,24 @@ json ReportToJson(const EvalReport& report) {
   out["localization"] = loc;
   out["parameters"] = params;
   out["success_radius_m"] = report.success_radius_m;
+  if (report.server) {
+    out["mode"] = "server";
+    out["server"] = {
+        {"url", report.server->url},
+        {"map", report.server->map},
+        {"ours", "oltsm and oltsm_heading_withheld answered by the server: base session replayed with POST "
+                 "/v1/maps/{map}/frames, each window's query graph (the same graph as in process) sent to POST "
+                 "/v1/maps/{map}/localize; scored against the server's map, tied and aligned by the same rule"},
+        {"baselines", "xview and histogram in process on the same query graphs, against the in-process map "
+                      "(\"mapping\")"},
+        {"mapping", MappingJson(report.server->mapping)},
+    };
+    for (const char* method : {kOurs, kOursNoHeading}) {
+      if (out["parameters"].contains(method)) out["parameters"][method]["answered_by"] = "server";
+    }
+  } else {
+    out["mode"] = "in_process";
+  }
   return out;
 }
 
@@ -118,6 +140,21 @@ core::Status ValidateReportLayout(const json& r) {
     OLTSM_RETURN_IF_ERROR(Require(r["mapping"], "/mapping", k, false));
   }
   for (const char* k : {"map_bytes", "grid_png_bytes"}) OLTSM_RETURN_IF_ERROR(Require(r["mapping"], "/mapping", k, true));
+  // Server mode: the server's map has the mapping block's numbers too.
+  if (r.contains("mode") && r["mode"] == "server") {
+    if (!r.contains("server") || !r["server"].is_object() || !r["server"].contains("url") ||
+        !r["server"]["url"].is_string()) {
+      return core::InvalidArgument("must be an object with the server's url", "/server");
+    }
+    if (!r["server"].contains("mapping") || !r["server"]["mapping"].is_object()) {
+      return core::InvalidArgument("must be an object", "/server/mapping");
+    }
+    for (const char* k : {"nodes", "true_objects", "node_precision", "object_recall", "duplicate_rate",
+                          "layout_rmse_m", "export_bytes"}) {
+      OLTSM_RETURN_IF_ERROR(Require(r["server"]["mapping"], "/server/mapping", k, false));
+    }
+    OLTSM_RETURN_IF_ERROR(Require(r["server"]["mapping"], "/server/mapping", "map_bytes", true));
+  }
   for (const char* top : {"localization", "parameters"}) {
     if (!r.contains(top) || !r[top].is_object()) return core::InvalidArgument("must be an object", std::string("/") + top);
     for (const char* method : {kOurs, kXView, kHistogram}) {

@@ -238,6 +238,16 @@ TEST_F(EvaluationTest, ReportFollowsTheLayout) {
   broken = j;
   broken["mapping"].erase("layout_rmse_m");
   EXPECT_FALSE(ValidateReportLayout(broken).ok());
+  // In process, and says so; a report claiming server mode needs the
+  // server's block (its URL and its map's numbers).
+  EXPECT_EQ(j["mode"], "in_process");
+  broken = j;
+  broken["mode"] = "server";
+  EXPECT_EQ(ValidateReportLayout(broken).field(), "/server");
+  broken["server"] = {{"url", "http://127.0.0.1:1"}, {"mapping", j["mapping"]}};
+  EXPECT_TRUE(ValidateReportLayout(broken).ok()) << ValidateReportLayout(broken).ToString();
+  broken["server"]["mapping"].erase("nodes");
+  EXPECT_EQ(ValidateReportLayout(broken).field(), "/server/mapping/nodes");
   const std::string svg = PrCurvesSvg(*r);
   EXPECT_NE(svg.find("<svg"), std::string::npos);
   EXPECT_NE(svg.find("LH2"), std::string::npos);

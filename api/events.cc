@@ -26,9 +26,10 @@ std::size_t EventHub::subscribers() const {
   return subscribers_.size();
 }
 
-void EventHub::SendAll(const std::vector<std::string>& messages) {
-  // mutex_ held. A subscriber whose queue is full fell behind: it is told to
-  // resync (in the close reason, the one thing that still fits) and dropped.
+void EventHub::SendAll(const std::vector<std::string>& messages, std::int64_t revision) {
+  // A subscriber whose queue is full fell behind: what it missed is gone, so
+  // it is told to resync — in the one slot its connection keeps past the
+  // limit — and closed after that message.
   for (auto it = subscribers_.begin(); it != subscribers_.end();) {
     bool ok = true;
     for (const std::string& m : messages) {
@@ -37,12 +38,13 @@ void EventHub::SendAll(const std::vector<std::string>& messages) {
         break;
       }
     }
-    if (!ok) {
-      it->second.sink->Close(4000, "resync");
-      it = subscribers_.erase(it);
-    } else {
+    if (ok) {
       ++it;
+      continue;
     }
+    it->second.sink->Send(json{{"type", "resync"}, {"revision", revision}}.dump());
+    it->second.sink->Close(kResyncCloseCode, "resync");
+    it = subscribers_.erase(it);
   }
 }
 
@@ -76,12 +78,12 @@ void EventHub::PublishFrames(const std::vector<FrameOutcome>& outcomes, std::int
     pending_edges_.clear();
     last_edge_flush_s_ = now_s;
   }
-  if (!messages.empty()) SendAll(messages);
+  if (!messages.empty()) SendAll(messages, revision);
 }
 
 void EventHub::PublishRaw(const std::string& type, std::int64_t revision) {
   std::lock_guard lock(mutex_);
-  SendAll({json{{"type", type}, {"revision", revision}}.dump()});
+  SendAll({json{{"type", type}, {"revision", revision}}.dump()}, revision);
 }
 
 }  // namespace oltsm::api

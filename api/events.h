@@ -2,8 +2,12 @@
 // Operator events (DESIGN §6): node added, retired, restored, merged and robot
 // changes at once; edge refinements coalesced to at most one batch per
 // second; every event carries the map revision. Each subscriber's queue is
-// its connection's bounded outgoing queue (server: 1024 messages / 8 MB); one
-// that falls behind is closed with code 4000, reason "resync".
+// its connection's bounded outgoing queue (server: --ws-queue-messages,
+// default 1024 messages, and 8 MB). One that falls behind — a Send refused —
+// gets {"type":"resync","revision":R} in the slot the connection reserves
+// past its limit (R: the revision of the first event it missed), then the
+// close, code 4000 reason "resync", and is dropped from the hub. Publishing
+// never blocks on a subscriber: a refused Send costs nothing.
 
 #include <cstdint>
 #include <map>
@@ -21,6 +25,10 @@ namespace oltsm::api {
 
 struct FrameOutcome;
 
+// The close code after a resync event (RFC 6455 private-use range).
+inline constexpr int kResyncCloseCode = 4000;
+
+// Thread-safe; every call returns without waiting for any subscriber.
 class EventHub {
  public:
   // Adds a subscriber; it first receives {"type":"hello","revision":R}.
@@ -38,7 +46,9 @@ class EventHub {
   struct Subscriber {
     std::shared_ptr<StreamSink> sink;
   };
-  void SendAll(const std::vector<std::string>& messages);
+  // Sends `messages` (all at `revision`) to every subscriber; one that
+  // refuses is sent resync, closed and dropped. mutex_ held.
+  void SendAll(const std::vector<std::string>& messages, std::int64_t revision);
 
   mutable std::mutex mutex_;  // guards everything below
   std::uint64_t next_id_ = 1;

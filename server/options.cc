@@ -22,6 +22,7 @@ CommandLine ParseCommandLine(int argc, char** argv) {
   double request_timeout_s = 10.0;
   double idle_timeout_s = 30.0;
   std::size_t max_connections = options.limits.max_connections;
+  std::size_t ws_queue_messages = options.limits.ws_queue_messages;
 
   CLI::App app{"oltsm-server: object-level topological semantic maps for robot fleets, over HTTP "
                "and WebSocket (see docs/SERVER.md)",
@@ -34,6 +35,15 @@ CommandLine ParseCommandLine(int argc, char** argv) {
   app.add_option("--tokens", options.tokens_file, "bearer tokens file (none: access checks off)");
   app.add_flag("--loop-closure", options.loop_closure,
                "merge and relocalize through the localizer (off by default: docs/MAPPING.md)");
+  app.add_option("--index-refresh-ms", options.index_refresh_ms,
+                 "most milliseconds the localization index trails the map (0: every snapshot)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 60000));
+  app.add_option("--max-queue-delay-ms", options.max_queue_delay_ms,
+                 "refuse a frame (503, Retry-After) when the frames queued ahead on its map would take "
+                 "longer than this to map (0: off)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 60000));
   app.add_option("--max-connections", max_connections,
                  "open connections; beyond them: 503 with Retry-After, then close")
       ->capture_default_str()
@@ -46,12 +56,18 @@ CommandLine ParseCommandLine(int argc, char** argv) {
                  "seconds a keep-alive connection (or WebSocket without traffic) may stay idle")
       ->capture_default_str()
       ->check(CLI::Range(0.05, 3600.0));
+  app.add_option("--ws-queue-messages", ws_queue_messages,
+                 "outgoing messages queued per WebSocket; an events subscriber beyond it gets resync "
+                 "and is closed (docs/API.md \"Events\")")
+      ->capture_default_str()
+      ->check(CLI::Range(std::size_t{2}, std::size_t{1'000'000}));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return CommandLine{std::nullopt, app.exit(e)};
   }
   options.limits.max_connections = max_connections;
+  options.limits.ws_queue_messages = ws_queue_messages;
   options.limits.request_timeout = Millis(request_timeout_s);
   options.limits.idle_timeout = Millis(idle_timeout_s);
   options.limits.ws_idle_timeout = Millis(idle_timeout_s);

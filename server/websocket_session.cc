@@ -2,6 +2,8 @@
 
 #include <boost/asio/dispatch.hpp>
 #include <boost/asio/post.hpp>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
 
 #include <utility>
 
@@ -21,6 +23,14 @@ namespace {
 
 // Opening and closing handshakes must complete within this.
 constexpr std::chrono::seconds kHandshakeTimeout{3};
+
+// Unsent bytes the kernel may hold for a stream socket (TCP_NOTSENT_LOWAT).
+// Without it the send buffer, autotuned to megabytes on loopback, would
+// hide a client that stopped reading from the bounded queue for thousands
+// of messages. Bytes in flight are not counted, so throughput is not capped:
+// the connection just takes smaller refills more often.
+constexpr int kNotSentLowWatermark = 4 * 1024;
+using NotSentLowWatermark = net::detail::socket_option::integer<IPPROTO_TCP, TCP_NOTSENT_LOWAT>;
 
 // The sink handed to the application: holds the session weakly, so that a
 // handler owned by the session does not keep it alive.
@@ -67,7 +77,7 @@ void WebSocketSession::Start(http::request<http::string_body> upgrade) {
   auto opened = state_->stream_opener()(request, std::make_shared<SinkProxy>(weak_from_this()));
   if (!opened.ok()) {
     // Refused before the upgrade: an ordinary HTTP answer, then close.
-    ended_ = true;
+    EndSends();
     finished_ = true;
     refusal_ = ToBeastResponse(api::ProblemResponse(opened.error()), upgrade.version());
     refusal_->keep_alive(false);
@@ -87,6 +97,8 @@ void WebSocketSession::Start(http::request<http::string_body> upgrade) {
     return;
   }
   handler_ = std::move(opened).value();
+  beast::error_code ignored;  // without it the bound is only weaker
+  ws_.next_layer().socket().set_option(NotSentLowWatermark(kNotSentLowWatermark), ignored);
 
   const ServerLimits& limits = state_->limits();
   websocket::stream_base::timeout timeout;
@@ -137,20 +149,31 @@ void WebSocketSession::OnRead(beast::error_code ec, std::size_t) {
 }
 
 bool WebSocketSession::Send(std::string text) {
-  if (ended_.load(std::memory_order_acquire)) return false;
-  const ServerLimits& limits = state_->limits();
-  const std::size_t bytes = text.size();
-  if (queued_messages_.fetch_add(1) + 1 > limits.ws_queue_messages ||
-      queued_bytes_.fetch_add(bytes) + bytes > limits.ws_queue_bytes) {
-    queued_messages_.fetch_sub(1);
-    queued_bytes_.fetch_sub(bytes);
-    return false;
+  {
+    std::lock_guard lock(send_mutex_);
+    if (ended_) return false;
+    const ServerLimits& limits = state_->limits();
+    const bool fits = queued_messages_ + 1 <= limits.ws_queue_messages &&
+                      queued_bytes_ + text.size() <= limits.ws_queue_bytes;
+    if (overflowed_) {
+      ended_ = true;  // this message takes the reserved slot; nothing after it
+    } else if (!fits) {
+      overflowed_ = true;
+      return false;
+    }
+    ++queued_messages_;
+    queued_bytes_ += text.size();
   }
   net::post(executor_, [self = shared_from_this(), text = std::move(text)]() mutable {
     self->queue_.push_back(std::move(text));
     self->WriteNext();
   });
   return true;
+}
+
+void WebSocketSession::EndSends() {
+  std::lock_guard lock(send_mutex_);
+  ended_ = true;
 }
 
 void WebSocketSession::Close(int code, std::string reason) {
@@ -179,8 +202,11 @@ void WebSocketSession::WriteNext() {
 
 void WebSocketSession::OnWrite(beast::error_code ec, std::size_t) {
   writing_ = false;
-  queued_bytes_.fetch_sub(queue_.front().size());
-  queued_messages_.fetch_sub(1);
+  {
+    std::lock_guard lock(send_mutex_);
+    queued_bytes_ -= queue_.front().size();
+    --queued_messages_;
+  }
   queue_.pop_front();
   ++messages_out_;
   if (ec) return Finish("write: " + ec.message());
@@ -189,7 +215,7 @@ void WebSocketSession::OnWrite(beast::error_code ec, std::size_t) {
 
 void WebSocketSession::StartClose() {
   close_started_ = true;
-  ended_ = true;
+  EndSends();
   ws_.async_close(websocket::close_reason(static_cast<websocket::close_code>(close_code_), close_reason_),
                   beast::bind_front_handler(&WebSocketSession::OnClose, shared_from_this()));
 }
@@ -201,7 +227,7 @@ void WebSocketSession::OnClose(beast::error_code ec) {
 void WebSocketSession::Finish(const std::string& why) {
   if (finished_) return;
   finished_ = true;
-  ended_ = true;
+  EndSends();
   if (handler_) handler_->OnClose();
   const auto micros = std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - start_).count();
   LogLine("stream closed")

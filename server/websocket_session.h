@@ -3,17 +3,29 @@
 // message limit (close 1009), text-only UTF-8 (close 1007; binary 1003),
 // ping/pong keep-alive, an outgoing queue bounded per connection, and the
 // application's StreamHandler behind it. All state below lives on the
-// connection's strand; Send/Close/Shutdown are thread-safe.
+// connection's strand, except what send_mutex_ guards; Send/Close/Shutdown
+// are thread-safe.
+//
+// The outgoing queue holds at most ServerLimits::ws_queue_messages messages
+// and ws_queue_bytes bytes (queued or being written). Send never blocks: over
+// the limit it refuses. One slot is reserved past the limit for the sender's
+// last word: after the first refusal, exactly one more Send is accepted
+// whatever the queue holds (EventHub's `resync` event), then every Send is
+// refused; the sender then calls Close, whose close frame follows that
+// message. So a client that stops reading costs at most the limit plus one
+// message, and it still learns why it is dropped once it reads again. The
+// socket's unsent bytes are capped too (TCP_NOTSENT_LOWAT 4 KB), so kernel
+// buffers do not stand in for the queue.
 
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 
-#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <deque>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 
@@ -34,7 +46,10 @@ class WebSocketSession : public Connection, public std::enable_shared_from_this<
   // Closes with 1001 going away once the queued messages are out.
   void Shutdown() override;
 
-  // StreamSink, through a proxy that holds this session weakly.
+  // StreamSink, through a proxy that holds this session weakly. Send queues
+  // `text` and returns true, or returns false (dropping it) when the queue is
+  // full or the session is ending; after its first false it accepts one
+  // more message over the limit (the reserved slot, see above), then none.
   bool Send(std::string text);
   void Close(int code, std::string reason);
 
@@ -70,10 +85,16 @@ class WebSocketSession : public Connection, public std::enable_shared_from_this<
   bool close_started_ = false;
   bool finished_ = false;
 
-  // Counted by Send (any thread) before the message reaches queue_.
-  std::atomic<std::size_t> queued_messages_{0};
-  std::atomic<std::size_t> queued_bytes_{0};
-  std::atomic<bool> ended_{false};  // no more Send accepted
+  // Stops Send from accepting anything more (on the strand or any thread).
+  void EndSends();
+
+  std::mutex send_mutex_;  // guards the four members below
+  // Messages accepted by Send and not yet written out (posted, in queue_ or
+  // being written), and their bytes.
+  std::size_t queued_messages_ = 0;
+  std::size_t queued_bytes_ = 0;
+  bool overflowed_ = false;  // a Send was refused: the reserved slot is open
+  bool ended_ = false;       // no more Send accepted
 };
 
 }  // namespace oltsm::server

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Export, import, metrics, stats and snapshot on the real server binary, with
-# a generated hallway (issue 7). usage: exchange_test.sh SERVER DATASET_TOOL BUILD_DIR
+# a generated hallway (issue 7); then a 10+ MB import on a fresh server (its
+# peak RSS is its own). usage: exchange_test.sh SERVER DATASET_TOOL BUILD_DIR
 set -euo pipefail
 SERVER=$1
 DATASET_TOOL=$2
@@ -12,5 +13,8 @@ trap cleanup_server EXIT
 "$DATASET_TOOL" generate --world hallway --seed 7 --out "$WORK/hallway" --sessions LH0,LH1 --covariance off >/dev/null
 start_server "$WORK/data"
 $PY "$(dirname "$0")/exchange_check.py" "$BASE" "$WORK/hallway" "$WORK" || fail "exchange"
+stop_server
+start_server "$WORK/data-big"
+$PY "$(dirname "$0")/exchange_big_import.py" "$BASE" "$WORK/hallway" "$SERVER_PID" || fail "exchange (big import)"
 stop_server
 pass "exchange"

@@ -3,8 +3,9 @@ WebSocket client (Debian's python3-websockets): stream a session and get
 every answer in order; an invalid frame mid-stream is answered and the stream
 goes on; oversize and invalid UTF-8 close with 1009 / 1007; a frame of
 another robot closes 1008; an events subscriber sees nodes appear with
-increasing revisions; a subscriber that stops reading is dropped with
-"resync" and the server's memory stays bounded.
+increasing revisions; a subscriber that stops reading costs the server
+little memory (its resync and close are shown by streams_resync.py, on a
+server with a small queue).
 
 usage: streams.py HOST:PORT DATASET_DIR SERVER_PID
 """
@@ -80,20 +81,21 @@ async def main():
 
     async with websockets.connect(f"{WS}/v1/maps/hall/stream?robot={robot}", max_size=2**22) as ws:
         bad_at = 150
+        # What goes out: the session with one invalid frame after bad_at.
+        # A robot keeps at most 8 frames unanswered (the map writer answers
+        # 503 beyond its own queue: docs/MAPPING.md).
+        bad = dict(frames[bad_at])
+        bad["seq"] = frames[bad_at]["seq"] + 100000
+        bad["detections"] = {"header": frames[bad_at]["detections"]["header"],
+                             "detections": [{"results": [{"hypothesis": {"class_id": "door", "score": 7}}],
+                                             "bbox": {"center": {"position": {"x": 0, "y": 0, "z": 2}}}}]}
+        outgoing = frames[:bad_at + 1] + [bad] + frames[bad_at + 1:400]
         sent = 0
         answers = []
-        for i, f in enumerate(frames[:400]):
-            await ws.send(json.dumps(f))
-            sent += 1
-            if i == bad_at:
-                bad = dict(f)
-                bad["seq"] = f["seq"] + 100000
-                bad["detections"] = {"header": f["detections"]["header"],
-                                     "detections": [{"results": [{"hypothesis": {"class_id": "door", "score": 7}}],
-                                                     "bbox": {"center": {"position": {"x": 0, "y": 0, "z": 2}}}}]}
-                await ws.send(json.dumps(bad))
+        while len(answers) < len(outgoing):
+            while sent < len(outgoing) and sent - len(answers) < 8:
+                await ws.send(json.dumps(outgoing[sent]))
                 sent += 1
-        for _ in range(sent):
             answers.append(json.loads(await asyncio.wait_for(ws.recv(), 60)))
         seqs = [a.get("seq") for a in answers]
         problems = [a for a in answers if a.get("type_of_answer") == "problem"]

@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# WebSocket robot stream and operator events on the real server binary.
+# WebSocket robot stream and operator events on the real server binary; then
+# an events subscriber that stops reading, on a server with a small
+# per-subscriber queue (--ws-queue-messages).
 # usage: streams_test.sh SERVER_BINARY DATASET_TOOL BUILD_DIR
 set -euo pipefail
 SERVER=$1
@@ -12,5 +14,10 @@ trap cleanup_server EXIT
 "$DATASET_TOOL" generate --world hallway --seed 7 --out "$WORK/hallway" --sessions LH0 --covariance off >/dev/null
 start_server "$WORK/data"
 $PY "$(dirname "$0")/streams.py" "127.0.0.1:$PORT" "$WORK/hallway" "$SERVER_PID" || fail "streams"
+stop_server
+QUEUE=32
+start_server "$WORK/data-resync" --ws-queue-messages "$QUEUE" --idle-timeout 120
+$PY "$(dirname "$0")/streams_resync.py" "127.0.0.1:$PORT" "$WORK/hallway" "$SERVER_PID" "$QUEUE" ||
+  fail "streams (a subscriber that stops reading)"
 stop_server
 pass "streams"

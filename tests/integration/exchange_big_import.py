@@ -1,0 +1,131 @@
+"""A 10+ MB import on the real server (issue 7): the body is read by SAX
+events into import records, no DOM of the document (docs/API.md "Import").
+
+- A survey of a lattice of nodes (every attribute of the export shape) with
+  explicit edges, over 10 MB: 200, every node and edge in the map.
+- The same body with one fault deep inside (a number where nodes[k].class
+  belongs) and the same body cut short: 400 problem+json naming the field
+  (a JSON pointer) or the syntax error, and the map unchanged.
+- The server's VmHWM (peak RSS) before and after the big import is printed.
+
+usage: exchange_big_import.py BASE_URL DATASET_DIR SERVER_PID
+"""
+import json
+import sys
+import time
+import urllib.error
+import urllib.request
+
+BASE, DATA, PID = sys.argv[1], sys.argv[2], int(sys.argv[3])
+SIDE = 103  # SIDE² nodes, ~2·SIDE² edges
+MIN_BYTES = 10 * 1024 * 1024
+
+
+def fail(msg):
+    print("FAIL:", msg)
+    sys.exit(1)
+
+
+def ok(msg):
+    print("ok:", msg)
+
+
+def call(method, path, body=None, raw=None):
+    data = raw if raw is not None else (json.dumps(body).encode() if body is not None else None)
+    req = urllib.request.Request(BASE + path, data=data, method=method)
+    if data is not None:
+        req.add_header("content-type", "application/json")
+    try:
+        with urllib.request.urlopen(req, timeout=120) as r:
+            return r.status, r.headers.get("content-type", ""), json.loads(r.read())
+    except urllib.error.HTTPError as e:
+        return e.code, e.headers.get("content-type", ""), json.loads(e.read())
+
+
+def status_kb(field):
+    with open(f"/proc/{PID}/status") as f:
+        for line in f:
+            if line.startswith(field + ":"):
+                return int(line.split()[1])
+    return 0
+
+
+world = json.load(open(f"{DATA}/world.json"))
+classes = world["landmark_classes"]
+status, _, _ = call("POST", "/v1/maps", {"name": "big", "landmark_classes": classes,
+                                         "dynamic_classes": world["dynamic_classes"]})
+if status != 201:
+    fail(f"create map: {status}")
+
+# A lattice survey, 2 m apart, with the attributes an export carries.
+nodes, edges = [], []
+for r in range(SIDE):
+    for c in range(SIDE):
+        nid = r * SIDE + c + 1
+        nodes.append({"id": nid, "class": classes[nid % len(classes)], "state": "active", "colour": "white",
+                      "mean_score": 0.83, "observations": 41,
+                      "first_seen": {"sec": 1700000000, "nanosec": 0, "robot": "survey-1"},
+                      "last_seen": {"sec": 1700000100, "nanosec": 500, "robot": "survey-1"},
+                      "existence_belief": 1.0, "miss_passes": 0, "miss_sessions": 0,
+                      "extra": {"survey": "hall-2023", "tag": f"r{r}c{c}",
+                                "note": f"row {r}, column {c}: " + "surveyed by total station; " * 9},
+                      "position": {"component": 1, "frame_id": "oltsm/hall/c1",
+                                   "x": 2.0 * c, "y": 2.0 * r, "z": 1.1 + 0.01 * (nid % 7)}})
+        for dr, dc in ((0, 1), (1, 0)):
+            if r + dr < SIDE and c + dc < SIDE:
+                edges.append({"i": nid, "j": (r + dr) * SIDE + (c + dc) + 1,
+                              "d": {"x": 2.0 * dc, "y": 2.0 * dr, "z": 0.0},
+                              "covariance": [0.01, 0, 0, 0, 0.01, 0, 0, 0, 0.01], "n_obs": 12, "rejected": 0})
+doc = {"format": "oltsm-map-export", "format_version": 1, "revision": 57, "classes": classes,
+       "components": [{"id": 1, "frame_id": "oltsm/hall/c1", "nodes": len(nodes)}],
+       "edges": edges, "nodes": nodes, "aliases": []}
+body = json.dumps(doc, sort_keys=True).encode()
+if len(body) < MIN_BYTES:
+    fail(f"the survey is only {len(body)} bytes")
+
+# The big import first, so that the peak it makes is its own.
+rss0, hwm0 = status_kb("VmRSS"), status_kb("VmHWM")
+t0 = time.monotonic()
+status, _, answer = call("POST", "/v1/maps/big/import", raw=body)
+took = time.monotonic() - t0
+rss1, hwm1 = status_kb("VmRSS"), status_kb("VmHWM")
+if status != 200:
+    fail(f"the {len(body)}-byte import answered {status}: {answer}")
+if answer["imported_nodes"] != len(nodes) or answer["imported_edges"] != len(edges) or answer["rule_edges"] != 0:
+    fail(f"import answer {({k: v for k, v in answer.items() if k != 'id_map'})}, want {len(nodes)} nodes, "
+         f"{len(edges)} edges")
+_, _, info = call("GET", "/v1/maps/big")
+if info["nodes"] != len(nodes) or info["edges"] != len(edges):
+    fail(f"the map holds {info['nodes']} nodes / {info['edges']} edges after the import")
+ok(f"{len(body) / 2**20:.1f} MB import in {took:.1f} s: {len(nodes)} nodes, {len(edges)} edges, "
+   f"revision {answer['revision']}")
+print(f"server VmHWM {hwm0} → {hwm1} kB (peak +{hwm1 - hwm0} kB), VmRSS {rss0} → {rss1} kB, "
+      f"body {len(body) // 1024} kB")
+
+# Faults deep inside: each refused, naming where, changing nothing.
+_, _, before = call("GET", "/v1/maps/big")
+bad_at = len(nodes) * 2 // 3
+bad = json.loads(body)
+bad["nodes"][bad_at]["class"] = 7
+bad_body = json.dumps(bad, sort_keys=True).encode()
+bad_edge = json.loads(body)
+bad_edge["edges"][len(edges) - 5]["j"] = len(nodes) + 99
+cases = [(bad_body, f"/nodes/{bad_at}/class"),
+         (json.dumps(bad_edge, sort_keys=True).encode(), f"/edges/{len(edges) - 5}/j"),
+         (body[:len(body) - 1000], "")]
+for raw, field in cases:
+    t0 = time.monotonic()
+    status, ctype, problem = call("POST", "/v1/maps/big/import", raw=raw)
+    took = time.monotonic() - t0
+    if status != 400 or not ctype.startswith("application/problem+json") or problem.get("status") != 400:
+        fail(f"a bad {len(raw)}-byte import answered {status} {ctype}: {problem}")
+    if problem.get("field", "") != field:
+        fail(f"the problem names {problem.get('field')!r}, want {field!r}: {problem}")
+    if field == "" and "not valid JSON" not in problem.get("detail", ""):
+        fail(f"a cut-short body must be refused as invalid JSON: {problem}")
+    ok(f"bad {len(raw)}-byte import: 400 problem+json in {took:.1f} s, field {field!r}: {problem['detail']}")
+_, _, after = call("GET", "/v1/maps/big")
+if (after["nodes"], after["edges"], after["revision"]) != (before["nodes"], before["edges"], before["revision"]):
+    fail(f"a refused import changed the map: {before} → {after}")
+ok(f"the refused imports changed nothing (revision {after['revision']}, {after['nodes']} nodes)")
+

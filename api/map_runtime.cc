@@ -217,7 +217,10 @@ void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) 
     }
     // queued work = (frames queued) · (strand time per frame)
     const double queued_us = static_cast<double>(queued_frames_) * frame_cost_us_;
-    if (options_.max_queue_delay_ms > 0 && queued_frames_ > 0 &&
+    // A short burst (a client's window of frames, a few robots at once) is
+    // always queued: only a sustained backlog past the floor is refused.
+    constexpr std::size_t kAdmissionFloorFrames = 64;
+    if (options_.max_queue_delay_ms > 0 && queued_frames_ >= kAdmissionFloorFrames &&
         queued_us > 1000.0 * options_.max_queue_delay_ms) {
       return pending->done(core::Unavailable(
           "map writer is over capacity: " + std::to_string(queued_frames_) + " frames (about " +

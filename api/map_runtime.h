@@ -80,7 +80,8 @@ struct MapRuntimeOptions {
   // when the frames queued ahead of it would take longer than this to map,
   // at the strand's measured cost per frame. Past capacity, admitted frames
   // keep their latency and the excess is told to come back (DESIGN §8).
-  // 0 = only max_queued_frames bounds the queue.
+  // Fewer than 64 queued frames are always admitted (a burst is not a
+  // backlog). 0 = only max_queued_frames bounds the queue.
   int max_queue_delay_ms = 40;
   // Loop closure and relocalization through the localizer (DESIGN §3.5–3.6).
   // Off by default until the matcher stops fusing look-alike places of a

@@ -232,7 +232,6 @@ BENCHMARK(BM_MappingFrameIndexed)
     ->Args({1000, 8})
     ->Args({10000, 1})
     ->Args({10000, 8})
-    ->Args({100000, 8})
     ->Unit(benchmark::kMicrosecond);
 
 }  // namespace

@@ -29,7 +29,11 @@ for s in sessions:
 
 async def go():
     tasks = [asyncio.ensure_future(r.run()) for r in robots]
-    await asyncio.sleep(1.5)
+    # Signal mid-stream: once every robot has some answers, however fast the
+    # server is (a fixed delay let a fast server finish every stream first).
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and any(len(r.answers) < 20 for r in robots):
+        await asyncio.sleep(0.005)
     t0 = time.monotonic()
     proc.send_signal(signal.SIGTERM)
     await asyncio.gather(*tasks)

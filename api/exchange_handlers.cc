@@ -68,8 +68,8 @@ HttpResponse TextResponse(int status, std::string content_type, std::string body
 // walks it once and ImportSax turns the events straight into ImportNode /
 // ImportEdge records, validating each field as it arrives, so memory is the
 // records plus one `extra` object at a time, never a DOM of the document.
-// The rules and messages are those of the DOM decoder it replaced
-// (api/export.cc ImportPlanFromJson): same limits, same JSON pointers. The
+// The rules and messages are those of the DOM decoder it replaced (same
+// limits, same JSON pointers; the format is described in api/export.h). The
 // first fault in document order wins; a syntax error anywhere, or nesting
 // deeper than 32, wins over a field fault (as when the whole body was parsed
 // first). Checks that need the whole file — an edge's ends, duplicate edges,

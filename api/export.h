@@ -93,14 +93,14 @@ struct ImportPlan {
   std::size_t rule_edges = 0;
 };
 
-// Decodes an import body (the JSON export shape; docs/API.md "Import")
-// against the target map's settings: classes by name (aliases applied),
-// positions required for nodes without a given edge; when "edges" is absent
-// every edge comes from the edge rule (core/edge_rule.h, the map's knn and
+// An import body (the JSON export shape; docs/API.md "Import") is decoded
+// into an ImportPlan by a SAX reader in api/exchange_handlers.cc, against the
+// target map's settings: classes by name (aliases applied), positions
+// required for nodes without a given edge; when "edges" is absent every edge
+// comes from the edge rule (core/edge_rule.h, the map's knn and
 // edge_max_range_m) over the positions, within each file component, with
 // d = p_j − p_i and covariance diag((0.05 m + 0.01·|d|)²). InvalidArgument
 // naming the field (a JSON pointer) on any fault; unknown fields refused.
-core::Result<ImportPlan> ImportPlanFromJson(const nlohmann::json& body, const core::MapSettings& settings);
 
 struct ImportOutcome {
   core::GraphDelta delta;

@@ -96,30 +96,6 @@ Eigen::Matrix3d ImportRuleCovariance(const Eigen::Vector3d& d) {
   return Eigen::Matrix3d::Identity() * sigma * sigma;
 }
 
-// The depth check of ParseJsonBody, before any parsing: brackets outside
-// strings, so a deep document is refused before anything is built for it.
-core::Status CheckJsonDepth(std::string_view body, int max_depth) {
-  int depth = 0;
-  bool in_string = false, escape = false;
-  for (char c : body) {
-    if (in_string) {
-      if (escape) escape = false;
-      else if (c == '\\') escape = true;
-      else if (c == '"') in_string = false;
-      continue;
-    }
-    if (c == '"') in_string = true;
-    else if (c == '[' || c == '{') {
-      if (++depth > max_depth) {
-        return core::InvalidArgument("JSON nested deeper than " + std::to_string(max_depth) + " levels", "");
-      }
-    } else if (c == ']' || c == '}') {
-      --depth;
-    }
-  }
-  return core::Status::Ok();
-}
-
 // One scalar SAX event.
 struct Scalar {
   enum Kind { kNull, kBool, kInt, kUint, kFloat, kString } kind = kNull;

@@ -6,8 +6,8 @@ namespace oltsm::api {
 
 using core::InvalidArgument;
 
-core::Result<nlohmann::json> ParseJsonBody(const std::string& body, int max_depth, bool require_object) {
-  // Depth pre-scan outside strings: refuses deep nesting before the parser
+core::Status CheckJsonDepth(std::string_view body, int max_depth) {
+  // Depth pre-scan outside strings: refuses deep nesting before a parser
   // allocates anything for it.
   int depth = 0;
   bool in_string = false, escape = false;
@@ -27,6 +27,11 @@ core::Result<nlohmann::json> ParseJsonBody(const std::string& body, int max_dept
       --depth;
     }
   }
+  return core::Status::Ok();
+}
+
+core::Result<nlohmann::json> ParseJsonBody(const std::string& body, int max_depth, bool require_object) {
+  OLTSM_RETURN_IF_ERROR(CheckJsonDepth(body, max_depth));
   nlohmann::json parsed;
   try {
     parsed = nlohmann::json::parse(body);

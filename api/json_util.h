@@ -8,11 +8,16 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/status.h"
 
 namespace oltsm::api {
+
+// InvalidArgument if `body` nests brackets deeper than `max_depth` (counted
+// outside strings), checked before anything is parsed or built for it.
+core::Status CheckJsonDepth(std::string_view body, int max_depth);
 
 // Parses `body` as JSON. InvalidArgument for invalid JSON (with the byte
 // offset), nesting deeper than `max_depth`, or a non-object top level when

@@ -16,33 +16,20 @@ usage: streams_resync.py HOST:PORT DATASET_DIR SERVER_PID QUEUE
 """
 import asyncio
 import json
+import os
 import socket
 import sys
-import urllib.request
 
 import websockets
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from fleet_lib import call, fail, ok  # noqa: E402
 
 HOSTPORT, DATA, PID, QUEUE = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
 HOST, PORT = HOSTPORT.rsplit(":", 1)
 WINDOW = 4
 BASE = "http://" + HOSTPORT
 WS = "ws://" + HOSTPORT
-
-
-def fail(msg):
-    print("FAIL:", msg)
-    sys.exit(1)
-
-
-def ok(msg):
-    print("ok:", msg)
-
-
-def post(path, body):
-    req = urllib.request.Request(BASE + path, data=json.dumps(body).encode(), method="POST")
-    req.add_header("content-type", "application/json")
-    with urllib.request.urlopen(req, timeout=30) as r:
-        return json.loads(r.read())
 
 
 def status_kb(field):
@@ -56,8 +43,8 @@ def status_kb(field):
 session = [json.loads(l) for l in open(f"{DATA}/LH0.frames.jsonl") if l.strip()]
 ROBOTS = ["r-a", "r-b", "r-c"]  # the session three times, as three robots: more events
 world = json.load(open(f"{DATA}/world.json"))
-post("/v1/maps", {"name": "hall", "landmark_classes": world["landmark_classes"],
-                  "dynamic_classes": world["dynamic_classes"]})
+call(BASE, "POST", "/v1/maps", {"name": "hall", "landmark_classes": world["landmark_classes"],
+                                "dynamic_classes": world["dynamic_classes"]}, expect=201)
 
 
 async def main():

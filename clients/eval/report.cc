@@ -33,12 +33,21 @@ json SessionJson(const SessionResult& r, double threshold) {
       {"pr_curve", curve},
   };
   int localized = 0, ambiguous = 0;
+  // Every window's answer, so that a loss can be read window by window.
+  json windows = json::array();
   for (const QueryOutcome& o : r.outcomes) {
     localized += o.status == core::LocalizationStatus::kLocalized;
     ambiguous += o.status == core::LocalizationStatus::kAmbiguous;
+    windows.push_back({{"frame", o.window_last},
+                       {"status", core::LocalizationStatusName(o.status)},
+                       {"score", o.score},
+                       {"in_map", o.in_map},
+                       {"error_m", NumberOrNull(o.error_m)},
+                       {"correct", o.correct}});
   }
   out["localized"] = localized;
   out["ambiguous"] = ambiguous;
+  out["windows"] = windows;
   return out;
 }
 

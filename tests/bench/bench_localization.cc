@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <ctime>
 #include <map>
@@ -72,6 +73,11 @@ void Run(benchmark::State& state, const PlaceRecognizer& r, const Map& m, const 
     Result<LocalizationResult> res = r.Localize(s.query, o);
     cpu_ms.push_back(ThreadCpuMs() - t0);
     benchmark::DoNotOptimize(res);
+    if (std::getenv("BENCH_LOC_TRACE")) {
+      std::fprintf(stderr, "query %zu: %.2f ms cpu, %zu postings, %zu verified, status %d\n", (k - 1) % m.queries.size(),
+                   cpu_ms.back(), static_cast<std::size_t>(res->postings_read),
+                   static_cast<std::size_t>(res->candidates_verified), static_cast<int>(res->status));
+    }
     postings += static_cast<double>(res->postings_read);
     verified += static_cast<double>(res->candidates_verified);
     if (res->status == LocalizationStatus::kLocalized &&

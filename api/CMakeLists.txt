@@ -5,9 +5,11 @@ add_library(oltsm_api
   frame_json.cc
   handlers.cc
   http.cc
+  json_push.cc
   json_util.cc
   map_handlers.cc
   map_json.cc
+  import_decoder.cc
   index_maintainer.cc
   map_runtime.cc
   events.cc

@@ -94,7 +94,7 @@ struct ImportPlan {
 };
 
 // An import body (the JSON export shape; docs/API.md "Import") is decoded
-// into an ImportPlan by a SAX reader in api/exchange_handlers.cc, against the
+// into an ImportPlan as it streams in (api/import_decoder.h), against the
 // target map's settings: classes by name (aliases applied), positions
 // required for nodes without a given edge; when "edges" is absent every edge
 // comes from the edge rule (core/edge_rule.h, the map's knn and

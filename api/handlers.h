@@ -58,7 +58,9 @@ class App {
   // Data exchange and operations (api/exchange_handlers.cc):
   // GET /v1/maps/{map}/export?format=json|graphml|geojson
   void Export(RequestContext ctx, Respond respond);
-  // POST /v1/maps/{map}/import
+  // POST /v1/maps/{map}/import; BeginImport: the body's decoder, fed by the
+  // server as the body streams in (Service::BeginBody).
+  core::Result<std::shared_ptr<BodyDecoder>> BeginImport(RequestContext& ctx);
   void Import(RequestContext ctx, Respond respond);
   // POST /v1/maps/{map}/snapshot
   void Snapshot(RequestContext ctx, Respond respond);
@@ -80,6 +82,8 @@ class App {
   void set_shutting_down() { shutting_down_.store(true); }
 
  private:
+  // The checks of POST /v1/maps/{map}/import that the header decides.
+  core::Result<std::shared_ptr<MapRuntime>> ImportTarget(const RequestContext& ctx);
   MapRuntimeOptions RuntimeOptions() const;
 
   const ServiceOptions options_;

@@ -5,10 +5,25 @@
 
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
+#include "core/status.h"
+
 namespace oltsm::api {
+
+// A request body decoded while it arrives, for the routes that declare one
+// (the import, up to 16 MB): the server feeds each chunk as it reads it and
+// never holds the body whole; the handler then takes the decoder's result.
+class BodyDecoder {
+ public:
+  virtual ~BodyDecoder() = default;
+  // The next bytes of the body. An error ends the request: it is the answer
+  // (nothing was changed), and the rest of the body is not read.
+  virtual core::Status Feed(std::string_view bytes) = 0;
+};
 
 struct HttpRequest {
   std::string method;  // "GET", "POST", ...
@@ -16,6 +31,9 @@ struct HttpRequest {
   // Header names lower-cased.
   std::map<std::string, std::string> headers;
   std::string body;
+  // Set instead of `body` when the server decoded the body as it streamed
+  // in (Service::BeginBody); the route's handler knows its type.
+  std::shared_ptr<BodyDecoder> decoded_body;
   std::string remote;  // peer address, for logs and rate limits
 
   // Header value or "" when absent (name lower-case).

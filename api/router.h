@@ -5,7 +5,9 @@
 
 #include <functional>
 #include <map>
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "api/auth.h"
@@ -33,12 +35,20 @@ struct RequestContext {
 };
 
 using Handler = std::function<void(RequestContext context, Respond respond)>;
+// For a route whose body is decoded as it streams in: the checks the header
+// decides, then the decoder (Service::BeginBody).
+using BodyStarter = std::function<core::Result<std::shared_ptr<BodyDecoder>>(RequestContext& context)>;
 
 struct Route {
+  Route() = default;
+  Route(std::string m, std::string p, Access a, Handler h, BodyStarter b = {})
+      : method(std::move(m)), pattern(std::move(p)), access(a), handler(std::move(h)), begin_body(std::move(b)) {}
+
   std::string method;
   std::string pattern;
   Access access = Access::kOperator;
   Handler handler;
+  BodyStarter begin_body;  // empty: the body is read whole first
 };
 
 class Router {

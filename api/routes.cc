@@ -10,7 +10,10 @@ void AddRoutes(Router& router, App& app) {
   auto bind = [&app](void (App::*method)(RequestContext, Respond)) {
     return [&app, method](RequestContext ctx, Respond respond) { (app.*method)(std::move(ctx), std::move(respond)); };
   };
-  // method, pattern, access, handler
+  auto bind_body = [&app](core::Result<std::shared_ptr<BodyDecoder>> (App::*method)(RequestContext&)) {
+    return [&app, method](RequestContext& ctx) { return (app.*method)(ctx); };
+  };
+  // method, pattern, access, handler[, decoder of a body read as it streams]
   router.Add({"GET", "/healthz", Access::kPublic, bind(&App::Healthz)});
   router.Add({"GET", "/readyz", Access::kPublic, bind(&App::Readyz)});
   router.Add({"POST", "/v1/maps", Access::kAdmin, bind(&App::CreateMap)});
@@ -26,7 +29,7 @@ void AddRoutes(Router& router, App& app) {
   router.Add({"GET", "/v1/maps/{map}/nodes/{id}/neighbors", Access::kOperator, bind(&App::GetNeighbours)});
   router.Add({"GET", "/v1/maps/{map}/edges", Access::kOperator, bind(&App::ListEdges)});
   router.Add({"GET", "/v1/maps/{map}/export", Access::kOperator, bind(&App::Export)});
-  router.Add({"POST", "/v1/maps/{map}/import", Access::kAdmin, bind(&App::Import)});
+  router.Add({"POST", "/v1/maps/{map}/import", Access::kAdmin, bind(&App::Import), bind_body(&App::BeginImport)});
   router.Add({"POST", "/v1/maps/{map}/snapshot", Access::kAdmin, bind(&App::Snapshot)});
   router.Add({"GET", "/v1/maps/{map}/stats", Access::kOperator, bind(&App::Stats)});
   router.Add({"GET", "/metrics", Access::kPublic, bind(&App::Metrics)});

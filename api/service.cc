@@ -1,5 +1,6 @@
 #include "api/service.h"
 
+#include <algorithm>
 #include <chrono>
 #include <future>
 #include <nlohmann/json.hpp>
@@ -76,6 +77,20 @@ void Service::Handle(HttpRequest request, Respond respond) {
   }
 }
 
+core::Result<std::shared_ptr<BodyDecoder>> Service::BeginBody(const HttpRequest& head) {
+  RequestContext ctx;
+  auto route = impl_->router.Match(head, &ctx);
+  if (!route.ok() || !(*route)->begin_body) return std::shared_ptr<BodyDecoder>();
+  // Access first, as Handle() checks it (which checks it again: the rate
+  // limit is charged there, once).
+  OLTSM_RETURN_IF_ERROR(CheckAccess(**route, ctx, impl_->app->auth()));
+  try {
+    return (*route)->begin_body(ctx);
+  } catch (const std::exception& e) {
+    return core::Internal(std::string("unexpected error: ") + e.what());
+  }
+}
+
 core::Result<std::unique_ptr<StreamHandler>> Service::OpenStream(const HttpRequest& upgrade,
                                                                  std::shared_ptr<StreamSink> sink) {
   if (impl_->app->shutting_down()) return core::Unavailable("shutting down", 1000);
@@ -97,13 +112,23 @@ void Service::Shutdown() {
   impl_->app->CloseAll();
 }
 
+namespace {
+
+bool PathEndsWith(const std::string& target, const std::string& suffix) {
+  const std::size_t end = std::min(target.find('?'), target.size());
+  return end >= suffix.size() && target.compare(end - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+}  // namespace
+
+bool MayStreamBody(const std::string& method, const std::string& target) {
+  return method == "POST" && PathEndsWith(target, "/import");
+}
+
 std::size_t BodyLimitFor(const std::string& method, const std::string& target) {
   constexpr std::size_t kKiB = 1024;
-  const std::string path = target.substr(0, target.find('?'));
-  auto ends_with = [&](const std::string& suffix) {
-    return path.size() >= suffix.size() && path.compare(path.size() - suffix.size(), suffix.size(), suffix) == 0;
-  };
-  if (method == "POST" && ends_with("/import")) return 16 * kKiB * kKiB;
+  auto ends_with = [&](const std::string& suffix) { return PathEndsWith(target, suffix); };
+  if (MayStreamBody(method, target)) return 16 * kKiB * kKiB;
   if (method == "POST" && (ends_with("/frames") || ends_with("/localize"))) return 64 * kKiB;
   return 16 * kKiB;
 }

@@ -37,6 +37,13 @@ class Service {
 
   // Handles one request. Thread-safe.
   void Handle(HttpRequest request, Respond respond);
+  // Called when a request's header has arrived and a body follows: for a
+  // route that decodes its body as it streams (the import), checks what the
+  // header alone decides (route, access, the map, content type) and returns
+  // the decoder to feed; the request then goes to Handle() with
+  // `decoded_body` set and an empty `body`. nullptr: read the body whole as
+  // usual. An error Status is the answer to send instead (nothing is read).
+  core::Result<std::shared_ptr<BodyDecoder>> BeginBody(const HttpRequest& head);
   // Handles a request synchronously (tests, simple routes): blocks until the
   // response is ready.
   HttpResponse HandleSync(HttpRequest request);
@@ -64,5 +71,10 @@ class Service {
 // frames and localize 64 KB, import 16 MB, others 16 KB. The server applies
 // it while reading, before the handler runs.
 std::size_t BodyLimitFor(const std::string& method, const std::string& target);
+
+// Whether the route of `method target` may decode its body as it streams
+// (the import): the server asks Service::BeginBody only for these, so other
+// requests (frames) pay nothing for it.
+bool MayStreamBody(const std::string& method, const std::string& target);
 
 }  // namespace oltsm::api

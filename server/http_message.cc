@@ -58,7 +58,7 @@ core::Status CheckFraming(const http::request_header<>& header) {
   return core::Status::Ok();
 }
 
-api::HttpRequest ToApiRequest(http::request<http::string_body>& message, const std::string& remote) {
+api::HttpRequest ToApiRequestHead(const http::request_header<>& message, const std::string& remote) {
   api::HttpRequest request;
   request.method = std::string(message.method_string());
   request.target = std::string(message.target());
@@ -71,8 +71,13 @@ api::HttpRequest ToApiRequest(http::request<http::string_body>& message, const s
       it->second += value;
     }
   }
-  request.body = std::move(message.body());
   request.remote = remote;
+  return request;
+}
+
+api::HttpRequest ToApiRequest(http::request<http::string_body>& message, const std::string& remote) {
+  api::HttpRequest request = ToApiRequestHead(message, remote);
+  request.body = std::move(message.body());
   return request;
 }
 

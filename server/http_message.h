@@ -19,6 +19,10 @@ namespace oltsm::server {
 // Transfer-Encoding and differing Content-Lengths.
 core::Status CheckFraming(const boost::beast::http::request_header<>& header);
 
+// The api's value of a request header, with an empty body (header names
+// lower-cased, repeated fields joined with ", ").
+api::HttpRequest ToApiRequestHead(const boost::beast::http::request_header<>& message, const std::string& remote);
+
 // The api's value of `message` (header names lower-cased, repeated fields
 // joined with ", "); moves the body out of `message`.
 api::HttpRequest ToApiRequest(boost::beast::http::request<boost::beast::http::string_body>& message,

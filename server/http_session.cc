@@ -25,6 +25,8 @@ namespace {
 
 // Reading a request's first bytes goes through this much buffer at a time.
 constexpr std::size_t kReadChunk = 4096;
+// A body decoded as it streams in is read this much at a time.
+constexpr std::size_t kBodyChunk = 64 * 1024;
 // Bytes read and dropped after a last answer before the socket is closed.
 constexpr std::size_t kMaxDrain = 32 * 1024 * 1024;
 // A shutting-down server gives a request that is still arriving this long.
@@ -110,6 +112,8 @@ void HttpSession::ReadRequest() {
     return;
   }
   read_paused_ = false;
+  stream_parser_.reset();
+  decoder_.reset();
   parser_.emplace();
   parser_->header_limit(static_cast<std::uint32_t>(limits.header_limit));
   // Content-Length is checked against the route's limit after the header
@@ -182,6 +186,13 @@ void HttpSession::OnHeader(beast::error_code ec, std::size_t) {
   }
   parser_->body_limit(limit);  // a chunked body is counted as it arrives
   if (parser_->is_done()) return Dispatch();
+  // A route that decodes its body as it streams: what the header decides is
+  // checked now (before 100 Continue), then the body is fed piece by piece.
+  core::Result<std::shared_ptr<api::BodyDecoder>> decoder = std::shared_ptr<api::BodyDecoder>();
+  if (api::MayStreamBody(std::string(header.method_string()), target)) {
+    decoder = state_->service().BeginBody(ToApiRequestHead(header, remote_));
+    if (!decoder.ok()) return Refuse(api::ProblemResponse(decoder.status()));
+  }
   if (header.version() >= 11 && beast::iequals(header[http::field::expect], "100-continue")) {
     Pending interim;
     interim.seq = next_seq_++;
@@ -190,9 +201,47 @@ void HttpSession::OnHeader(beast::error_code ec, std::size_t) {
     queue_.push_back(std::move(interim));
     WriteNext();
   }
+  if (*decoder) {
+    decoder_ = std::move(*decoder);
+    stream_parser_.emplace(std::move(*parser_));  // the header moves over; no body read yet
+    parser_.reset();
+    stream_parser_->body_limit(limit);
+    chunk_.resize(kBodyChunk);
+    return ReadBodyChunk();
+  }
   reading_ = true;
   http::async_read(stream_, buffer_, *parser_,
                    beast::bind_front_handler(&HttpSession::OnBody, shared_from_this()));
+}
+
+void HttpSession::ReadBodyChunk() {
+  reading_ = true;
+  auto& body = stream_parser_->get().body();
+  body.data = chunk_.data();
+  body.size = chunk_.size();
+  http::async_read(stream_, buffer_, *stream_parser_,
+                   beast::bind_front_handler(&HttpSession::OnBodyChunk, shared_from_this()));
+}
+
+void HttpSession::OnBodyChunk(beast::error_code ec, std::size_t) {
+  reading_ = false;
+  if (ec == http::error::need_buffer) ec = {};  // the chunk is full
+  if (ec) return OnReadError(ec);
+  const std::size_t bytes = chunk_.size() - stream_parser_->get().body().size;
+  if (bytes > 0) {
+    if (core::Status st = decoder_->Feed(std::string_view(chunk_.data(), bytes)); !st.ok()) {
+      return Refuse(api::ProblemResponse(st));  // nothing changed; the rest is not read
+    }
+  }
+  if (!stream_parser_->is_done()) return ReadBodyChunk();
+  if (shutdown_) {
+    return Refuse(api::ProblemResponse(core::Unavailable("the server is shutting down", 1000)));
+  }
+  chunk_ = {};
+  api::HttpRequest request = ToApiRequestHead(stream_parser_->get(), remote_);
+  request.decoded_body = std::move(decoder_);
+  const auto& message = stream_parser_->get();
+  Dispatch(std::move(request), message.keep_alive(), message.version());
 }
 
 void HttpSession::OnBody(beast::error_code ec, std::size_t) {
@@ -231,11 +280,14 @@ void HttpSession::OnReadError(beast::error_code ec) {
 void HttpSession::Dispatch() {
   auto& message = parser_->get();
   api::HttpRequest request = ToApiRequest(message, remote_);
+  Dispatch(std::move(request), message.keep_alive(), message.version());
+}
 
+void HttpSession::Dispatch(api::HttpRequest request, bool keep_alive, unsigned version) {
   Pending pending;
   pending.seq = next_seq_++;
-  pending.close = !message.keep_alive();
-  pending.version = message.version();
+  pending.close = !keep_alive;
+  pending.version = version;
   pending.method = request.method;
   pending.path = RequestPath();
   pending.start = request_start_;
@@ -274,9 +326,9 @@ void HttpSession::Refuse(const api::HttpResponse& response) {
   Pending pending;
   pending.seq = next_seq_++;
   pending.close = true;
-  if (parser_ && parser_->is_header_done()) {
-    pending.version = parser_->get().version();
-    pending.method = std::string(parser_->get().method_string());
+  if (stream_parser_ || (parser_ && parser_->is_header_done())) {
+    pending.version = Head().version();
+    pending.method = std::string(Head().method_string());
     pending.path = RequestPath();
   } else {
     pending.method = "-";
@@ -427,6 +479,11 @@ void HttpSession::CloseNow() {
   stream_.socket().close(ec);
 }
 
-std::string HttpSession::RequestPath() const { return LoggedPath(parser_->get().target()); }
+const http::request_header<>& HttpSession::Head() const {
+  if (stream_parser_) return stream_parser_->get();
+  return parser_->get();
+}
+
+std::string HttpSession::RequestPath() const { return LoggedPath(Head().target()); }
 
 }  // namespace oltsm::server

@@ -16,6 +16,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "api/http.h"
 #include "core/status.h"
@@ -35,6 +36,9 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
 
  private:
   using Parser = boost::beast::http::request_parser<boost::beast::http::string_body>;
+  // A body decoded as it streams in (api::Service::BeginBody): read into
+  // `chunk_` a piece at a time and fed to `decoder_`.
+  using StreamParser = boost::beast::http::request_parser<boost::beast::http::buffer_body>;
   using Response = boost::beast::http::response<boost::beast::http::string_body>;
 
   // An answer slot, in request order.
@@ -54,8 +58,14 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
   void ReadHeader();
   void OnHeader(boost::beast::error_code ec, std::size_t bytes);
   void OnBody(boost::beast::error_code ec, std::size_t bytes);
+  void ReadBodyChunk();
+  void OnBodyChunk(boost::beast::error_code ec, std::size_t bytes);
   void OnReadError(boost::beast::error_code ec);
   void Dispatch();
+  // Queues the request's answer slot and hands the request to the service.
+  void Dispatch(api::HttpRequest request, bool keep_alive, unsigned version);
+  // The request header being read (whichever parser holds it).
+  const boost::beast::http::request_header<>& Head() const;
   void Deliver(std::uint64_t seq, api::HttpResponse response);
   // Queues a server-made answer to the request being read and reads no more.
   void Refuse(const api::HttpResponse& response);
@@ -79,6 +89,9 @@ class HttpSession : public Connection, public std::enable_shared_from_this<HttpS
   const std::string remote_;
   boost::beast::flat_buffer buffer_;
   std::optional<Parser> parser_;
+  std::optional<StreamParser> stream_parser_;
+  std::shared_ptr<api::BodyDecoder> decoder_;
+  std::vector<char> chunk_;
   boost::asio::steady_timer read_timer_;   // request / idle / linger deadline
   boost::asio::steady_timer write_timer_;  // one response written
 

@@ -7,10 +7,17 @@ events into import records, no DOM of the document (docs/API.md "Import").
   belongs) and the same body cut short: 400 problem+json naming the field
   (a JSON pointer) or the syntax error, and the map unchanged.
 - The server's VmHWM (peak RSS) before and after the big import is printed.
+- Parsed as it streams: a body whose syntax error sits in its first MB is
+  answered 400 (naming the byte) while the client has sent only that MB of
+  the 10+ MB it announced; a request the header alone refuses (unknown map,
+  wrong content type with Expect: 100-continue) is answered before any body
+  byte is sent, without 100 Continue.
 
 usage: exchange_big_import.py BASE_URL DATASET_DIR SERVER_PID
 """
 import json
+import re
+import socket
 import sys
 import time
 import urllib.error
@@ -83,7 +90,20 @@ body = json.dumps(doc, sort_keys=True).encode()
 if len(body) < MIN_BYTES:
     fail(f"the survey is only {len(body)} bytes")
 
-# The big import first, so that the peak it makes is its own.
+# A parse alone first (a fault in the last node: the whole body is read and
+# decoded, nothing applied), then the big import; each peak is printed.
+last_bad = json.loads(body)
+last_bad["nodes"][-1]["class"] = 7
+last_bad_body = json.dumps(last_bad, sort_keys=True).encode()
+hwm_p0 = status_kb("VmHWM")
+status, _, problem = call("POST", "/v1/maps/big/import", raw=last_bad_body)
+hwm_p1 = status_kb("VmHWM")
+if status != 400 or problem.get("field") != f"/nodes/{len(nodes) - 1}/class":
+    fail(f"a fault in the last node answered {status}: {problem}")
+print(f"parse alone ({len(last_bad_body) // 1024} kB body, fault in the last node, 400): server VmHWM "
+      f"{hwm_p0} → {hwm_p1} kB (peak +{hwm_p1 - hwm_p0} kB)")
+del last_bad, last_bad_body
+
 rss0, hwm0 = status_kb("VmRSS"), status_kb("VmHWM")
 t0 = time.monotonic()
 status, _, answer = call("POST", "/v1/maps/big/import", raw=body)
@@ -129,3 +149,72 @@ if (after["nodes"], after["edges"], after["revision"]) != (before["nodes"], befo
     fail(f"a refused import changed the map: {before} → {after}")
 ok(f"the refused imports changed nothing (revision {after['revision']}, {after['nodes']} nodes)")
 
+
+
+# --- Parsed as it streams (raw socket: urllib sends the body whole first) ---
+host, port = BASE.split("//")[1].split(":")
+port = int(port)
+
+
+def send_partial(path, headers, body_part, wait_s=10):
+    """Sends the header and `body_part` only, then waits for an answer."""
+    sock = socket.create_connection((host, port), timeout=wait_s)
+    head = f"POST {path} HTTP/1.1\r\nHost: {host}\r\n" + "".join(f"{k}: {v}\r\n" for k, v in headers.items()) + "\r\n"
+    sock.sendall(head.encode())
+    interim = b""
+    if body_part:
+        sock.sendall(body_part)
+    data = b""
+    t0 = time.monotonic()
+    try:
+        while b"\r\n\r\n" not in data or len(data) < data.index(b"\r\n\r\n") + 4 + int(
+                re.search(rb"(?i)content-length: *(\d+)", data).group(1) if re.search(rb"(?i)content-length: *(\d+)", data) else 0):
+            chunk = sock.recv(65536)
+            if not chunk:
+                break
+            data += chunk
+            if data.startswith(b"HTTP/1.1 100"):
+                end = data.index(b"\r\n\r\n") + 4 if b"\r\n\r\n" in data else None
+                if end is None:
+                    continue
+                interim, data = data[:end], data[end:]
+    except socket.timeout:
+        fail(f"no answer within {wait_s} s after {len(body_part)} body bytes: {data[:200]!r}")
+    took = time.monotonic() - t0
+    sock.close()
+    head_end = data.index(b"\r\n\r\n")
+    status_line = data[:data.index(b"\r\n")].decode()
+    return int(status_line.split()[1]), interim, json.loads(data[head_end + 4:]), took
+
+
+_, _, before = call("GET", "/v1/maps/big")
+bad_pos = body.index(b'}, {"', 512 * 1024) + 1  # the comma between two records
+broken = body[:bad_pos] + b"#" + body[bad_pos + 1:]
+sent = broken[:1024 * 1024]
+status, _, problem, took = send_partial("/v1/maps/big/import",
+                                        {"Content-Type": "application/json", "Content-Length": str(len(broken))}, sent)
+if status != 400 or "not valid JSON" not in problem.get("detail", ""):
+    fail(f"a syntax error {bad_pos} bytes into a {len(broken)}-byte body answered {status}: {problem}")
+at = int(re.search(r"at byte (\d+)", problem["detail"]).group(1))
+if at != bad_pos:
+    fail(f"the problem names byte {at}, the bad byte is {bad_pos}: {problem}")
+ok(f"syntax error at byte {bad_pos}: 400 after {len(sent) // 1024} kB of the announced {len(broken) // 1024} kB "
+   f"({took:.2f} s): parsed as it streams — {problem['detail']}")
+
+status, _, problem, took = send_partial("/v1/maps/nosuchmap/import",
+                                        {"Content-Type": "application/json", "Content-Length": str(len(body))}, b"")
+if status != 404:
+    fail(f"an import into an unknown map, before any body byte, answered {status}: {problem}")
+ok(f"unknown map: 404 before any of the {len(body) // 1024} kB announced was sent ({took:.2f} s)")
+
+status, interim, problem, took = send_partial(
+    "/v1/maps/big/import",
+    {"Content-Type": "text/csv", "Content-Length": str(len(body)), "Expect": "100-continue"}, b"")
+if status != 415 or interim:
+    fail(f"a text/csv import with Expect: 100-continue answered {status} (interim {interim!r}): {problem}")
+ok(f"wrong content type with Expect: 100-continue: 415 and no 100 Continue ({took:.2f} s)")
+
+_, _, after = call("GET", "/v1/maps/big")
+if (after["nodes"], after["edges"], after["revision"]) != (before["nodes"], before["edges"], before["revision"]):
+    fail(f"a refused streamed import changed the map: {before} → {after}")
+ok("the refused streamed imports changed nothing")

@@ -92,7 +92,7 @@ struct MapRuntimeOptions {
   // late (ms): index updates of a burst of frames are folded into one, and
   // the index is copied into a snapshot at most this often (DESIGN §4:
   // mapping cost per frame must not grow with the map). 0 = every snapshot.
-  int index_refresh_ms = 250;
+  int index_refresh_ms = 500;
   storage::MapStoreOptions store;
 };
 

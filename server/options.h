@@ -18,7 +18,7 @@ struct ServerOptions {
   int threads = 2;                        // I/O threads running the handlers
   std::string tokens_file;                // "" = access checks off (tests, `make run`)
   bool loop_closure = false;              // --loop-closure
-  int index_refresh_ms = 250;             // --index-refresh-ms
+  int index_refresh_ms = 500;             // --index-refresh-ms
   int max_queue_delay_ms = 40;            // --max-queue-delay-ms
   ServerLimits limits;
 };

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "storage/thread_role.h"
+
 namespace oltsm::api {
 
 core::Result<std::unique_ptr<IndexMaintainer>> IndexMaintainer::Start(const core::Graph& graph,
@@ -54,6 +56,7 @@ core::Status IndexMaintainer::Rebuild(const core::Graph& graph) {
 }
 
 void IndexMaintainer::Run() {
+  storage::SetThreadRole("oltsm-index", storage::ThreadRole::kBackground);
   for (;;) {
     core::Graph graph;
     std::vector<core::NodeId> ids;

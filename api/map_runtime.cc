@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "api/result_json.h"
+#include "storage/thread_role.h"
 #include <algorithm>
 
 namespace oltsm::api {
@@ -234,6 +235,7 @@ void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) 
 }
 
 void MapRuntime::RunStrand() {
+  storage::SetThreadRole("oltsm-strand", storage::ThreadRole::kRequest);
   for (;;) {
     std::function<void()> task;
     {

@@ -14,6 +14,7 @@
 #include "server/listener.h"
 #include "server/log.h"
 #include "server/stream.h"
+#include "storage/thread_role.h"
 
 namespace oltsm::server {
 
@@ -90,7 +91,10 @@ int RunServer(const ServerOptions& options) {
     listener->Run();
     std::vector<std::thread> pool;
     pool.reserve(static_cast<std::size_t>(options.threads));
-    for (int i = 0; i < options.threads; ++i) pool.emplace_back([&ioc] { ioc.run(); });
+    for (int i = 0; i < options.threads; ++i) pool.emplace_back([&ioc] {
+      storage::SetThreadRole("oltsm-io", storage::ThreadRole::kRequest);
+      ioc.run();
+    });
 
     const std::string address = EndpointText(listener->local_endpoint());
     LogLine("listening").Str("address", address).Info();

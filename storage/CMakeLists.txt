@@ -6,6 +6,7 @@ add_library(oltsm_storage
   map_store.cc
   migrations.cc
   sqlite_util.cc
+  thread_role.cc
 )
 add_library(oltsm::storage ALIAS oltsm_storage)
 target_include_directories(oltsm_storage PUBLIC ${OLTSM_SOURCE_ROOT})

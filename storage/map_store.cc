@@ -18,6 +18,7 @@
 
 #include "storage/migrations.h"
 #include "storage/sqlite_util.h"
+#include "storage/thread_role.h"
 
 namespace oltsm::storage {
 namespace {
@@ -382,6 +383,7 @@ void MapStore::Impl::Enqueue(Job job) {
 }
 
 void MapStore::Impl::WriterLoop() {
+  SetThreadRole("oltsm-writer", ThreadRole::kRequest);
   const auto window = std::chrono::microseconds(options.group_commit_window_us);
   const auto max_batches = static_cast<std::size_t>(std::max(1, options.max_batches_per_commit));
   std::vector<Job> jobs;
@@ -555,6 +557,7 @@ void MapStore::Impl::Finish(Committed& c, const core::Status& status) {
 }
 
 void MapStore::Impl::SyncLoop() {
+  SetThreadRole("oltsm-walsync", ThreadRole::kRequest);
   std::vector<Committed> group;
   for (;;) {
     {
@@ -607,6 +610,7 @@ void MapStore::Impl::SyncLoop() {
 }
 
 void MapStore::Impl::CheckpointLoop() {
+  SetThreadRole("oltsm-ckpt", ThreadRole::kBackground);
   std::uint64_t seen = 0;
   bool truncated = true;
   const auto idle = std::chrono::milliseconds(options.idle_truncate_ms);

@@ -113,6 +113,14 @@ json ReportToJson(const EvalReport& report) {
     }
     params[method] = p;
   }
+  // A method not run (`--no-baselines`) keeps its place in the fixed layout,
+  // empty, and says so in its parameters.
+  for (const char* method : {kOurs, kXView, kHistogram}) {
+    if (!loc.contains(method)) {
+      loc[method] = json::object();
+      params[method] = {{"not_run", true}};
+    }
+  }
   out["localization"] = loc;
   out["parameters"] = params;
   out["success_radius_m"] = report.success_radius_m;

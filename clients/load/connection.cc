@@ -179,7 +179,7 @@ void Connection::OnAnswer(int status, bool retry_after) {
   if (in_flight_.empty()) return;  // an answer to a request of a phase already given up
   const Clock::time_point scheduled = in_flight_.front();
   in_flight_.pop_front();
-  if (recorder_ != nullptr) recorder_->Record(status, Micros(Clock::now() - scheduled), retry_after);
+  if (recorder_ != nullptr) recorder_->Record(status, Micros(Clock::now() - scheduled), retry_after, scheduled);
   MaybeFinish();
 }
 
@@ -195,8 +195,8 @@ void Connection::Fail() {
   // Whatever was owed is lost with the connection; so is the rest of the phase.
   const Clock::time_point now = Clock::now();
   if (recorder_ != nullptr) {
-    for (Clock::time_point scheduled : in_flight_) recorder_->Record(kNoAnswer, Micros(now - scheduled), false);
-    for (std::size_t i = sent_; i < count_; ++i) recorder_->Record(kNoAnswer, 0, false);
+    for (Clock::time_point scheduled : in_flight_) recorder_->Record(kNoAnswer, Micros(now - scheduled), false, scheduled);
+    for (std::size_t i = sent_; i < count_; ++i) recorder_->Record(kNoAnswer, 0, false, first_ + i * period_);
   }
   in_flight_.clear();
   to_write_.clear();

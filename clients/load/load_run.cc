@@ -66,6 +66,8 @@ class Runner {
     const Clock::duration period = Seconds(1.0 / phase.rate_per_robot);
     const auto count = static_cast<std::size_t>(std::llround(phase.rate_per_robot * phase.duration_s));
     start_ = Clock::now() + std::chrono::milliseconds(200);
+    frames_.Start(start_);
+    localize_.Start(start_);
     const Clock::time_point deadline = start_ + Seconds(phase.duration_s + options_.drain_s);
     server_cpu0_ = options_.server_pid.empty() ? -1 : ProcessCpuSeconds(options_.server_pid);
     client_cpu0_ = ProcessCpuSeconds("self");

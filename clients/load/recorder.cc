@@ -10,9 +10,18 @@ namespace oltsm::load {
 
 using nlohmann::json;
 
-void Recorder::Record(int status, std::int64_t latency_us, bool retry_after) {
+void Recorder::Record(int status, std::int64_t latency_us, bool retry_after,
+                      std::chrono::steady_clock::time_point scheduled) {
   latencies_us_[status].push_back(latency_us);
   if (retry_after) ++retry_after_[status];
+  const auto second = std::chrono::duration_cast<std::chrono::seconds>(scheduled - start_).count();
+  const auto s = static_cast<std::size_t>(std::clamp<std::int64_t>(second, 0, 86400));
+  if (s >= ok_by_second_.size()) {
+    ok_by_second_.resize(s + 1);
+    other_by_second_.resize(s + 1, 0);
+  }
+  if (status == 200) ok_by_second_[s].push_back(latency_us);
+  else ++other_by_second_[s];
 }
 
 std::int64_t Recorder::answered() const {
@@ -50,8 +59,18 @@ json Recorder::Summary() const {
     by_status[status == kNoAnswer ? std::string("no_answer") : std::to_string(status)] = p;
   }
   std::vector<std::int64_t> lag = send_lag_us_;
+  json per_second = json::array();
+  for (std::size_t s = 0; s < ok_by_second_.size(); ++s) {
+    std::vector<std::int64_t> v = ok_by_second_[s];
+    json p = Percentiles(v);
+    json row = {{"s", s}, {"ok", p["count"]}, {"other", other_by_second_[s]}};
+    for (const char* k : {"p50_ms", "p99_ms", "max_ms"}) {
+      if (p.contains(k)) row[k] = p[k];
+    }
+    per_second.push_back(std::move(row));
+  }
   return {{"scheduled", scheduled_}, {"answered", answered()}, {"ok", ok}, {"by_status", by_status},
-          {"send_lag_ms", Percentiles(lag)}};
+          {"send_lag_ms", Percentiles(lag)}, {"per_second", per_second}};
 }
 
 double ProcessCpuSeconds(const std::string& pid) {

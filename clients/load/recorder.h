@@ -4,6 +4,7 @@
 // client or server that falls behind cannot hide its backlog (no coordinated
 // omission). Single-threaded: the run's one I/O thread records.
 
+#include <chrono>
 #include <cstdint>
 #include <map>
 #include <string>
@@ -21,7 +22,11 @@ class Recorder {
  public:
   // One answer: HTTP status (or the WebSocket answer's), latency from the
   // scheduled send, whether it carried Retry-After / retry_after_ms.
-  void Record(int status, std::int64_t latency_us, bool retry_after);
+  // `scheduled` bins it into the per-second series (seconds since Start()).
+  void Record(int status, std::int64_t latency_us, bool retry_after,
+              std::chrono::steady_clock::time_point scheduled);
+  // The phase's first scheduled send: second 0 of the series.
+  void Start(std::chrono::steady_clock::time_point start) { start_ = start; }
   // How late the client handed a request to its socket after its scheduled time.
   void SendLag(std::int64_t lag_us) { send_lag_us_.push_back(lag_us); }
   void Scheduled() { ++scheduled_; }
@@ -29,7 +34,10 @@ class Recorder {
   std::int64_t answered() const;
 
   // {"scheduled", "answered", "ok": {count, p50_ms, p99_ms, max_ms},
-  //  "by_status": {"200": {...,"retry_after": n}, ...}, "send_lag_ms": {...}}
+  //  "by_status": {"200": {...,"retry_after": n}, ...}, "send_lag_ms": {...},
+  //  "per_second": [{"s", "ok", "p50_ms", "p99_ms", "max_ms", "other"}, ...]}
+  // — per second of scheduled send: the 200s' latencies and the count of
+  // every other answer (refusals, no answer), so a stall shows when it was.
   nlohmann::json Summary() const;
 
  private:
@@ -37,6 +45,9 @@ class Recorder {
   std::map<int, std::vector<std::int64_t>> latencies_us_;  // by status
   std::map<int, std::int64_t> retry_after_;                // by status
   std::vector<std::int64_t> send_lag_us_;
+  std::chrono::steady_clock::time_point start_{};
+  std::vector<std::vector<std::int64_t>> ok_by_second_;  // 200s' latencies per second
+  std::vector<std::int64_t> other_by_second_;
 };
 
 // {count, p50_ms, p99_ms, max_ms} of `us` (sorted in place); nearest rank.

@@ -253,6 +253,24 @@ TEST_F(EvaluationTest, ReportFollowsTheLayout) {
   EXPECT_NE(svg.find("LH2"), std::string::npos);
 }
 
+// Ours alone (`--no-baselines`): the report keeps the fixed layout, the
+// baselines empty and marked as not run.
+TEST_F(EvaluationTest, ReportWithoutBaselinesKeepsTheLayout) {
+  auto world = LoadWorld(dir_);
+  ASSERT_TRUE(world.ok());
+  RecordingSource source(dir_, 150);
+  EvalOptions o = Options({"LH2"});
+  o.max_queries_per_session = 2;
+  o.baselines = false;
+  auto r = RunEvaluation(*world, source, o);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  nlohmann::json j = ReportToJson(*r);
+  EXPECT_TRUE(ValidateReportLayout(j).ok()) << ValidateReportLayout(j).ToString();
+  EXPECT_TRUE(j["localization"][kXView].empty());
+  EXPECT_EQ(j["parameters"][kHistogram]["not_run"], true);
+  EXPECT_EQ(j["localization"][kOurs]["LH2"]["queries"].get<int>(), 2);
+}
+
 // Windows end every 1 m of travel and reach back at most 5 m and 64 frames.
 TEST(WindowTest, OneWindowPerMetreOfTravel) {
   SessionData s;

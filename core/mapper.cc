@@ -232,6 +232,50 @@ Result<NodeId> Mapper::AddPromotedNode(const Tentative& t, FrameWork& w) {
   return id;
 }
 
+// Place matches change the map's topology — a tie puts a session's nodes
+// into a component, a loop closure merges components or fuses nodes — and a
+// false one corrupts the map for every robot on it, for good: the layout of
+// the merged component is then inconsistent, so associations around it fail
+// and sessions there add duplicates frame after frame. A repetitive place (a
+// corridor of doors and signs) gives confident false matches, above all
+// while the map is small and holds no second candidate to be ambiguous with.
+// So a NEW session's first tie, and every loop closure, act only once
+// confirmed: an earlier match of the same session
+// to the same component with the same offset q_to_component (within
+// kConfirmOffsetM), made at least kConfirmTravelM of travel earlier. The
+// session frame W is fixed, so a true match keeps its offset while the robot
+// moves on and sees other objects; a false match in a repeating place
+// drifts by the period or vanishes. "Later" means new evidence: kConfirmTravelM
+// of travel, or kConfirmNewNodes map nodes the first match did not verify
+// (a robot turning on the spot sees new objects without travelling).
+constexpr double kConfirmOffsetM = 1.0;
+constexpr double kConfirmTravelM = 1.0;
+constexpr std::size_t kConfirmNewNodes = 2;
+
+bool Mapper::ConfirmPlace(const Session& s, const PlaceMatch& match,
+                          std::optional<Session::PendingPlace>& pending) const {
+  Session::PendingPlace now{match.component, match.q_to_component, s.robot_p, {}};
+  for (const auto& [_, node] : match.pairs) now.nodes.push_back(node);
+  std::sort(now.nodes.begin(), now.nodes.end());
+  if (pending && pending->component == match.component &&
+      (pending->q_to_component - match.q_to_component).norm() <= kConfirmOffsetM) {
+    std::size_t fresh = 0;
+    for (NodeId n : now.nodes) fresh += !std::binary_search(pending->nodes.begin(), pending->nodes.end(), n);
+    if ((s.robot_p - pending->robot_p).norm() >= kConfirmTravelM || fresh >= kConfirmNewNodes) {
+      pending.reset();
+      return true;
+    }
+  }
+  // A first match, a different one, or the same one seen from the same
+  // spot: keep the newest and wait (a match from the same spot keeps its
+  // older position, so travel counts from the first sighting).
+  if (!(pending && pending->component == match.component &&
+        (pending->q_to_component - match.q_to_component).norm() <= kConfirmOffsetM)) {
+    pending = now;
+  }
+  return false;
+}
+
 Status Mapper::Relocalize(Session& s, FrameWork& w) {
   s.frames_since_relocalization = 0;
   if (!matcher_ || graph_.node_count() == 0) return Status::Ok();
@@ -251,6 +295,9 @@ Status Mapper::Relocalize(Session& s, FrameWork& w) {
     w.relocalization_failed = true;
     return Status::Ok();
   }
+  // A NEW session has no past in the map: its first tie must be confirmed.
+  // A LOST one was tracked until moments ago and re-ties as before.
+  if (s.state == SessionState::kNew && !ConfirmPlace(s, *m, s.pending_tie)) return Status::Ok();
   // Tie the session: each matched tentative is that node.
   for (auto [qi, node] : m->pairs) {
     node = graph_.Resolve(node);
@@ -370,6 +417,7 @@ Status Mapper::LoopClosure(Session& s, FrameWork& w) {
   Result<PlaceMatch> m = matcher_->Match(graph_, layouts_, q);
   if (!m.ok()) return m.status();
   if (m->outcome != PlaceOutcome::kLocalized) return Status::Ok();
+  if (!ConfirmPlace(s, *m, s.pending_loop)) return Status::Ok();
   Result<LoopClosureOutcome> applied = ApplyLoopClosure(graph_, layouts_, q, *m, w.recorder, kWorkingHops);
   if (!applied.ok()) return applied.status();
   for (const auto& pair : applied->merged) w.result.merged.push_back(pair);

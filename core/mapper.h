@@ -129,6 +129,11 @@ class Mapper {
   void ObserveNode(NodeId id, const Observation& o, const Frame& frame, Session& s, FrameWork& w);
   Status RefreshWorkingGraph(Session& s);
   Status Relocalize(Session& s, FrameWork& w);
+  // Whether a LOCALIZED `match` may change the map (tie, merge, fuse): only
+  // when `pending` holds an earlier match of the same component with the
+  // same offset, made ≥ kConfirmTravelM of travel before. Otherwise the
+  // match becomes `pending` and false is returned.
+  bool ConfirmPlace(const Session& s, const PlaceMatch& match, std::optional<Session::PendingPlace>& pending) const;
   Status Promote(Session& s, FrameWork& w);
   Result<NodeId> AddPromotedNode(const Tentative& t, FrameWork& w);
   Status AddEdgeBetween(NodeId a, NodeId b, const Eigen::Vector3d& d_ab, const Eigen::Matrix3d& cov, FrameWork& w);

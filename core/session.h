@@ -90,6 +90,16 @@ struct Session {
   TentativeSet tentatives;
   std::int64_t frames_since_loop_check = 0;
   std::int64_t frames_since_relocalization = 0;
+  // A place match not yet acted on (Mapper::ConfirmPlace): one slot for
+  // relocalization (tying the session), one for loop closure (merging).
+  struct PendingPlace {
+    ComponentId component;
+    Eigen::Vector3d q_to_component = Eigen::Vector3d::Zero();
+    Eigen::Vector3d robot_p = Eigen::Vector3d::Zero();  // where the session was
+    std::vector<NodeId> nodes;  // the map nodes the match verified, sorted
+  };
+  std::optional<PendingPlace> pending_tie;
+  std::optional<PendingPlace> pending_loop;
 
   PassTracker passes;
   std::map<NodeId, int> retired_hits;  // sightings of retired nodes, to restore

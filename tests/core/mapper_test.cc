@@ -273,6 +273,69 @@ TEST(MapperTest, OverlappingComponentsMergeWithNoNodeLost) {
   EXPECT_GT(static_cast<std::size_t>(g.max_id().value), after_a);
 }
 
+// A place matcher that answers one false LOCALIZED match — the query's
+// first items paired with same-class nodes of the oldest component, at a
+// made-up offset — for robot b's first query, then defers to the layout
+// matcher: a new robot in a repeating place fooled once.
+class FooledOnceMatcher : public PlaceMatcher {
+ public:
+  Result<PlaceMatch> Match(const Graph& graph, const ComponentLayouts& layouts, const PlaceQuery& query) override {
+    if (fooled_ || query.items.size() < 3) return inner_.Match(graph, layouts, query);
+    PlaceMatch m;
+    m.component = ComponentId{1};
+    m.q_to_component = Eigen::Vector3d(-40.0, 0.0, 0.0);
+    for (std::size_t i = 0; i < query.items.size(); ++i) {
+      for (NodeId n : layouts.Members(m.component)) {
+        const Node* node = graph.FindNode(n);
+        const bool used = std::any_of(m.pairs.begin(), m.pairs.end(), [&](const auto& p) { return p.second == n; });
+        if (node && !used && node->class_id == query.items[i].class_id) {
+          m.pairs.emplace_back(i, n);
+          break;
+        }
+      }
+    }
+    if (m.pairs.size() < 3) return inner_.Match(graph, layouts, query);
+    fooled_ = true;
+    m.outcome = PlaceOutcome::kLocalized;
+    m.score = 1.0;
+    return m;
+  }
+  bool fooled() const { return fooled_; }
+  void arm() { armed_ = true; fooled_ = !armed_; }
+
+ private:
+  sim::LayoutPlaceMatcher inner_;
+  bool armed_ = false;
+  bool fooled_ = true;  // not until arm()
+};
+
+// A NEW session's first tie waits for a second, consistent match: one false
+// match (a new robot in a repeating place) ties nothing, and the robot maps
+// its own part as a component of its own.
+TEST(MapperTest, OneFalseMatchDoesNotTieANewSession) {
+  World world = RandomWorld(31, 80, 80.0);
+  Renderer ra(world, sim::RealisticSensor(), 3), rb(world, sim::RealisticSensor(), 4);
+  Result<std::unique_ptr<Mapper>> created = Mapper::Create(sim::TestSettings());
+  ASSERT_TRUE(created.ok());
+  std::unique_ptr<Mapper> mapper = std::move(created).value();
+  auto matcher = std::make_unique<FooledOnceMatcher>();
+  FooledOnceMatcher* fooling = matcher.get();
+  mapper->SetPlaceMatcher(std::move(matcher));
+  Drive(*mapper, RenderRun(ra, sim::Polyline({{-3, -0.6}, {15, -0.6}}, 1.0, 10.0), "a", "boot-a", 0), nullptr);
+  const std::int64_t last_of_a = mapper->graph().max_id().value;
+  fooling->arm();
+  std::vector<MappingResult> results;
+  Drive(*mapper, RenderRun(rb, sim::Polyline({{83, 0.6}, {55, 0.6}}, 1.0, 10.0), "b", "boot-b", 0), nullptr, &results);
+  ASSERT_TRUE(fooling->fooled());  // the false match was answered
+  for (const MappingResult& r : results) {
+    for (const auto& [det, node] : r.associations) {
+      EXPECT_GT(mapper->graph().Resolve(node).value, last_of_a) << "robot b tied to robot a's node " << node.value;
+    }
+    EXPECT_TRUE(r.merged.empty());
+  }
+  EXPECT_EQ(mapper->layouts().component_count(), 2u);
+}
+
 // A revisit re-associates instead of duplicating, and the session exposes its pose.
 TEST(MapperTest, RevisitReassociatesAndSessionReportsPose) {
   World world = RandomWorld(41);

@@ -140,6 +140,27 @@ def two_robots(base, data):
         if bad:
             fail(f"{r.robot_id}: {len(bad)} frames not accepted, first: {bad[0]}")
     ok(f"both robots streamed at once: {len(fa) + len(fb)} frames answered in {took:.1f} s")
+    # Each robot's session states over its frames, and the nodes it added in
+    # each run of a state: where new nodes come from.
+    for r in (a, b):
+        runs = []
+        for k, (_, ans) in enumerate(r.answers):
+            st = ans.get("state", "?")
+            added = len(ans.get("new_nodes", []))
+            merged = len(ans.get("merged", []))
+            if runs and runs[-1][0] == st:
+                runs[-1][2] = k
+                runs[-1][3] += added
+                runs[-1][4] += merged
+            else:
+                runs.append([st, k, k, added, merged])
+        print(f"{r.robot_id} states: " + ", ".join(f"{st} {k0}-{k1} (+{n} nodes, {m} merged)"
+                                                   for st, k0, k1, n, m in runs))
+        if os.environ.get("FLEET_TRACE"):
+            print(f"{r.robot_id} frames adding nodes: " + " ".join(
+                f"{k}:+{len(ans.get('new_nodes', []))}" for k, (_, ans) in enumerate(r.answers) if ans.get("new_nodes")))
+            print(f"{r.robot_id} frames merging: " + " ".join(
+                f"{k}:{len(ans.get('merged', []))}" for k, (_, ans) in enumerate(r.answers) if ans.get("merged")))
 
     # Node -> true object, from the answers' associations (scoring only), following merges.
     into = {}

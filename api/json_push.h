@@ -7,7 +7,8 @@
 // streams in (DESIGN §6, import) without ever being held whole.
 //
 // Grammar: RFC 8259, strictly — one value at the top (any type), then only
-// whitespace; no comments, no trailing commas, no leading zeros, no NaN;
+// whitespace (a UTF-8 byte order mark as the document's very first bytes is
+// skipped, as RFC 8259 §8.1 allows a parser to, and as nlohmann does); no comments, no trailing commas, no leading zeros, no NaN;
 // strings must be valid UTF-8 (RFC 3629: no overlong forms, no surrogates,
 // nothing past U+10FFFF), control characters below 0x20 escaped, \u escapes
 // of surrogates paired. Numbers are reported as nlohmann::json reports them

@@ -5,6 +5,7 @@ add_executable(oltsm-load
   load_run.cc
   main.cc
   recorder.cc
+  server_metrics.cc
   workload.cc
 )
 target_include_directories(oltsm-load PRIVATE ${OLTSM_SOURCE_ROOT})

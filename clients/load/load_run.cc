@@ -4,7 +4,10 @@
 #include <boost/asio/steady_timer.hpp>
 #include <cmath>
 #include <iostream>
+#include <optional>
 #include <memory>
+
+#include "clients/load/server_metrics.h"
 
 namespace oltsm::load {
 
@@ -70,6 +73,7 @@ class Runner {
     localize_.Start(start_);
     const Clock::time_point deadline = start_ + Seconds(phase.duration_s + options_.drain_s);
     server_cpu0_ = options_.server_pid.empty() ? -1 : ProcessCpuSeconds(options_.server_pid);
+    metrics0_ = ScrapeFrames();
     client_cpu0_ = ProcessCpuSeconds("self");
     running_ = n + (localizer_ ? 1 : 0);
     for (std::size_t k = 0; k < n; ++k) {
@@ -110,6 +114,11 @@ class Runner {
                           {"rss_kib", mem.rss_kib},
                           {"peak_rss_kib", mem.peak_kib}};
     }
+    if (options_.transport == Transport::kHttp) {
+      if (auto after = ScrapeFrames()) {
+        if (metrics0_) report["server_latency"] = LatencyDelta(*metrics0_, *after);
+      }
+    }
     std::cerr << report.dump() << "\n";
     reports_.push_back(std::move(report));
     ++phase_;
@@ -119,6 +128,15 @@ class Runner {
     }
     gap_timer_.expires_after(Seconds(options_.gap_s));
     gap_timer_.async_wait([this](beast::error_code) { NextPhase(); });
+  }
+
+  // The server's histogram of the frames route (HTTP only; nullopt if
+  // /metrics cannot be read).
+  std::optional<LatencyBuckets> ScrapeFrames() const {
+    if (options_.transport != Transport::kHttp) return std::nullopt;
+    auto text = FetchMetrics(options_.host, options_.port);
+    if (!text.ok()) return std::nullopt;
+    return ParseLatencyBuckets(*text, "/v1/maps/{map}/frames", options_.map);
   }
 
   const RunOptions& options_;
@@ -136,6 +154,7 @@ class Runner {
   Clock::time_point start_;
   double server_cpu0_ = -1;
   double client_cpu0_ = -1;
+  std::optional<LatencyBuckets> metrics0_;
 };
 
 }  // namespace

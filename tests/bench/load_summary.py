@@ -4,8 +4,9 @@ import sys
 
 if sys.argv[1] == "--header":
     print("| run | robots × fps | offered/s | ok/s | ok p50 / p99 / max ms | refused (status: n, p99 ms, with Retry-After) "
-          "| no answer | server CPU % | client CPU % | server RSS MiB (peak) | localize p50 / p99 ms |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+          "| no answer | server CPU % | client CPU % | server RSS MiB (peak) | localize p50 / p99 ms "
+          "| server-side ≤ 5 ms (class: n, share) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     sys.exit(0)
 name, path = sys.argv[1], sys.argv[2]
 for r in json.load(open(path)):
@@ -18,7 +19,9 @@ for r in json.load(open(path)):
     srv = r.get("server", {})
     loc = r.get("localize")
     locs = f"{loc['ok'].get('p50_ms', 0):.1f} / {loc['ok'].get('p99_ms', 0):.1f} ({loc['ok']['count']})" if loc else ""
+    sl = r.get("server_latency", {})
+    server_side = ", ".join(f"{c}: {v['count']:.0f}, {100 * v['le_ms'].get('5', 0):.1f} %" for c, v in sorted(sl.items()))
     print(f"| {name} {r['transport']} | {r['robots']} × {r['rate_per_robot']:g} | {r['offered_fps']:g} | "
           f"{r['ok_fps']:.0f} | {okl} | {refused or '–'} | {no_answer} | {srv.get('cpu_pct', 0):.0f} | "
-          f"{r['client']['cpu_pct']:.1f} | {srv.get('rss_kib', 0) / 1024:.0f} ({srv.get('peak_rss_kib', 0) / 1024:.0f}) | {locs} |",
+          f"{r['client']['cpu_pct']:.1f} | {srv.get('rss_kib', 0) / 1024:.0f} ({srv.get('peak_rss_kib', 0) / 1024:.0f}) | {locs} | {server_side} |",
           flush=True)

@@ -19,12 +19,15 @@ namespace oltsm::api {
 
 using nlohmann::json;
 
+std::string ShortestNumber(double v) {
+  char buf[64];
+  auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  if (ec != std::errc()) return "0";
+  return std::string(buf, end);
+}
+
 namespace {
 
-constexpr const char* kFormatName = "oltsm-map-export";
-constexpr double kMaxCoordinateM = 1e6;
-constexpr double kMaxEdgeM = 1e4;
-constexpr std::size_t kMaxExtraBytes = 4096;
 
 const char* StateName(core::NodeState s) { return s == core::NodeState::kActive ? "active" : "retired"; }
 
@@ -32,12 +35,6 @@ const char* StateName(core::NodeState s) { return s == core::NodeState::kActive 
 // edges were inserted, which a restart may change; the export should not.
 double RoundNm(double v) { return std::round(v * 1e9) / 1e9; }
 
-std::string Num(double v) {
-  char buf[64];
-  auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
-  if (ec != std::errc()) return "0";
-  return std::string(buf, end);
-}
 
 std::string XmlEscape(const std::string& s) {
   std::string out;
@@ -174,7 +171,7 @@ core::Result<std::string> ExportJson(const ExportInput& in) {
         {{"id", c}, {"frame_id", ComponentFrameId(settings.name, core::ComponentId{c})}, {"nodes", size}});
   }
   json out = {
-      {"format", kFormatName},
+      {"format", kExportFormatName},
       {"format_version", kExportFormatVersion},
       {"map", MapSettingsToJson(settings)},
       {"revision", in.revision},
@@ -242,17 +239,17 @@ core::Result<std::string> ExportGraphMl(const ExportInput& in) {
     data("colour", XmlEscape(n.colour));
     data("component", std::to_string(p.component.value));
     data("frame_id", XmlEscape(ComponentFrameId(settings.name, p.component)));
-    data("x", Num(p.position.x()));
-    data("y", Num(p.position.y()));
-    data("z", Num(p.position.z()));
+    data("x", ShortestNumber(p.position.x()));
+    data("y", ShortestNumber(p.position.y()));
+    data("z", ShortestNumber(p.position.z()));
     data("observations", std::to_string(n.observations));
     x += "    </node>\n";
   }
   for (const core::Edge& e : g.Edges()) {
     x += "    <edge source=\"n" + std::to_string(e.i.value) + "\" target=\"n" + std::to_string(e.j.value) + "\">\n";
-    data("dx", Num(e.d.x()));
-    data("dy", Num(e.d.y()));
-    data("dz", Num(e.d.z()));
+    data("dx", ShortestNumber(e.d.x()));
+    data("dy", ShortestNumber(e.d.y()));
+    data("dz", ShortestNumber(e.d.z()));
     data("n_obs", std::to_string(e.n_obs));
     x += "    </edge>\n";
   }

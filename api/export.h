@@ -26,6 +26,16 @@
 namespace oltsm::api {
 
 inline constexpr int kExportFormatVersion = 1;
+inline constexpr const char* kExportFormatName = "oltsm-map-export";  // the "format" field
+// Import limits (docs/API.md "Import"): coordinates, edge length, one node's
+// `extra` text.
+inline constexpr double kImportMaxCoordinateM = 1e6;
+inline constexpr double kImportMaxEdgeM = 1e4;
+inline constexpr std::size_t kImportMaxExtraBytes = 4096;
+
+// The shortest text that reads back as `v` (std::to_chars), as every number
+// of the exports is written.
+std::string ShortestNumber(double v);
 inline constexpr std::size_t kMaxImportNodes = 100000;
 inline constexpr std::size_t kMaxImportEdges = 1000000;
 

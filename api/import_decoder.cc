@@ -32,19 +32,9 @@ using nlohmann::json;
 
 namespace {
 
-constexpr const char* kImportFormatName = "oltsm-map-export";
-constexpr double kImportMaxCoordinateM = 1e6;
-constexpr double kImportMaxEdgeM = 1e4;
-constexpr std::size_t kImportMaxExtraBytes = 4096;
 constexpr std::size_t kImportMaxClasses = 4096;
 constexpr int kImportMaxDepth = 32;
 
-std::string ShortestNumber(double v) {
-  char buf[64];
-  auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
-  if (ec != std::errc()) return "0";
-  return std::string(buf, end);
-}
 
 // σ = 5 cm + 1 % of the range on each axis (as api/export.cc): an imported
 // survey's vectors are trusted less than repeated co-observations.
@@ -362,8 +352,8 @@ void ImportSax::Member(Level& obj, const Scalar& v) {
   switch (obj.where) {
     case Where::kRoot:
       if (k == "format") {
-        if (auto f = AsString(v, at, 64); f && *f != kImportFormatName) {
-          Fail(core::InvalidArgument(std::string("must be \"") + kImportFormatName + "\"", at));
+        if (auto f = AsString(v, at, 64); f && *f != kExportFormatName) {
+          Fail(core::InvalidArgument(std::string("must be \"") + kExportFormatName + "\"", at));
         }
       } else if (k == "format_version") {
         if (auto n = AsInt(v, at, 0, INT32_MAX); n && *n != kExportFormatVersion) {

@@ -29,7 +29,11 @@ double MonotonicSeconds() {
 }
 
 // Answers leave in message order even when commits answer out of order
-// (a duplicate or an error is known before an earlier frame commits).
+// (a duplicate or an error is known before an earlier frame commits). A
+// robot that stops reading its answers fills the connection's queue: the
+// answer that does not fit is not dropped silently (the robot would wait for
+// it forever) — the stream closes 1008, and the robot reconnects and resends
+// what is unanswered (idempotent: committed frames come back duplicate).
 class OrderedAnswers {
  public:
   explicit OrderedAnswers(std::shared_ptr<StreamSink> sink) : sink_(std::move(sink)) {}
@@ -42,14 +46,18 @@ class OrderedAnswers {
     std::lock_guard lock(mutex_);
     slots_[ticket - first_] = std::move(text);
     while (!slots_.empty() && slots_.front()) {
-      sink_->Send(std::move(*slots_.front()));
+      if (!overflowed_ && !sink_->Send(std::move(*slots_.front()))) {
+        overflowed_ = true;  // nothing after it may go out: answers would skip one
+        sink_->Close(1008, "answers not read: outgoing queue full");
+      }
       slots_.pop_front();
       ++first_;
     }
   }
 
  private:
-  std::mutex mutex_;  // guards slots_, first_, next_
+  std::mutex mutex_;  // guards slots_, first_, next_, overflowed_
+  bool overflowed_ = false;
   std::shared_ptr<StreamSink> sink_;
   std::deque<std::optional<std::string>> slots_;
   std::uint64_t first_ = 0;

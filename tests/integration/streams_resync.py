@@ -10,7 +10,11 @@ and a second subscriber reads everything. Shown:
   saw — fewer than were published, so the server dropped the rest instead of
   buffering them — then {"type":"resync"}, then the close 4000 "resync";
 - the server's VmRSS before and after the session (printed; the growth must
-  stay under 64 MB whatever was published).
+  stay under 64 MB whatever was published);
+- a robot that sends frames but stops reading its answers: its stream is
+  closed 1008 once its queue is full (answers are never skipped), and on a
+  new connection every frame it sent is answered, the committed ones
+  `duplicate: true`.
 
 usage: streams_resync.py HOST:PORT DATASET_DIR SERVER_PID QUEUE
 """
@@ -140,6 +144,50 @@ async def main():
     if growth > 64 * 1024:
         fail(f"server RSS grew by {growth} kB while a subscriber did not read")
     ok("server memory bounded while a subscriber did not read")
+
+    # A robot that stops reading its answers: tiny receive buffer, transport
+    # paused after the upgrade, then frames sent without reading.
+    robot = "r-lazy"
+    frames = [dict(f, robot_id=robot) for f in session]
+    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    sock.connect((HOST, int(PORT)))
+    ws = await websockets.connect(f"{WS}/v1/maps/hall/stream?robot={robot}", sock=sock, max_size=2**22,
+                                  max_queue=None, compression=None, ping_interval=None, close_timeout=5)
+    ws.transport.pause_reading()
+    for f in frames:
+        await ws.send(json.dumps(f))
+    await asyncio.sleep(3.0)  # the server maps and answers what it can
+    ws.transport.resume_reading()
+    got, code = [], None
+    try:
+        while True:
+            got.append(json.loads(await asyncio.wait_for(ws.recv(), 30)))
+    except websockets.ConnectionClosed as e:
+        code = e.code
+    except asyncio.TimeoutError:
+        fail(f"a robot that did not read was never closed ({len(got)} answers)")
+    if code != 1008:
+        fail(f"a robot that did not read its answers was closed {code}, want 1008 ({len(got)} answers)")
+    if len(got) >= len(frames):
+        fail(f"all {len(frames)} answers came back: the queue never filled")
+    if [a.get("seq") for a in got] != [f["seq"] for f in frames[:len(got)]]:
+        fail("the answers before the close are not the first frames' answers, in order")
+    async with websockets.connect(f"{WS}/v1/maps/hall/stream?robot={robot}", max_size=2**22,
+                                  compression=None) as ws2:
+        again, sent = [], 0
+        while len(again) < len(frames):
+            while sent < len(frames) and sent - len(again) < WINDOW:
+                await ws2.send(json.dumps(frames[sent]))
+                sent += 1
+            again.append(json.loads(await asyncio.wait_for(ws2.recv(), 60)))
+    if [a.get("seq") for a in again] != [f["seq"] for f in frames]:
+        fail("resent frames: answers out of order or missing")
+    duplicates = sum(1 for a in again if a.get("duplicate"))
+    if duplicates < len(got):
+        fail(f"only {duplicates} resent frames were duplicates; {len(got)} had been answered before")
+    ok(f"a robot that stopped reading: {len(got)} of {len(frames)} answers in order, then close {code}; "
+       f"resent on a new stream, all answered in order, {duplicates} as duplicate (committed before)")
 
 
 asyncio.run(main())

@@ -6,6 +6,7 @@
 // records plus the token being read and one node's `extra` object, never the
 // body nor a DOM of it.
 
+#include <memory>
 #include <string_view>
 
 #include "api/export.h"

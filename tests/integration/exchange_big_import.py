@@ -16,12 +16,16 @@ events into import records, no DOM of the document (docs/API.md "Import").
 usage: exchange_big_import.py BASE_URL DATASET_DIR SERVER_PID
 """
 import json
+import os
 import re
 import socket
 import sys
 import time
 import urllib.error
 import urllib.request
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from fleet_lib import proc_status_kb  # noqa: E402
 
 BASE, DATA, PID = sys.argv[1], sys.argv[2], int(sys.argv[3])
 SIDE = 103  # SIDE² nodes, ~2·SIDE² edges
@@ -50,11 +54,7 @@ def call(method, path, body=None, raw=None):
 
 
 def status_kb(field):
-    with open(f"/proc/{PID}/status") as f:
-        for line in f:
-            if line.startswith(field + ":"):
-                return int(line.split()[1])
-    return 0
+    return proc_status_kb(PID, field)
 
 
 world = json.load(open(f"{DATA}/world.json"))

@@ -40,6 +40,15 @@ def call(base, method, path, body=None, expect=None, timeout=30):
         return status, None
 
 
+def proc_status_kb(pid, field):
+    """A field of /proc/PID/status in kB (VmRSS, VmHWM), 0 if absent."""
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith(field + ":"):
+                return int(line.split()[1])
+    return 0
+
+
 def load_jsonl(path):
     with open(path) as f:
         return [json.loads(line) for line in f if line.strip()]

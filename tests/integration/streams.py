@@ -11,10 +11,14 @@ usage: streams.py HOST:PORT DATASET_DIR SERVER_PID
 """
 import asyncio
 import json
+import os
 import sys
 import urllib.request
 
 import websockets
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from fleet_lib import proc_status_kb  # noqa: E402
 
 HOSTPORT, DATA, PID = sys.argv[1], sys.argv[2], int(sys.argv[3])
 BASE = "http://" + HOSTPORT
@@ -38,11 +42,7 @@ def post(path, body):
 
 
 def rss_kb():
-    with open(f"/proc/{PID}/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1])
-    return 0
+    return proc_status_kb(PID, "VmRSS")
 
 
 frames = [json.loads(l) for l in open(f"{DATA}/LH0.frames.jsonl") if l.strip()]

@@ -27,7 +27,7 @@ import sys
 import websockets
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from fleet_lib import call, fail, ok  # noqa: E402
+from fleet_lib import call, fail, ok, proc_status_kb  # noqa: E402
 
 HOSTPORT, DATA, PID, QUEUE = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
 HOST, PORT = HOSTPORT.rsplit(":", 1)
@@ -37,11 +37,20 @@ WS = "ws://" + HOSTPORT
 
 
 def status_kb(field):
-    with open(f"/proc/{PID}/status") as f:
-        for line in f:
-            if line.startswith(field + ":"):
-                return int(line.split()[1])
-    return 0
+    return proc_status_kb(PID, field)
+
+
+async def stream_all(url, frames):
+    """Streams `frames` on a new robot stream with at most WINDOW unanswered
+    (a robot's own answers then never fill its queue); the answers, in order."""
+    async with websockets.connect(url, max_size=2**22, compression=None) as ws:
+        answers, sent = [], 0
+        while len(answers) < len(frames):
+            while sent < len(frames) and sent - len(answers) < WINDOW:
+                await ws.send(json.dumps(frames[sent]))
+                sent += 1
+            answers.append(json.loads(await asyncio.wait_for(ws.recv(), 60)))
+    return answers
 
 
 session = [json.loads(l) for l in open(f"{DATA}/LH0.frames.jsonl") if l.strip()]
@@ -79,17 +88,7 @@ async def main():
 
     for robot in ROBOTS:
         frames = [dict(f, robot_id=robot) for f in session]
-        async with websockets.connect(f"{WS}/v1/maps/hall/stream?robot={robot}", max_size=2**22,
-                                      compression=None) as ws:
-            # A robot keeps at most WINDOW frames unanswered (its own answers
-            # then never fill its queue, whatever QUEUE is).
-            answers = []
-            sent = 0
-            while len(answers) < len(frames):
-                while sent < len(frames) and sent - len(answers) < WINDOW:
-                    await ws.send(json.dumps(frames[sent]))
-                    sent += 1
-                answers.append(json.loads(await asyncio.wait_for(ws.recv(), 60)))
+        answers = await stream_all(f"{WS}/v1/maps/hall/stream?robot={robot}", frames)
         if [a.get("seq") for a in answers] != [f["seq"] for f in frames]:
             fail(f"robot {robot}: answers out of order or missing")
         if any("state" not in a or a.get("duplicate") for a in answers):
@@ -173,14 +172,7 @@ async def main():
         fail(f"all {len(frames)} answers came back: the queue never filled")
     if [a.get("seq") for a in got] != [f["seq"] for f in frames[:len(got)]]:
         fail("the answers before the close are not the first frames' answers, in order")
-    async with websockets.connect(f"{WS}/v1/maps/hall/stream?robot={robot}", max_size=2**22,
-                                  compression=None) as ws2:
-        again, sent = [], 0
-        while len(again) < len(frames):
-            while sent < len(frames) and sent - len(again) < WINDOW:
-                await ws2.send(json.dumps(frames[sent]))
-                sent += 1
-            again.append(json.loads(await asyncio.wait_for(ws2.recv(), 60)))
+    again = await stream_all(f"{WS}/v1/maps/hall/stream?robot={robot}", frames)
     if [a.get("seq") for a in again] != [f["seq"] for f in frames]:
         fail("resent frames: answers out of order or missing")
     duplicates = sum(1 for a in again if a.get("duplicate"))

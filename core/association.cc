@@ -78,6 +78,27 @@ Eigen::Vector3d RefineTranslation(const std::vector<Observation>& obs, const std
   return sum / wsum;
 }
 
+// Variance of the weighted Procrustes angle δ ≈ Σ w |a| e⊥ / Σ w |a|² with
+// e⊥ each inlier's error across its lever a (about the centroid):
+//   var δ = Σ w² |a|² σ⊥² / (Σ w |a|²)²,  σ⊥² = vᵀ Σ_sensor v + σ_node²
+// (v ⊥ a; the sensor part only: the heading error is what δ estimates).
+double YawVariance(const std::vector<Observation>& obs, const Scored& s, const Eigen::Vector2d& centroid) {
+  constexpr double kNodeSigma2 = 0.1 * 0.1;
+  double num = 0.0, den = 0.0;
+  for (auto [o, c] : s.pairs) {
+    (void)c;
+    const double w = 1.0 / (obs[o].gate_m * obs[o].gate_m);
+    const Eigen::Vector2d a = obs[o].heading_p.head<2>() - centroid;
+    const double a2 = a.squaredNorm();
+    if (a2 <= 0.0) continue;
+    const Eigen::Vector2d v = Eigen::Vector2d(-a.y(), a.x()) / std::sqrt(a2);
+    const double sigma2 = v.dot(obs[o].sensor_cov.topLeftCorner<2, 2>() * v) + kNodeSigma2;
+    num += w * w * a2 * sigma2;
+    den += w * a2;
+  }
+  return den > 0.0 ? num / (den * den) : std::numeric_limits<double>::infinity();
+}
+
 }  // namespace
 
 double MotionGateRadius(bool has_odometry, double odom_delta_m, double v_max_mps, double dt_s, double base_m) {
@@ -158,6 +179,7 @@ AssociationResult Associate(const std::vector<Observation>& observations,
       spread += wgt * a.squaredNorm();
     }
     const double delta = std::atan2(sin_sum, cos_sum);
+    const double variance = YawVariance(observations, best, mo);
     if (spread / wsum >= kMinYawSpreadM2 && std::abs(delta) <= kMaxYawCorrectionRad) {
       const Eigen::Matrix3d Rz = Eigen::AngleAxisd(delta, Eigen::Vector3d::UnitZ()).toRotationMatrix();
       std::vector<Observation> rotated = observations;
@@ -170,6 +192,8 @@ AssociationResult Associate(const std::vector<Observation>& observations,
           best = std::move(again);
           out.robot_p = RefineTranslation(rotated, candidates, best);
           out.yaw_correction_rad = delta;
+          out.yaw_measured = true;
+          out.yaw_variance_rad2 = variance;
         }
       }
     }

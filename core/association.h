@@ -49,6 +49,11 @@ struct AssociationResult {
   // the observations fit the map after heading_p' = Rz(yaw_correction) ·
   // heading_p. 0 unless ≥ 3 well-spread inliers gave one within ±10°.
   double yaw_correction_rad = 0.0;
+  // Whether the frame measured its yaw error, and the measurement's variance
+  // (rad²) from the inliers' levers about their centroid and their sensor
+  // noise across the lever (association.cc, YawVariance).
+  bool yaw_measured = false;
+  double yaw_variance_rad2 = 0.0;
   // (index into the observations, node); one-to-one.
   std::vector<std::pair<std::size_t, NodeId>> pairs;
   std::size_t hypotheses = 0;  // hypotheses inside the motion gate

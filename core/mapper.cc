@@ -30,6 +30,21 @@ struct Mapper::FrameWork {
 
 namespace {
 
+constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+
+// Corrects a frame's heading by `yaw_rad` (ENU, counter-clockwise): every
+// observation, its covariances and the body attitude turn about the robot.
+void RotateFrame(double yaw_rad, std::vector<Observation>& obs, Eigen::Matrix3d& heading_R_body) {
+  if (yaw_rad == 0.0) return;
+  const Eigen::Matrix3d Rz = Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  for (Observation& o : obs) {
+    o.heading_p = Rz * o.heading_p;
+    o.sensor_cov = RotateCovariance(Rz, o.sensor_cov);
+    o.cov = RotateCovariance(Rz, o.cov);
+  }
+  heading_R_body = Rz * heading_R_body;
+}
+
 // The pre-promotion check looks this many hops around the STG.
 constexpr int kPromotionCheckHops = kWorkingHops + 3;
 
@@ -118,6 +133,7 @@ Session& Mapper::SessionFor(const Frame& frame, FrameWork& w) {
   if (it != sessions_.end() && it->second.boot_id == frame.boot_id) return it->second;
   if (it != sessions_.end()) EndSession(it->second, w, true);
   Session s;
+  s.heading_bias = HeadingBias(options_.heading_bias);
   s.robot_id = frame.robot_id;
   s.boot_id = frame.boot_id;
   s.serial = next_session_serial_++;
@@ -546,7 +562,14 @@ Result<MappingResult> Mapper::ProcessFrame(const Frame& frame) {
                                          options_.motion_gate_m);
   s.heading_R_body = w.observed.heading_R_body;
   if (frame.odom_T_body) s.last_odom_T_body = frame.odom_T_body;
+  const Eigen::Vector3d previous_p = s.robot_p;
+  const double dt = s.has_stamp ? now - s.last_stamp.seconds() : 0.0;
   s.robot_p = predicted;
+  // The heading bias tracked so far corrects the frame before association,
+  // which then measures only its change since the last frame.
+  const double prior_bias = s.heading_bias.value();
+  RotateFrame(prior_bias, obs, s.heading_R_body);
+  bool bias_predicted = false;
 
   if (s.stg.Resolve(graph_)) s.wg_stale = true;
   if (s.wg_stale && !s.stg.empty()) OLTSM_RETURN_IF_ERROR(RefreshWorkingGraph(s));
@@ -567,17 +590,21 @@ Result<MappingResult> Mapper::ProcessFrame(const Frame& frame) {
       s.robot_p = ar.robot_p;
       s.last_position_fix_s = now;
       s.odom_since_fix_m = 0.0;
-      if (ar.yaw_correction_rad != 0.0) {
-        // The frame's heading error, estimated against the map, corrects
-        // every observation (and so the vectors this frame measures).
-        const Eigen::Matrix3d Rz =
-            Eigen::AngleAxisd(ar.yaw_correction_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-        for (Observation& o : obs) {
-          o.heading_p = Rz * o.heading_p;
-          o.sensor_cov = RotateCovariance(Rz, o.sensor_cov);
-          o.cov = RotateCovariance(Rz, o.cov);
+      // The frame's heading error, measured against the map, updates the
+      // tracked bias (eqs. B1–B4), and the bias corrects every observation
+      // (and so the vectors this frame measures).
+      if (options_.track_heading_bias) {
+        s.heading_bias.Predict((s.robot_p - previous_p).norm(), dt);
+        bias_predicted = true;
+        double frame_correction = s.heading_bias.value();
+        if (ar.yaw_measured) {
+          const double white = options_.noise.heading_sigma_deg * kDegToRad;
+          frame_correction = s.heading_bias.Update(prior_bias + ar.yaw_correction_rad, ar.yaw_variance_rad2,
+                                                   white * white);
         }
-        s.heading_R_body = Rz * s.heading_R_body;
+        RotateFrame(frame_correction - prior_bias, obs, s.heading_R_body);
+      } else {
+        RotateFrame(ar.yaw_correction_rad, obs, s.heading_R_body);  // this frame only
       }
       for (auto [oi, id] : ar.pairs) {
         w.consumed[oi] = 1;
@@ -604,6 +631,11 @@ Result<MappingResult> Mapper::ProcessFrame(const Frame& frame) {
         w.tentative_of[oi] = id;
       }
     }
+  }
+
+  if (!bias_predicted && options_.track_heading_bias) {
+    s.heading_bias.Predict((s.robot_p - previous_p).norm(), dt);
+    RotateFrame(s.heading_bias.value() - prior_bias, obs, s.heading_R_body);
   }
 
   // Edge refinement between co-observed associated nodes; an unrelated pair

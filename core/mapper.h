@@ -24,6 +24,7 @@
 #include "core/frame.h"
 #include "core/graph.h"
 #include "core/graph_delta.h"
+#include "core/heading_bias.h"
 #include "core/loop_closure.h"
 #include "core/map_settings.h"
 #include "core/session.h"
@@ -40,6 +41,10 @@ struct MapperOptions {
   double promotion_gate_floor_m = 0.5;  // minimum radius of the pre-promotion check
   double duplicate_radius_m = 0.6;      // same-class nodes this close after a merge are one
   double untied_wait_s = 3.0;           // NEW/LOST: promote anyway after this long
+  // The compass bias is tracked across frames (core/heading_bias.h); off,
+  // each frame corrects only the yaw error it measures itself.
+  bool track_heading_bias = true;
+  HeadingBiasOptions heading_bias;
 };
 
 struct MappingResult {

@@ -6,6 +6,7 @@ target_sources(oltsm_core PRIVATE
   ${CMAKE_CURRENT_LIST_DIR}/detection_model.cc
   ${CMAKE_CURRENT_LIST_DIR}/edge_refinement.cc
   ${CMAKE_CURRENT_LIST_DIR}/frame_validation.cc
+  ${CMAKE_CURRENT_LIST_DIR}/heading_bias.cc
   ${CMAKE_CURRENT_LIST_DIR}/localizer_place_matcher.cc
   ${CMAKE_CURRENT_LIST_DIR}/loop_closure.cc
   ${CMAKE_CURRENT_LIST_DIR}/mapper.cc

@@ -21,6 +21,7 @@
 #include <string>
 
 #include "core/change_detection.h"
+#include "core/heading_bias.h"
 #include "core/ids.h"
 #include "core/map_settings.h"
 #include "core/memory.h"
@@ -83,6 +84,9 @@ struct Session {
   std::optional<Eigen::Isometry3d> last_odom_T_body;
   double last_position_fix_s = 0.0;  // last frame whose translation was measured
   double odom_since_fix_m = 0.0;     // odometry travelled since then
+  // The compass bias tracked over the session's frames (core/heading_bias.h);
+  // kept through LOST (the robot is still where the bias was measured).
+  HeadingBias heading_bias;
 
   ShortTermGraph stg;
   WorkingGraph wg;

@@ -189,6 +189,53 @@ TEST(MapperTest, IdenticalDoorCorridorNeverJumpsByADoorSpacing) {
   EXPECT_LT(std::abs(drift), 3.0);
 }
 
+// A hallway passing two steel zones (compass bias +12° and −15° within a few
+// metres, as the generator's hallway has): objects first mapped from far
+// away, with a small bias, are met again up close inside a zone. Tracking
+// the bias across frames keeps them one node each; correcting each frame on
+// its own (the same frames) leaves duplicates there.
+TEST(MapperTest, SteelZoneHeadingBiasAddsNoDuplicates) {
+  int dup_tracked = 0, dup_per_frame = 0, covered = 0, wrong = 0, associations = 0;
+  for (std::uint32_t seed : {21u, 22u, 23u}) {
+    World world;
+    std::mt19937 rng(seed);
+    const std::vector<std::string> classes = DefaultLandmarkClasses();
+    std::uniform_real_distribution<double> jitter(-0.4, 0.4);
+    for (double x = 1.0; x < 70.0; x += 2.0) {
+      const double side = (static_cast<int>(x) / 2) % 2 == 0 ? 1.8 : -1.8;
+      world.Add(rng() % 3 == 0 ? classes[rng() % classes.size()] : "door",
+                Eigen::Vector3d(x + jitter(rng), side, 1.0));
+    }
+    sim::SensorModel sensor = sim::RealisticSensor();
+    sensor.heading_sigma_deg = 1.0;
+    sensor.max_range_m = 20.0;
+    sensor.bias_zones = {{{20.0, 0.0}, 2.5, 12.0}, {{52.0, 1.0}, 3.0, -15.0}};
+    const auto poses = sim::Polyline({{0, 0}, {70, 0}}, 1.0, 10.0);
+    for (bool track : {true, false}) {
+      Renderer r(world, sensor, seed);
+      MapperOptions options;
+      options.track_heading_bias = track;
+      Result<std::unique_ptr<Mapper>> m = Mapper::Create(sim::TestSettings(), options);
+      ASSERT_TRUE(m.ok());
+      Scorer scorer;
+      Drive(**m, RenderRun(r, poses, "r1", "b1", 0), &scorer);
+      const MapScore s = scorer.Score((*m)->graph());
+      (track ? dup_tracked : dup_per_frame) += s.duplicates;
+      if (track) {
+        covered += s.covered;
+        wrong += scorer.WrongAssociations((*m)->graph());
+        associations += scorer.Associations();
+        EXPECT_GE(s.recall(), 0.9) << "seed " << seed;
+      }
+    }
+  }
+  std::printf("steel zones: %d duplicates tracked, %d per frame, of %d objects; %d of %d associations wrong\n",
+              dup_tracked, dup_per_frame, covered, wrong, associations);
+  EXPECT_LE(dup_tracked, covered / 50);  // ≤ 2 %
+  EXPECT_GT(dup_per_frame, dup_tracked);
+  EXPECT_LE(wrong, associations / 1000);  // ≤ 0.1 %
+}
+
 // A loop of one component re-entered after 100 m is fused: duplicates ≤ 3 %.
 TEST(MapperTest, LoopReenteredAfterHundredMetresIsFused) {
   World world = LoopWorld();

@@ -77,7 +77,11 @@ SimFrame Renderer::Render(const SimPose& pose, const std::string& robot, const s
   f.stamp = core::Stamp::FromSeconds(pose.t_s);
   f.detections_frame = core::SensorFrame::kCamera;
   f.extrinsics = CameraExtrinsics();
-  const double reported = pose.heading_deg + sensor_.heading_sigma_deg * n01(rng_);
+  double bias = 0.0;
+  for (const SensorModel::BiasZone& z : sensor_.bias_zones) {
+    bias += z.amplitude_deg * std::exp(-(pose.p.head<2>() - z.centre).squaredNorm() / (2.0 * z.sigma_m * z.sigma_m));
+  }
+  const double reported = pose.heading_deg + bias + sensor_.heading_sigma_deg * n01(rng_);
   f.attitude.compass_heading_deg = reported;
   const Eigen::Matrix3d R_true =
       Eigen::AngleAxisd(core::YawEnuFromCompassDeg(pose.heading_deg), Eigen::Vector3d::UnitZ()).toRotationMatrix();

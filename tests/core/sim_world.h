@@ -42,6 +42,13 @@ struct SensorModel {
   double baseline_m = 0.12;
   double lateral_sigma_m = 0.0;
   double heading_sigma_deg = 0.0;
+  // Compass bias fixed to the world (steel): A · exp(−|p − c|² / 2 s²) each.
+  struct BiasZone {
+    Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+    double sigma_m = 2.5;
+    double amplitude_deg = 0.0;
+  };
+  std::vector<BiasZone> bias_zones;
   double miss_rate = 0.0;
   double false_rate = 0.0;  // expected false detections per frame
   std::set<std::string> classes;  // empty = reports every class
@@ -108,6 +115,8 @@ class Scorer {
   int ObjectOf(const core::Graph& graph, core::NodeId node) const;
   // Associations whose detection truth differs from the node's majority.
   int WrongAssociations(const core::Graph& graph) const;
+  // Associations of real objects recorded so far.
+  int Associations() const { return static_cast<int>(votes_.size()); }
 
  private:
   struct Seen {

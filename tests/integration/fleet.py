@@ -103,7 +103,7 @@ def two_robots(base, data):
         for t in truth:
             for d in t["detections"]:
                 o = d["object_id"]
-                if o is not None and objects[o].get("static", True):
+                if o is not None and not objects[o].get("dynamic", False):
                     c[o] = c.get(o, 0) + 1
         return c
 

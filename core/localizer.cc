@@ -40,6 +40,7 @@ struct Place {
   Eigen::Vector3d robot = Eigen::Vector3d::Zero();  // in the region frame
   double score = 0;
   std::vector<NodeId> inlier_nodes;
+  int contradictions = 0;
 };
 
 Eigen::Vector3d RotateZ(double yaw, const Eigen::Vector3d& v) {
@@ -464,6 +465,41 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
       }
     }
     place.score = std::min(1.0, place.score / static_cast<double>(qn));
+    // Negative evidence: unmatched query nodes posed among the region's
+    // objects with no node of their class within τ.
+    std::vector<char> matched(static_cast<std::size_t>(qn), 0);
+    for (const Correspondence& c : pairs) matched[static_cast<std::size_t>(c.query_index)] = 1;
+    const double cover2 = options_.contradiction_cover_m * options_.contradiction_cover_m;
+    place.contradictions = 0;
+    for (int a = 0; a < qn; ++a) {
+      if (matched[static_cast<std::size_t>(a)]) continue;
+      const QueryNode& qa = query.nodes()[static_cast<std::size_t>(a)];
+      const Eigen::Vector3d posed = RotateZ(yaw, qa.position) + t;
+      bool covered_here = false;
+      for (const auto& [n, p] : place.region) {
+        if ((p - posed).squaredNorm() <= cover2) {
+          covered_here = true;
+          break;
+        }
+      }
+      if (!covered_here) continue;
+      const double tol = ConsistencyTolerance((posed - centre).norm(), vopt);
+      bool explained = false;
+      auto list = idx.find(qa.class_id.value);
+      if (list != idx.end()) {
+        for (const RegionNode& rn : list->second) {
+          if ((rn.p - posed).norm() <= tol) {
+            explained = true;
+            break;
+          }
+        }
+      }
+      if (!explained) ++place.contradictions;
+    }
+    if (place.contradictions >= options_.min_contradictions &&
+        place.contradictions > options_.max_contradiction_ratio * static_cast<double>(pairs.size())) {
+      return false;
+    }
     place.robot = fit.t;  // the query origin, posed
     place.corrs = std::move(pairs);
     return true;
@@ -644,6 +680,7 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
   };
 
   result.score = best.score;
+  result.contradictions = best.contradictions;
   result.component = best.component;
   result.anchor = best.anchor;
   result.anchor_p_robot = best.robot - best.region.at(best.anchor);

@@ -23,6 +23,13 @@
 //      query node) re-seed verification in their own region (1-point pose
 //      per yaw hypothesis, guided matching, refit) — a repeated place one
 //      period away is found even when none of its pairs made the top-C;
+//      A place whose pose puts query nodes where the region has objects
+//      (within contradiction_cover_m of one) but none of their class within
+//      τ — negative evidence, e.g. a sign where the map has only doors —
+//      is dropped when those contradictions are ≥ min_contradictions and
+//      more than max_contradiction_ratio × its inliers: in a corridor of
+//      identical doors a place one period away explains the doors and
+//      contradicts everything else;
 //   6. answer: best place vs best place elsewhere (another component, or an
 //      anchor > 2τ_0 + 1 m away sharing no inlier) within the margin (score
 //      ratio, or at least as many inliers) → AMBIGUOUS, else LOCALIZED;
@@ -56,6 +63,9 @@ struct LocalizerOptions {
                                       // (or runner-up inliers ≥ best − 1)
   int places_per_region = 4;          // disjoint inlier sets tried per region
   int elsewhere_seeds = 8;            // candidates re-seeding the search elsewhere
+  double contradiction_cover_m = 2.5;     // a posed query node this close to a region node is "covered"
+  int min_contradictions = 3;             // fewer never drop a place
+  double max_contradiction_ratio = 0.5;   // contradictions > ratio × inliers drop it
 };
 
 class PairScorer;  // per-query eq. 6 scorer (localizer.cc)

@@ -64,6 +64,9 @@ struct LocalizationResult {
   // [0, 1]: Σ over inliers of their node similarity / number of query nodes.
   double score = 0.0;
   std::vector<MatchedPair> pairs;  // the inliers of the best hypothesis
+  // Query nodes the best pose puts among the region's objects with none of
+  // their class within τ (negative evidence; core/localizer.h step 4).
+  int contradictions = 0;
 
   // Pose of the robot (the query frame's origin) in the component frame
   // oltsm/<map>/c<component> (ENU axes). Valid unless kNotLocalized.

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Two robots mapping the two halves of a generated hallway at once (issue 8),
 # with loop closure on. Reports the outcome (nodes, components, duplicates,
-# merge events); its targets are not met yet, so a miss is reported, not
-# failed. usage: bench_fleet_merge.sh BUILD MODE OUTDIR
+# merge events); make test runs the same as integration.fleet_merge, where a
+# miss fails. usage: bench_fleet_merge.sh BUILD MODE OUTDIR
 set -uo pipefail
 build=$1
 out=$3

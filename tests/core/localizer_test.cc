@@ -16,6 +16,7 @@ using testing::MakeQuery;
 using testing::QueryNoise;
 using testing::QuerySample;
 using testing::World;
+using testing::WorldObject;
 
 struct Fixture {
   World world;
@@ -231,6 +232,54 @@ TEST(LocalizerTest, MatchAgainstMapSkipsExcludedNodes) {
   EXPECT_EQ(a->anchor, b->anchor);
   EXPECT_LT((a->anchor_p_robot - b->anchor_p_robot).norm(), 1e-6);
   EXPECT_LT((a->position - b->position).norm(), 1e-3);
+}
+
+// A hallway of doors every 2 m (alternating walls) with a few distinct
+// objects of 6 classes: the map holds x = 30–62 m, the query is the
+// unmapped x = 0–20 m. A door period along, the query's doors all fit and
+// its other objects fall among the map's objects where the map has none of
+// their class — the contradictions drop such places. Adversarial (every
+// door is an inlier, few objects can contradict): the check halves the
+// wrong LOCALIZED answers over 12 seeds (4 → 2), it does not remove them.
+TEST(LocalizerTest, UnmappedStretchOfADoorHallwayIsRarelyLocalized) {
+  int localized_checked = 0, localized_unchecked = 0;
+  for (std::uint64_t seed = 1; seed <= 12; ++seed) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> ux(0.0, 62.0), jitter(-0.05, 0.05);
+    std::uniform_int_distribution<int> cls(1, 6);
+    std::vector<WorldObject> objects;
+    for (int k = 0; 2 * k <= 62; ++k) {
+      objects.push_back(WorldObject{Eigen::Vector3d(2.0 * k, k % 2 ? 1.8 : -1.8, 1.0), ClassId{0}, ""});
+    }
+    for (int k = 0; k < 16; ++k) {
+      objects.push_back(WorldObject{Eigen::Vector3d(ux(rng), k % 2 ? 1.8 : -1.8, 1.0), ClassId{cls(rng)}, ""});
+    }
+    World map;
+    std::vector<QueryNode> nodes;
+    for (const WorldObject& o : objects) {
+      if (o.p.x() >= 30.0) map.objects.push_back(o);
+      if (o.p.x() <= 20.0) {
+        nodes.push_back(QueryNode{o.class_id, "", o.p + Eigen::Vector3d(jitter(rng), jitter(rng), 0.0), NodeId{}});
+      }
+    }
+    testing::MapWorld(map);
+    Result<WalkIndex> idx = WalkIndex::Build(map.graph);
+    ASSERT_TRUE(idx.ok());
+    Result<QueryGraph> q = QueryGraph::Build(nodes);
+    ASSERT_TRUE(q.ok());
+    for (bool checked : {true, false}) {
+      LocalizerOptions lo;
+      if (!checked) lo.min_contradictions = 1 << 20;
+      Localizer localizer(map.graph, *idx, &map.layout, lo);
+      Result<LocalizationResult> r = localizer.Localize(*q, LocalizeOptions{});
+      ASSERT_TRUE(r.ok());
+      if (r->status == LocalizationStatus::kLocalized) ++(checked ? localized_checked : localized_unchecked);
+    }
+  }
+  std::printf("unmapped hallway stretch: LOCALIZED %d of 12 with the contradiction check, %d without\n",
+              localized_checked, localized_unchecked);
+  EXPECT_LT(localized_checked, localized_unchecked);
+  EXPECT_LE(localized_checked, 2);
 }
 
 // A malformed query is an error; a tiny one is NOT_LOCALIZED.

@@ -26,12 +26,16 @@ add_test(NAME integration.openapi_lint
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/openapi_test.sh lint ${OLTSM_SOURCE_ROOT} ${CMAKE_BINARY_DIR})
 set_tests_properties(integration.openapi_routes integration.openapi_lint PROPERTIES TIMEOUT 300)
 set_tests_properties(integration.openapi_lint PROPERTIES SKIP_RETURN_CODE 77)
-# The fleet at load (issue 8): the kill -9 loop (20 rounds), SIGTERM drains.
-# Debian's python3 with python3-websockets. (Two robots on one map runs in
-# make bench: tests/bench/bench_fleet_merge.sh.)
+# The fleet at load (issue 8): the kill -9 loop (20 rounds), SIGTERM drains,
+# two robots mapping one hallway at once. Debian's python3 with
+# python3-websockets.
 add_test(NAME integration.fleet
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fleet_test.sh $<TARGET_FILE:oltsm-server>
           $<TARGET_FILE:oltsm-dataset> ${CMAKE_CURRENT_BINARY_DIR} kill-loop)
+add_test(NAME integration.fleet_merge
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fleet_test.sh $<TARGET_FILE:oltsm-server>
+          $<TARGET_FILE:oltsm-dataset> ${CMAKE_CURRENT_BINARY_DIR} two-robots)
+set_tests_properties(integration.fleet_merge PROPERTIES TIMEOUT 120)
 add_test(NAME integration.shutdown
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/shutdown_test.sh $<TARGET_FILE:oltsm-server>
           $<TARGET_FILE:oltsm-dataset> ${CMAKE_CURRENT_BINARY_DIR})

@@ -1,6 +1,7 @@
 # oltsm::api — the route table, handlers (request value → response value),
 # JSON codecs, problem+json, access. No sockets: server/ owns those.
 add_library(oltsm_api
+  admission.cc
   auth.cc
   frame_json.cc
   handlers.cc

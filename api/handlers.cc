@@ -43,6 +43,7 @@ MapRuntimeOptions App::RuntimeOptions() const {
   o.loop_closure = options_.loop_closure;
   o.index_refresh_ms = options_.index_refresh_ms;
   o.max_queue_delay_ms = options_.max_queue_delay_ms;
+  o.admission.target_ms = options_.admission_target_ms;
   return o;
 }
 

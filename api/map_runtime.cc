@@ -14,6 +14,7 @@ namespace oltsm::api {
 struct MapRuntime::Pending {
   std::vector<core::Frame> frames;
   FramesDone done;
+  std::chrono::steady_clock::time_point admitted;
 };
 
 core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRecord& record,
@@ -67,7 +68,11 @@ core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRec
 
 MapRuntime::MapRuntime(storage::MapRecord record, MapRuntimeOptions options,
                        std::unique_ptr<storage::MapStore> store, std::unique_ptr<core::Mapper> mapper)
-    : record_(std::move(record)), options_(options), store_(std::move(store)), mapper_(std::move(mapper)) {}
+    : record_(std::move(record)),
+      options_(options),
+      store_(std::move(store)),
+      mapper_(std::move(mapper)),
+      admission_(options.admission) {}
 
 MapRuntime::~MapRuntime() { Close(); }
 
@@ -227,6 +232,13 @@ void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) 
           "map writer is over capacity: " + std::to_string(queued_frames_) + " frames (about " +
               std::to_string(static_cast<int>(queued_us / 1000.0)) + " ms of mapping) are queued ahead",
           static_cast<int>(std::clamp(queued_us / 1000.0, 10.0, 1000.0))));
+    }
+    pending->admitted = std::chrono::steady_clock::now();
+    if (options_.admission.target_ms > 0 && !admission_.Admit(pending->admitted)) {
+      return pending->done(core::Unavailable(
+          "map writer is over capacity: admitted frames wait more than " +
+              std::to_string(static_cast<int>(options_.admission.target_ms)) + " ms for their commit",
+          static_cast<int>(options_.admission.interval_ms)));
     }
     queued_frames_ += n;
     queue_.push_back([this, pending] { ProcessOnStrand(pending); });
@@ -404,6 +416,7 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
     {
       std::lock_guard lock(committed_mutex_);
       if (st.ok()) {
+        if (options_.admission.target_ms > 0) admission_.Observe(pending->admitted, std::chrono::steady_clock::now());
         for (const FrameOutcome& o : *outcomes) {
           if (!o.duplicate) committed_[o.robot_id] = {o.boot_id, o.seq};
         }

@@ -25,6 +25,7 @@
 #include <thread>
 #include <vector>
 
+#include "api/admission.h"
 #include "api/events.h"
 #include "api/index_maintainer.h"
 #include "core/frame.h"
@@ -83,6 +84,12 @@ struct MapRuntimeOptions {
   // Fewer than 64 queued frames are always admitted (a burst is not a
   // backlog). 0 = only max_queued_frames bounds the queue.
   int max_queue_delay_ms = 40;
+  // Admission by sojourn (api/admission.h): a fraction of the frames offered
+  // is refused while admitted frames' minimum time from admission to commit
+  // over an interval exceeds admission.target_ms. target_ms 0 = off (the
+  // default: a robot replaying its backlog flat out on a busy machine is
+  // refused too, and frames after a refused one in its window commit first).
+  SojournAdmissionOptions admission{0.0};
   // Loop closure and relocalization through the localizer (DESIGN §3.5–3.6).
   // Off by default until the matcher stops fusing look-alike places of a
   // repetitive corridor (docs/MAPPING.md "Known gaps"); the walk index is
@@ -198,6 +205,7 @@ class MapRuntime {
   bool closing_ = false;
   // Strand time per frame (µs), an exponential average over batches.
   double frame_cost_us_ = 500.0;
+  SojournAdmission admission_;
   std::thread strand_;
 
   std::shared_ptr<const MapSnapshot> snapshot_;  // std::atomic_load / atomic_store

@@ -44,6 +44,11 @@ CommandLine ParseCommandLine(int argc, char** argv) {
                  "longer than this to map (0: off)")
       ->capture_default_str()
       ->check(CLI::Range(0, 60000));
+  app.add_option("--admission-target-ms", options.admission_target_ms,
+                 "refuse a growing share of frames (503, Retry-After) while admitted frames wait longer than "
+                 "this from admission to commit, at the least, over 100 ms (0: off)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1000.0));
   app.add_option("--max-connections", max_connections,
                  "open connections; beyond them: 503 with Retry-After, then close")
       ->capture_default_str()

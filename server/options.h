@@ -20,6 +20,7 @@ struct ServerOptions {
   bool loop_closure = false;              // --loop-closure
   int index_refresh_ms = 500;             // --index-refresh-ms
   int max_queue_delay_ms = 40;            // --max-queue-delay-ms
+  double admission_target_ms = 0.0;       // --admission-target-ms (0: off)
   ServerLimits limits;
 };
 

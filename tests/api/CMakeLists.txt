@@ -1,6 +1,7 @@
 # One test binary for the api layer: the router and handlers called with
 # request values, no socket, over real SQLite files in the build tree.
 add_executable(oltsm_api_tests
+  admission_test.cc
   auth_test.cc
   exchange_test.cc
   index_maintainer_test.cc

@@ -92,6 +92,7 @@ CodeTrie CodeTrie::Build(const std::vector<std::uint64_t>& codes, int length, st
   sorted.erase(std::unique(sorted.begin(), sorted.end()), sorted.end());
   // Children as lists while building, flattened after.
   std::vector<std::vector<std::pair<std::uint64_t, std::uint32_t>>> children(1);
+  std::vector<std::uint64_t> min_hash(1, ~std::uint64_t{0});  // per trie node
   std::vector<std::uint64_t> digits(static_cast<std::size_t>(length));
   for (std::uint64_t code : sorted) {
     // S = Σ d_i · B^(L−1−i): the digits, most significant first.
@@ -101,7 +102,9 @@ CodeTrie CodeTrie::Build(const std::vector<std::uint64_t>& codes, int length, st
       rest /= radix;
     }
     if (rest != 0) continue;  // more digits than `length`: not a code of it
+    const std::uint64_t hash = MixHash(code ^ MixHash(static_cast<std::uint64_t>(length)));
     std::uint32_t at = 0;
+    min_hash[0] = std::min(min_hash[0], hash);
     for (std::uint64_t d : digits) {
       auto& list = children[at];
       auto it = std::find_if(list.begin(), list.end(), [&](const auto& e) { return e.first == d; });
@@ -109,16 +112,19 @@ CodeTrie CodeTrie::Build(const std::vector<std::uint64_t>& codes, int length, st
         const auto child = static_cast<std::uint32_t>(children.size());
         list.emplace_back(d, child);
         children.emplace_back();
+        min_hash.push_back(~std::uint64_t{0});
         at = child;
       } else {
         at = it->second;
       }
+      min_hash[at] = std::min(min_hash[at], hash);
     }
   }
   trie.nodes_.resize(children.size());
   for (std::size_t n = 0; n < children.size(); ++n) {
     trie.nodes_[n].first = static_cast<std::uint32_t>(trie.edges_.size());
     trie.nodes_[n].count = static_cast<std::uint32_t>(children[n].size());
+    trie.nodes_[n].min_hash = min_hash[n];
     for (const auto& [d, child] : children[n]) trie.edges_.push_back(TrieEdge{d, child});
   }
   return trie;
@@ -199,6 +205,8 @@ std::vector<Walk> WalkEnumerator::Run(WalkGraph& graph, int root, const WalkOpti
     if (codes) {
       t = codes->Child(trie[d], digit);
       if (t < 0) continue;
+      // No code below t hashes small enough to enter the full heap.
+      if (heap.size() >= limit && codes->MinHash(t) > heap.front().code_hash) continue;
     }
     const std::uint64_t c = code[d] * options.radix + digit;
     path[d] = s;

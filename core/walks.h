@@ -122,10 +122,16 @@ class CodeTrie {
     return -1;
   }
   int length() const { return length_; }
+  // The smallest sampling hash MixHash(S^C ⊕ MixHash(L)) of the codes below
+  // trie node `at`: once the bottom-k heap is full and its largest kept hash
+  // is smaller, no walk below `at` can enter it, and the enumeration skips
+  // the whole subtree (the result is unchanged).
+  std::uint64_t MinHash(int at) const { return nodes_[static_cast<std::size_t>(at)].min_hash; }
 
  private:
   struct TrieNode {
     std::uint32_t first = 0, count = 0;  // children: edges_[first, first + count)
+    std::uint64_t min_hash = ~std::uint64_t{0};
   };
   struct TrieEdge {
     std::uint64_t digit;

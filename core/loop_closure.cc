@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <deque>
+#include <functional>
+#include <optional>
+#include <queue>
 #include <unordered_map>
 
 namespace oltsm::core {
@@ -23,6 +26,41 @@ bool WithinHops(const Graph& graph, NodeId a, NodeId b, int hops) {
     }
   }
   return false;
+}
+
+std::optional<double> PathLengthWithin(const Graph& graph, NodeId a, NodeId b, double max_m, int max_nodes) {
+  a = graph.Resolve(a);
+  b = graph.Resolve(b);
+  if (a == b) return 0.0;
+  std::unordered_map<NodeId, double> dist{{a, 0.0}};
+  using Item = std::pair<double, NodeId>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> open;
+  open.emplace(0.0, a);
+  int settled = 0;
+  while (!open.empty()) {
+    const auto [d, n] = open.top();
+    open.pop();
+    if (d > dist[n]) continue;  // a stale entry
+    if (d > max_m || settled++ >= max_nodes) return std::nullopt;
+    if (n == b) return d;
+    graph.ForEachNeighbour(n, [&](NodeId k, const Eigen::Vector3d& v) {
+      const double nd = d + v.norm();
+      auto [it, inserted] = dist.emplace(k, nd);
+      if (inserted || nd < it->second) {
+        it->second = nd;
+        open.emplace(nd, k);
+      }
+    });
+  }
+  return std::nullopt;
+}
+
+bool PlausibleDrift(const Graph& graph, NodeId a, NodeId b, double d_m, double min_m, double per_metre) {
+  if (d_m <= min_m) return true;
+  // d ≤ per_metre · L  ⇔  L ≥ d / per_metre: implausible only if a shorter path exists.
+  constexpr int kMaxSettled = 20000;
+  const std::optional<double> path = PathLengthWithin(graph, a, b, d_m / per_metre, kMaxSettled);
+  return !path || *path * per_metre >= d_m;
 }
 
 namespace {

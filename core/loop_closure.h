@@ -8,6 +8,7 @@
 // (every merged-away id becomes an alias of its survivor).
 
 #include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <unordered_map>
 #include <utility>
@@ -88,5 +89,19 @@ Result<std::vector<std::pair<NodeId, NodeId>>> FuseOverlappingDuplicates(
 
 // True if b is within `hops` edges of a (BFS bounded by `hops`).
 bool WithinHops(const Graph& graph, NodeId a, NodeId b, int hops);
+
+// The length (metres, Σ |d| of the edges) of the shortest path from a to b
+// through the graph, if it is at most `max_m` and found within `max_nodes`
+// settled nodes (Dijkstra); otherwise nullopt (farther, unreachable, or a
+// search too large to tell).
+std::optional<double> PathLengthWithin(const Graph& graph, NodeId a, NodeId b, double max_m, int max_nodes);
+
+// Whether a loop closure inside one component is a plausible drift
+// correction: the pair's layout distance d (where the map now puts the two
+// nodes said to be one object) must be the drift accumulated along the path
+// between their sightings, d ≤ max(min_m, per_metre · L) with L the shortest
+// graph path between them. A repeating place matched one period away in a
+// layout accurate to centimetres asks for d of metres over a short L.
+bool PlausibleDrift(const Graph& graph, NodeId a, NodeId b, double d_m, double min_m, double per_metre);
 
 }  // namespace oltsm::core

@@ -45,6 +45,12 @@ void RotateFrame(double yaw_rad, std::vector<Observation>& obs, Eigen::Matrix3d&
   heading_R_body = Rz * heading_R_body;
 }
 
+// A loop closure inside one component may move a node by this much, or by
+// this share of the graph path between the two nodes it fuses (core/
+// loop_closure.h PlausibleDrift).
+constexpr double kLoopMinCorrectionM = 3.0;
+constexpr double kLoopDriftPerMetre = 0.1;
+
 // The pre-promotion check looks this many hops around the STG.
 constexpr int kPromotionCheckHops = kWorkingHops + 3;
 
@@ -434,6 +440,17 @@ Status Mapper::LoopClosure(Session& s, FrameWork& w) {
   if (!m.ok()) return m.status();
   if (m->outcome != PlaceOutcome::kLocalized) return Status::Ok();
   if (!ConfirmPlace(s, *m, s.pending_loop)) return Status::Ok();
+  // Inside one component the match is a drift correction: each pair's layout
+  // distance must be drift the path between its two sightings can explain.
+  for (auto [qi, node] : m->pairs) {
+    const NodeId source = q.items[qi].source;
+    if (layouts_.ComponentOf(source) != layouts_.ComponentOf(node)) continue;
+    const std::optional<Eigen::Vector3d> a = layouts_.Position(source), b = layouts_.Position(node);
+    if (!a || !b) continue;
+    if (!PlausibleDrift(graph_, source, node, (*a - *b).norm(), kLoopMinCorrectionM, kLoopDriftPerMetre)) {
+      return Status::Ok();
+    }
+  }
   Result<LoopClosureOutcome> applied = ApplyLoopClosure(graph_, layouts_, q, *m, w.recorder, kWorkingHops);
   if (!applied.ok()) return applied.status();
   for (const auto& pair : applied->merged) w.result.merged.push_back(pair);

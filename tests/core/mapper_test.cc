@@ -383,6 +383,105 @@ TEST(MapperTest, OneFalseMatchDoesNotTieANewSession) {
   EXPECT_EQ(mapper->layouts().component_count(), 2u);
 }
 
+// A place matcher that answers every loop-closure query (items that are map
+// nodes) with a false, self-consistent LOCALIZED match inside the robot's own
+// component, `shift` along x: each item paired with the same-class node
+// nearest its own layout position + shift — a repeating place one period on.
+class ShiftedPlaceMatcher : public PlaceMatcher {
+ public:
+  explicit ShiftedPlaceMatcher(double shift) : shift_(shift) {}
+  Result<PlaceMatch> Match(const Graph& graph, const ComponentLayouts& layouts, const PlaceQuery& query) override {
+    PlaceMatch m;
+    for (std::size_t i = 0; i < query.items.size(); ++i) {
+      const NodeId source = query.items[i].source;
+      const std::optional<Eigen::Vector3d> p = layouts.Position(source);
+      if (!source.valid() || !p) continue;
+      const ComponentId c = layouts.ComponentOf(source);
+      const Eigen::Vector3d target = *p + Eigen::Vector3d(shift_, 0.0, 0.0);
+      NodeId best;
+      double best_d = 2.0;
+      for (NodeId n : layouts.Members(c)) {
+        const Node* node = graph.FindNode(n);
+        const std::optional<Eigen::Vector3d> q = layouts.Position(n);
+        if (!node || !q || node->class_id != query.items[i].class_id) continue;
+        if ((*q - target).norm() < best_d) {
+          best_d = (*q - target).norm();
+          best = n;
+        }
+      }
+      if (!best.valid()) continue;
+      m.component = c;
+      m.q_to_component = *p - query.items[i].position + Eigen::Vector3d(shift_, 0.0, 0.0);
+      m.pairs.emplace_back(i, best);
+    }
+    if (m.pairs.size() < 3) return PlaceMatch{};
+    m.outcome = PlaceOutcome::kLocalized;
+    m.score = 1.0;
+    ++answered_;
+    return m;
+  }
+  int answered() const { return answered_; }
+
+ private:
+  double shift_;
+  int answered_ = 0;
+};
+
+// A loop closure inside one component is a drift correction: in a strip
+// that repeats every 30 m, a match that would fuse nodes 30 m apart in a
+// layout built along a 60 m out-and-back path (no drift of that size is
+// possible over that path) changes nothing, however often it is confirmed.
+// (Without the PlausibleDrift check of Mapper::LoopClosure the matches below
+// fuse nodes one period apart.)
+TEST(MapperTest, SameComponentLoopClosureNeedsAPlausibleDrift) {
+  World world;
+  for (const sim::SimObject& o : RandomWorld(51, 24, 30.0).objects) {
+    world.Add(o.cls, o.p);
+    world.Add(o.cls, o.p + Eigen::Vector3d(30.0, 0.0, 0.0));
+  }
+  Renderer r(world, sim::RealisticSensor(), 5);
+  Result<std::unique_ptr<Mapper>> created = Mapper::Create(sim::TestSettings());
+  ASSERT_TRUE(created.ok());
+  std::unique_ptr<Mapper> mapper = std::move(created).value();
+  auto matcher = std::make_unique<ShiftedPlaceMatcher>(30.0);
+  ShiftedPlaceMatcher* shifted = matcher.get();
+  mapper->SetPlaceMatcher(std::move(matcher));
+  Scorer scorer;
+  std::vector<MappingResult> results;
+  Drive(*mapper, RenderRun(r, sim::Polyline({{-3, -0.6}, {63, -0.6}, {63, 0.6}, {-3, 0.6}}, 1.0, 10.0), "r1", "b1", 0),
+        &scorer, &results);
+  EXPECT_GT(shifted->answered(), 2);  // false matches were answered, and confirmed
+  int merged = 0;
+  for (const MappingResult& res : results) merged += static_cast<int>(res.merged.size());
+  EXPECT_EQ(merged, 0);
+  EXPECT_LE(scorer.WrongAssociations(mapper->graph()), scorer.Associations() / 1000);
+}
+
+// PathLengthWithin: the shortest path through the graph, bounded.
+TEST(LoopClosureTest, PathLengthWithinFindsTheShortestBoundedPath) {
+  Graph g;
+  std::vector<NodeId> ids;
+  for (int k = 0; k < 5; ++k) ids.push_back(g.AddNode(Node{}));
+  auto edge = [&](int a, int b, double len) {
+    Edge e;
+    e.i = ids[static_cast<std::size_t>(a)];
+    e.j = ids[static_cast<std::size_t>(b)];
+    e.d = Eigen::Vector3d(len, 0.0, 0.0);
+    ASSERT_TRUE(g.SetEdge(e).ok());
+  };
+  edge(0, 1, 3.0);
+  edge(1, 2, 3.0);
+  edge(0, 3, 10.0);
+  edge(3, 2, 1.0);
+  EXPECT_NEAR(*PathLengthWithin(g, ids[0], ids[2], 100.0, 100), 6.0, 1e-9);
+  EXPECT_FALSE(PathLengthWithin(g, ids[0], ids[2], 5.0, 100).has_value());  // longer than the bound
+  EXPECT_FALSE(PathLengthWithin(g, ids[0], ids[4], 100.0, 100).has_value());  // unreachable
+  // 30 m apart in a layout, 6 m of path: implausible at 10 % per metre; 0.5 m is.
+  EXPECT_FALSE(PlausibleDrift(g, ids[0], ids[2], 30.0, 3.0, 0.1));
+  EXPECT_TRUE(PlausibleDrift(g, ids[0], ids[2], 0.5, 3.0, 0.1));
+  EXPECT_TRUE(PlausibleDrift(g, ids[0], ids[4], 30.0, 3.0, 0.1));  // no path: nothing contradicts it
+}
+
 // A revisit re-associates instead of duplicating, and the session exposes its pose.
 TEST(MapperTest, RevisitReassociatesAndSessionReportsPose) {
   World world = RandomWorld(41);

@@ -91,9 +91,10 @@ struct MapRuntimeOptions {
   // refused too, and frames after a refused one in its window commit first).
   SojournAdmissionOptions admission{0.0};
   // Loop closure and relocalization through the localizer (DESIGN §3.5–3.6).
-  // Off by default until the matcher stops fusing look-alike places of a
-  // repetitive corridor (docs/MAPPING.md "Known gaps"); the walk index is
-  // kept for readers either way.
+  // Off by default: each check is a localizer query on the writer strand
+  // (every 30 frames per robot), more than 32 robots at 30 frames/s leave
+  // room for on two cores (docs/MAPPING.md "Loop closure inside one
+  // component"); the walk index is kept for readers either way.
   bool loop_closure = false;
   // The walk index readers localize against follows the graph at most this
   // late (ms): index updates of a burst of frames are folded into one, and

@@ -608,7 +608,7 @@ Result<MappingResult> Mapper::ProcessFrame(const Frame& frame) {
       s.last_position_fix_s = now;
       s.odom_since_fix_m = 0.0;
       // The frame's heading error, measured against the map, updates the
-      // tracked bias (eqs. B1–B4), and the bias corrects every observation
+      // tracked bias (eqs. B1–B5), and the frame's correction turns every observation
       // (and so the vectors this frame measures).
       if (options_.track_heading_bias) {
         s.heading_bias.Predict((s.robot_p - previous_p).norm(), dt);

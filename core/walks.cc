@@ -131,16 +131,14 @@ CodeTrie CodeTrie::Build(const std::vector<std::uint64_t>& codes, int length, st
 }
 
 // Shared by EnumerateWalks and EnumerateMatchingWalks: `codes` (null = all)
-// filters the class codes followed, `capped` keeps the bottom-k of cap (else
-// 4 × cap).
+// filters the class codes followed; the bottom-k of cap are kept.
 class WalkEnumerator {
  public:
-  static std::vector<Walk> Run(WalkGraph& graph, int root, const WalkOptions& options, const CodeTrie* codes,
-                               bool capped);
+  static std::vector<Walk> Run(WalkGraph& graph, int root, const WalkOptions& options, const CodeTrie* codes);
 };
 
 std::vector<Walk> WalkEnumerator::Run(WalkGraph& graph, int root, const WalkOptions& options,
-                                      const CodeTrie* codes, bool capped) {
+                                      const CodeTrie* codes) {
   using Candidate = WalkGraph::Candidate;
   std::vector<Walk> out;
   const int R = options.length;
@@ -163,7 +161,7 @@ std::vector<Walk> WalkEnumerator::Run(WalkGraph& graph, int root, const WalkOpti
     if (a.sector_hash != b.sector_hash) return a.sector_hash < b.sector_hash;
     return a.order < b.order;
   };
-  const std::size_t limit = static_cast<std::size_t>(options.cap) * (capped ? 1 : 4);
+  const std::size_t limit = static_cast<std::size_t>(options.cap);
   std::vector<Candidate>& heap = graph.heap_;
   heap.clear();
   const std::uint64_t length_hash = MixHash(static_cast<std::uint64_t>(R));
@@ -259,18 +257,18 @@ std::vector<Walk> WalkEnumerator::Run(WalkGraph& graph, int root, const WalkOpti
 }
 
 std::vector<Walk> EnumerateWalks(WalkGraph& graph, int root, const WalkOptions& options) {
-  return WalkEnumerator::Run(graph, root, options, nullptr, /*capped=*/true);
+  return WalkEnumerator::Run(graph, root, options, nullptr);
 }
 
 std::vector<Walk> EnumerateMatchingWalks(WalkGraph& graph, int root, const WalkOptions& options,
                                          const std::vector<std::uint64_t>& codes) {
   const CodeTrie trie = CodeTrie::Build(codes, options.length, options.radix);
-  return WalkEnumerator::Run(graph, root, options, &trie, /*capped=*/false);
+  return WalkEnumerator::Run(graph, root, options, &trie);
 }
 
 std::vector<Walk> EnumerateMatchingWalks(WalkGraph& graph, int root, const WalkOptions& options,
                                          const CodeTrie& codes) {
-  return WalkEnumerator::Run(graph, root, options, &codes, /*capped=*/false);
+  return WalkEnumerator::Run(graph, root, options, &codes);
 }
 
 }  // namespace oltsm::core

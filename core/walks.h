@@ -143,12 +143,14 @@ class CodeTrie {
 };
 
 // The walks of R nodes rooted at `root` whose class code S^C is one of
-// `codes` (values for length R, sorted ascending), at most 4 × cap of them
-// in the same bottom-k order as EnumerateWalks. The search follows only
+// `codes` (values for length R, sorted ascending), at most cap of them in
+// the same bottom-k order as EnumerateWalks. The search follows only
 // prefixes of those codes, so scoring a map node against a query node's
 // walks reads a fraction of the map node's paths. Every walk with a listed
-// code that EnumerateWalks keeps is among them (eq. 6 then takes the best
-// over a superset): the cap binds on EnumerateWalks' set first.
+// code that EnumerateWalks keeps is among them: the bottom-k of a subset
+// holds every member of the whole set's bottom-k that lies in the subset.
+// (Until the fourth session 4 × cap were kept; the extra walks were ones
+// EnumerateWalks never keeps, and cost half the query time on dense maps.)
 std::vector<Walk> EnumerateMatchingWalks(WalkGraph& graph, int root, const WalkOptions& options,
                                          const std::vector<std::uint64_t>& codes);
 // The same with the codes as a trie built for options.length (an empty

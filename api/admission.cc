@@ -49,7 +49,7 @@ bool SojournAdmission::Admit(Clock::time_point now) {
   return true;
 }
 
-double SojournAdmission::refuse_fraction() {
+double SojournAdmission::refuse_fraction() const {
   std::lock_guard lock(mutex_);
   return p_;
 }

@@ -42,13 +42,13 @@ class SojournAdmission {
   // Whether a batch offered at `now` is admitted.
   bool Admit(Clock::time_point now);
   // The current refusal fraction p.
-  double refuse_fraction();
+  double refuse_fraction() const;
 
  private:
   void Roll(Clock::time_point now);  // closes intervals that ended before `now`
 
   SojournAdmissionOptions options_;
-  std::mutex mutex_;
+  mutable std::mutex mutex_;
   Clock::time_point interval_start_{};
   bool started_ = false;
   double min_sojourn_ms_ = -1.0;  // < 0: no commit in this interval yet

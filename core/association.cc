@@ -85,8 +85,8 @@ Eigen::Vector3d RefineTranslation(const std::vector<Observation>& obs, const std
 double YawVariance(const std::vector<Observation>& obs, const Scored& s, const Eigen::Vector2d& centroid) {
   constexpr double kNodeSigma2 = 0.1 * 0.1;
   double num = 0.0, den = 0.0;
-  for (auto [o, c] : s.pairs) {
-    (void)c;
+  for (const auto& pair : s.pairs) {
+    const std::size_t o = pair.first;
     const double w = 1.0 / (obs[o].gate_m * obs[o].gate_m);
     const Eigen::Vector2d a = obs[o].heading_p.head<2>() - centroid;
     const double a2 = a.squaredNorm();
@@ -179,8 +179,8 @@ AssociationResult Associate(const std::vector<Observation>& observations,
       spread += wgt * a.squaredNorm();
     }
     const double delta = std::atan2(sin_sum, cos_sum);
-    const double variance = YawVariance(observations, best, mo);
     if (spread / wsum >= kMinYawSpreadM2 && std::abs(delta) <= kMaxYawCorrectionRad) {
+      const double variance = YawVariance(observations, best, mo);  // of the set δ came from
       const Eigen::Matrix3d Rz = Eigen::AngleAxisd(delta, Eigen::Vector3d::UnitZ()).toRotationMatrix();
       std::vector<Observation> rotated = observations;
       for (Observation& o : rotated) o.heading_p = Rz * o.heading_p;

@@ -30,26 +30,20 @@ core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRec
   for (const storage::RobotRecord& r : loaded->robots) robots.push_back({r.robot_id, r.boot_id, r.last_seq});
   if (core::Status st = (*mapper)->LoadFrom(loaded->graph, robots); !st.ok()) return st;
 
-  core::LocalizerPlaceMatcher* matcher_raw = nullptr;
-  if (options.loop_closure) {
-    // The mapper matches against the index on the strand: the index lives
-    // there too, updated before each match.
-    auto matcher = std::make_unique<core::LocalizerPlaceMatcher>();
-    matcher_raw = matcher.get();
-    (*mapper)->SetPlaceMatcher(std::move(matcher));
-  }
   std::unique_ptr<MapRuntime> rt(new MapRuntime(record, options, std::move(*store), std::move(*mapper)));
-  rt->matcher_ = matcher_raw;
-  if (rt->matcher_) {
-    auto index = rt->matcher_->Index(rt->mapper_->graph());
-    if (!index.ok()) return index.status();
-  } else {
-    // Readers only: the index follows the graph on a thread of its own.
-    auto maintainer = IndexMaintainer::Start(
-        rt->mapper_->graph(), std::chrono::milliseconds(std::max(options.index_refresh_ms, 0)),
-        [raw = rt.get()](std::shared_ptr<const core::WalkIndex> index) { raw->PublishIndex(std::move(index)); });
-    if (!maintainer.ok()) return maintainer.status();
-    rt->maintainer_ = std::move(*maintainer);
+  // The index follows the graph on a thread of its own; readers and the
+  // mapper's loop closure both read the copy it publishes, so the strand
+  // never recomputes walks (DESIGN §4).
+  auto maintainer = IndexMaintainer::Start(
+      rt->mapper_->graph(), std::chrono::milliseconds(std::max(options.index_refresh_ms, 0)),
+      [raw = rt.get()](std::shared_ptr<const core::WalkIndex> index) { raw->PublishIndex(std::move(index)); });
+  if (!maintainer.ok()) return maintainer.status();
+  rt->maintainer_ = std::move(*maintainer);
+  if (options.loop_closure) {
+    rt->mapper_->SetPlaceMatcher(std::make_unique<core::LocalizerPlaceMatcher>([raw = rt.get()] {
+      std::lock_guard lock(raw->publish_mutex_);
+      return raw->published_index_;
+    }));
   }
   for (const storage::RobotRecord& r : loaded->robots) {
     rt->applied_[r.robot_id] = {r.boot_id, r.last_seq};
@@ -57,7 +51,7 @@ core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRec
   }
   auto snap = std::make_shared<MapSnapshot>();
   snap->graph = rt->mapper_->graph();
-  rt->AttachIndex(*snap, /*force=*/true);
+  rt->AttachIndex(*snap);
   snap->revision = loaded->revision;
   snap->robots = rt->RobotViews();
   rt->published_revision_ = loaded->revision;
@@ -80,9 +74,9 @@ std::shared_ptr<const MapSnapshot> MapRuntime::snapshot() const { return std::at
 
 void MapRuntime::Publish(std::shared_ptr<MapSnapshot> snapshot) {
   std::lock_guard lock(publish_mutex_);
-  // Index copies are made on the strand in generation order; commits
-  // complete in revision order. A snapshot keeps the newest of both, even
-  // when its commit callback races an index refresh.
+  // The maintainer publishes indexes in generation order; commits complete
+  // in revision order. A snapshot keeps the newest of both, even when its
+  // commit callback races an index publication.
   const bool newer_index = snapshot->index_generation > published_index_generation_;
   if (newer_index) {
     published_index_ = snapshot->index;
@@ -114,38 +108,12 @@ void MapRuntime::PublishIndex(std::shared_ptr<const core::WalkIndex> index) {
   std::atomic_store(&snapshot_, std::shared_ptr<const MapSnapshot>(std::move(next)));
 }
 
-void MapRuntime::AttachIndex(MapSnapshot& snapshot, bool force) {
-  if (maintainer_) {
-    // Publish() gives the snapshot the maintainer's newest index.
-    if (force && !snapshot.index) {
-      snapshot.index = maintainer_->initial();
-      snapshot.index_generation = ++index_generation_;
-    }
-    return;
+void MapRuntime::AttachIndex(MapSnapshot& snapshot) {
+  // Publish() gives later snapshots the maintainer's newest index.
+  if (!snapshot.index) {
+    snapshot.index = maintainer_->initial();
+    snapshot.index_generation = ++index_generation_;
   }
-  const auto now = std::chrono::steady_clock::now();
-  const bool due = force || !index_copy_ || options_.index_refresh_ms <= 0 ||
-                   now - index_copied_at_ >= std::chrono::milliseconds(options_.index_refresh_ms);
-  if (due && (force || index_stale_ || !index_copy_)) {
-    index_copy_ = IndexCopy();
-    ++index_generation_;
-    index_copied_at_ = now;
-    index_stale_ = false;
-  }
-  snapshot.index = index_copy_;
-  snapshot.index_generation = index_generation_;
-}
-
-void MapRuntime::RefreshIndex() {
-  auto snap = std::make_shared<MapSnapshot>(*snapshot());
-  AttachIndex(*snap, /*force=*/true);
-  Publish(std::move(snap));
-}
-
-std::shared_ptr<const core::WalkIndex> MapRuntime::IndexCopy() {
-  auto index = matcher_->Index(mapper_->graph());
-  if (!index.ok()) return std::make_shared<const core::WalkIndex>();
-  return std::make_shared<const core::WalkIndex>(**index);
 }
 
 std::map<std::string, RobotView> MapRuntime::RobotViews() const {
@@ -185,14 +153,9 @@ void MapRuntime::EditGraph(GraphEdit edit, std::function<void(core::Result<std::
     std::vector<core::RobotState> robots;
     for (const auto& [robot, seq] : applied_) robots.push_back({robot, seq.boot_id, seq.applied_seq});
     if (core::Status st = mapper.LoadFrom(graph, robots); !st.ok()) return (*shared_done)(st);
-    if (maintainer_) {
-      if (core::Status st = maintainer_->Rebuild(mapper.graph()); !st.ok()) return (*shared_done)(st);
-    } else {
-      matcher_->Reset();
-    }
+    if (core::Status st = maintainer_->Rebuild(mapper.graph()); !st.ok()) return (*shared_done)(st);
     auto snap = std::make_shared<MapSnapshot>();
     snap->graph = mapper.graph();
-    if (!maintainer_) AttachIndex(*snap, /*force=*/true);
     snap->robots = RobotViews();
     storage::WriteBatch batch;
     batch.delta = std::move(*delta);
@@ -260,14 +223,6 @@ void MapRuntime::RunStrand() {
           index_due_ = maintainer_->Offer(mapper_->graph());
           continue;
         }
-      } else if (index_stale_ && options_.index_refresh_ms > 0) {
-        // Idle with index updates pending: publish them when due.
-        const auto due = index_copied_at_ + std::chrono::milliseconds(options_.index_refresh_ms);
-        if (!queue_cv_.wait_until(lock, due, ready)) {
-          lock.unlock();
-          RefreshIndex();
-          continue;
-        }
       } else {
         queue_cv_.wait(lock, ready);
       }
@@ -314,10 +269,9 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
     out.state = result->state;
     const core::GraphDelta& d = result->delta;
     if (!d.empty()) {
-      // Deferred either way: the maintainer's next round, or (loop closure)
-      // the matcher's next read, recomputes the touched regions once.
-      if (maintainer_) maintainer_->Note(d);
-      else index_stale_ = true;
+      // Deferred: the maintainer's next round recomputes the touched
+      // regions once.
+      maintainer_->Note(d);
     }
     batch.delta.upserted_nodes.insert(batch.delta.upserted_nodes.end(), d.upserted_nodes.begin(),
                                       d.upserted_nodes.end());
@@ -340,7 +294,7 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
   if (!failure.ok() && outcomes->empty()) return pending->done(failure);
 
   for (auto& [_, row] : robot_rows) batch.robots.push_back(std::move(row));
-  if (maintainer_) index_due_ = maintainer_->Offer(mapper_->graph());
+  index_due_ = maintainer_->Offer(mapper_->graph());
   if (!pending->frames.empty()) {
     // cost ← 0.9 · cost + 0.1 · (strand time of this batch / its frames)
     const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - started).count() /
@@ -363,7 +317,6 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
   if ((idle || taken_at - snapshot_taken_at_ >= kMaxSnapshotAge) && !robot_rows.empty()) {
     snap = std::make_shared<MapSnapshot>();
     snap->graph = mapper_->graph();
-    AttachIndex(*snap, /*force=*/false);
     snap->robots = RobotViews();
     snapshot_taken_at_ = taken_at;
   }

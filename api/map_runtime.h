@@ -90,11 +90,11 @@ struct MapRuntimeOptions {
   // default: a robot replaying its backlog flat out on a busy machine is
   // refused too, and frames after a refused one in its window commit first).
   SojournAdmissionOptions admission{0.0};
-  // Loop closure and relocalization through the localizer (DESIGN §3.5–3.6).
-  // Off by default: each check is a localizer query on the writer strand
-  // (every 30 frames per robot), more than 32 robots at 30 frames/s leave
-  // room for on two cores (docs/MAPPING.md "Loop closure inside one
-  // component"); the walk index is kept for readers either way.
+  // Loop closure and relocalization through the localizer (DESIGN §3.5–3.6),
+  // against the index the maintainer publishes (it may trail the graph by a
+  // round). Each check is a localizer query on the writer strand (every 30
+  // frames per robot and on promotions); docs/PERFORMANCE.md has what 32
+  // robots at 30 frames/s cost with it.
   bool loop_closure = false;
   // The walk index readers localize against follows the graph at most this
   // late (ms): index updates of a burst of frames are folded into one, and
@@ -153,12 +153,8 @@ class MapRuntime {
   void Publish(std::shared_ptr<MapSnapshot> snapshot);
   // The maintainer's newest index replaces the published one (any thread).
   void PublishIndex(std::shared_ptr<const core::WalkIndex> index);
-  // The index for a snapshot taken now: a fresh copy when the refresh
-  // interval passed (or `force`), else the last copy (strand only).
-  void AttachIndex(MapSnapshot& snapshot, bool force);
-  // Publishes the last snapshot with a fresh index once deferred index
-  // updates are due and the strand is idle (strand only).
-  void RefreshIndex();
+  // The maintainer's initial index for the first snapshot (Open).
+  void AttachIndex(MapSnapshot& snapshot);
   std::map<std::string, RobotView> RobotViews() const;  // strand only
 
   const storage::MapRecord record_;
@@ -168,19 +164,12 @@ class MapRuntime {
 
   // Strand state: touched only by the strand thread.
   std::unique_ptr<core::Mapper> mapper_;
-  // Owned by mapper_ when loop closure is on: its matcher, whose walk index
-  // readers share (copied on the strand).
-  core::LocalizerPlaceMatcher* matcher_ = nullptr;
-  // When loop closure is off: the index on a thread of its own.
+  // The walk index, on a thread of its own; it publishes copies that readers
+  // and the mapper's loop closure (when on) share.
   std::unique_ptr<IndexMaintainer> maintainer_;
   // When the maintainer wants the graph next though the strand is idle.
   std::optional<std::chrono::steady_clock::time_point> index_due_;  // strand only
-  // A copy of the matcher's index for the next snapshot (strand only).
-  std::shared_ptr<const core::WalkIndex> IndexCopy();
-  std::shared_ptr<const core::WalkIndex> index_copy_;  // strand only
   std::uint64_t index_generation_ = 0;                  // strand only
-  std::chrono::steady_clock::time_point index_copied_at_;  // strand only
-  bool index_stale_ = false;  // the graph changed since index_copy_ (strand only)
   std::chrono::steady_clock::time_point snapshot_taken_at_;  // strand only
   struct RobotSeq {
     std::string boot_id;

@@ -9,9 +9,17 @@ namespace oltsm::core {
 
 Result<PlaceMatch> LocalizerPlaceMatcher::Match(const Graph& graph, const ComponentLayouts& layouts,
                                                 const PlaceQuery& query) {
-  (void)layouts;  // the localizer lays out candidate regions itself
-  Result<const WalkIndex*> index = Index(graph);
-  if (!index.ok()) return index.status();
+  std::shared_ptr<const WalkIndex> published;
+  const WalkIndex* index = nullptr;
+  if (source_) {
+    published = source_();
+    if (!published) return PlaceMatch{};  // nothing published yet: not localized
+    index = published.get();
+  } else {
+    Result<const WalkIndex*> own = Index(graph);
+    if (!own.ok()) return own.status();
+    index = *own;
+  }
   // The query frame M_q has its origin at the robot.
   std::vector<QueryNode> nodes;
   for (const PlaceQueryItem& item : query.items) {
@@ -27,7 +35,10 @@ Result<PlaceMatch> LocalizerPlaceMatcher::Match(const Graph& graph, const Compon
   const std::unordered_set<NodeId> excluded(query.excluded.begin(), query.excluded.end());
   LocalizeOptions lo;
   lo.query_yaw_enu_rad = query.robot_yaw_enu_rad;
-  Result<LocalizationResult> r = MatchAgainstMap(graph, **index, *q, excluded, lo, options_);
+  Localizer localizer(graph, *index, nullptr, options_);
+  localizer.SetComponentFrame([&](NodeId n) { return layouts.Position(n); },
+                              [&](NodeId n) { return layouts.ComponentOf(n); });
+  Result<LocalizationResult> r = localizer.MatchAgainstMap(*q, excluded, lo);
   if (!r.ok()) return r.status();
   PlaceMatch m;
   switch (r->status) {
@@ -76,7 +87,7 @@ void AppendTouchedNodes(const GraphDelta& delta, std::vector<NodeId>* out) {
 
 void LocalizerPlaceMatcher::OnGraphChanged(const Graph& graph, const GraphDelta& delta) {
   (void)graph;  // read at the flush: the deferred ids are resolved against the graph then
-  if (!index_) return;  // built on first use, from the graph as it is then
+  if (source_ || !index_) return;  // built on first use, from the graph as it is then
   AppendTouchedNodes(delta, &deferred_);
 }
 

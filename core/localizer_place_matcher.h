@@ -8,6 +8,7 @@
 // touch the same region, so a burst of frames costs one recomputation of it
 // instead of one per frame. Not thread-safe (the map's writer calls it).
 
+#include <functional>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -25,12 +26,26 @@ void AppendTouchedNodes(const GraphDelta& delta, std::vector<NodeId>* out);
 
 class LocalizerPlaceMatcher : public PlaceMatcher {
  public:
+  // The index a map's readers share, as published by a maintainer off the
+  // writer (api/index_maintainer.h); null when none is published yet.
+  using IndexSource = std::function<std::shared_ptr<const WalkIndex>()>;
+
+  // Keeps its own index, updated on the caller's thread before each match.
   explicit LocalizerPlaceMatcher(LocalizerOptions options = {}, WalkIndexOptions index_options = {})
       : options_(options), index_options_(index_options) {}
+  // Matches against the published index instead: the writer never
+  // recomputes walks. That index may trail the graph by one maintainer
+  // round: the localizer drops postings of nodes merged or retired since,
+  // and a node added since is found from the next round on (a loop closure
+  // is checked again every few frames, and must be confirmed anyway).
+  explicit LocalizerPlaceMatcher(IndexSource source, LocalizerOptions options = {})
+      : options_(options), source_(std::move(source)) {}
 
-  // Matches the query (items in the session frame W) with
-  // core::MatchAgainstMap, excluding query.excluded; maps its answer to a
-  // PlaceMatch (q_to_component = robot in the component − robot in W).
+  // Matches the query (items in the session frame W) against the map,
+  // excluding query.excluded; maps its answer to a PlaceMatch in the frames
+  // of `layouts` (q_to_component = robot in the component − robot in W, the
+  // anchor's position in `layouts` plus the robot's offset from it: O(1),
+  // no solve of the component).
   Result<PlaceMatch> Match(const Graph& graph, const ComponentLayouts& layouts, const PlaceQuery& query) override;
   // Notes the nodes the delta touched; the index follows at the next read.
   void OnGraphChanged(const Graph& graph, const GraphDelta& delta) override;
@@ -55,6 +70,7 @@ class LocalizerPlaceMatcher : public PlaceMatcher {
  private:
   LocalizerOptions options_;
   WalkIndexOptions index_options_;
+  IndexSource source_;  // set: the published index, never index_
   std::optional<WalkIndex> index_;
   std::vector<NodeId> deferred_;  // touched since the last flush (may repeat)
 };

@@ -269,6 +269,47 @@ TEST(MapperTest, LoopClosesThroughTheLocalizer) {
   EXPECT_GE(s.precision(), 0.95);
 }
 
+// The same loop with the matcher reading a published index that trails the
+// graph, as the server runs it (api/map_runtime.h): here the index is rebuilt
+// from the graph only every 10 frames (1 s of driving; the server's
+// maintainer publishes every 0.5 s), so every match reads an index that
+// misses up to a second of new nodes and may list nodes merged since.
+TEST(MapperTest, LoopClosesAgainstAPublishedIndexThatTrailsTheGraph) {
+  World world = LoopWorld();
+  Renderer r(world, sim::RealisticSensor(), 12);
+  auto mapper = NewMapper(false);
+  std::shared_ptr<const WalkIndex> published;
+  int reads = 0;
+  mapper->SetPlaceMatcher(std::make_unique<LocalizerPlaceMatcher>([&] {
+    ++reads;
+    return published;
+  }));
+  const auto poses = sim::Polyline({{0, 0}, {30, 0}, {30, 20}, {0, 20}, {0, 0}, {30, 0}}, 1.0, 10.0);
+  Scorer scorer;
+  const std::vector<SimFrame> frames = RenderRun(r, poses, "r1", "b1", 0);
+  int merged = 0;
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    if (k % 10 == 0) {
+      auto index = WalkIndex::Build(mapper->graph());
+      ASSERT_TRUE(index.ok()) << index.status().ToString();
+      published = std::make_shared<const WalkIndex>(std::move(*index));
+    }
+    auto res = mapper->ProcessFrame(frames[k].frame);
+    ASSERT_TRUE(res.ok()) << res.status().ToString();
+    scorer.Record(frames[k], *res);
+    merged += static_cast<int>(res->merged.size());
+  }
+  const MapScore s = scorer.Score(mapper->graph());
+  std::printf("loop (published index): %d objects, %d nodes, %d duplicates, recall %.3f, precision %.3f, %d merges, %d reads\n",
+              s.covered, s.nodes, s.duplicates, s.recall(), s.precision(), merged, reads);
+  EXPECT_GT(reads, 0);
+  EXPECT_GT(merged, 0);  // the loop was closed by fusing the re-entered nodes
+  EXPECT_LE(s.duplicate_rate(), 0.03);
+  EXPECT_GE(s.recall(), 0.95);
+  EXPECT_GE(s.precision(), 0.95);
+  EXPECT_EQ(mapper->layouts().component_count(), 1u);
+}
+
 // Two robots driving side by side create no duplicates.
 TEST(MapperTest, TwoRobotsSideBySideCreateNoDuplicates) {
   World world = RandomWorld(21);

@@ -29,6 +29,12 @@ from fleet_lib import StreamRobot, call, fail, load_jsonl, ok, start_server, ws_
 import websockets  # noqa: E402
 
 M = 3  # MappingThresholds.promote_frames: frames a tentative needs (core/map_settings.h)
+# The two robots send at SPEED times their own 10 Hz (FLEET_SPEED; 0 = as
+# fast as the stream window allows). Loop closure matches against the walk
+# index the maintainer publishes, which trails the graph by up to a refresh
+# interval (0.5 s): a robot's frames reach the map at its sensor's rate, and
+# a replay much faster than that sees the other robot's newest nodes late.
+SPEED = float(os.environ.get("FLEET_SPEED", "4")) or None
 
 
 def half(frames, truth, lo, hi):
@@ -122,8 +128,8 @@ def two_robots(base, data):
         events, stop = [], asyncio.Event()
         listener = asyncio.ensure_future(listen_events(base, "fleet", events, stop))
         await asyncio.sleep(0.3)
-        a = StreamRobot(base, "fleet", "robot-a", fa)
-        b = StreamRobot(base, "fleet", "robot-b", fb)
+        a = StreamRobot(base, "fleet", "robot-a", fa, speed=SPEED)
+        b = StreamRobot(base, "fleet", "robot-b", fb, speed=SPEED)
         t0 = time.monotonic()
         await asyncio.gather(a.run(), b.run())
         took = time.monotonic() - t0

@@ -58,16 +58,24 @@ def ws_url(base, path):
     return "ws://" + base[len("http://"):] + path
 
 
+def stamp_s(frame):
+    return frame["stamp"]["sec"] + frame["stamp"]["nanosec"] * 1e-9
+
+
 class StreamRobot:
     """One robot on the WebSocket robot stream: sends its frames with up to
     `window` unanswered, matches answers in order. `answered` holds every
     answer (frame seq → answer) that came back; the connection may die at
     any time (the server is killed), which ends the run quietly."""
 
-    def __init__(self, base, map_name, robot_id, frames, window=8):
+    def __init__(self, base, map_name, robot_id, frames, window=8, speed=None):
         self.base, self.map, self.robot_id = base, map_name, robot_id
         self.frames = frames
         self.window = window
+        # None: as fast as the window allows; else each frame leaves at its
+        # stamp's offset from the first frame divided by `speed` (1 = the
+        # robot's own rate, as a robot sends).
+        self.speed = speed
         self.answers = []  # (frame, answer) in order
         self.closed_code = None
 
@@ -96,6 +104,10 @@ class StreamRobot:
                         if acq not in done:  # the reader ended: the connection is gone
                             acq.cancel()
                             break
+                        if self.speed:
+                            due = start + (stamp_s(frame) - stamp_s(self.frames[0])) / self.speed
+                            if due > time.monotonic():
+                                await asyncio.sleep(due - time.monotonic())
                         await pending.put(frame)
                         await ws.send(json.dumps(frame))
                     # Wait for the last answers.

@@ -24,6 +24,11 @@ struct ServiceMetrics::Impl {
           .Name("oltsm_frames_duplicate_total")
           .Help("Frames answered duplicate: true (repeated robot, boot_id, seq), per map")
           .Register(registry);
+  prometheus::Family<prometheus::Counter>& loop_closure_checks =
+      prometheus::BuildCounter()
+          .Name("oltsm_loop_closure_checks_total")
+          .Help("Frames whose mapping ran a loop-closure query (a localizer query on the writer strand), per map")
+          .Register(registry);
   prometheus::Family<prometheus::Counter>& localizations =
       prometheus::BuildCounter()
           .Name("oltsm_localizations_total")
@@ -73,11 +78,12 @@ ServiceMetrics::ServiceMetrics() : impl_(std::make_unique<Impl>()) {}
 ServiceMetrics::~ServiceMetrics() = default;
 
 void ServiceMetrics::CountFrames(const std::string& map, std::size_t received, std::size_t applied,
-                                 std::size_t duplicates) {
+                                 std::size_t duplicates, std::size_t loop_closure_checks) {
   const prometheus::Labels labels{{"map", impl_->MapLabel(map)}};
   impl_->frames_received.Add(labels).Increment(static_cast<double>(received));
   impl_->frames_applied.Add(labels).Increment(static_cast<double>(applied));
   impl_->frames_duplicate.Add(labels).Increment(static_cast<double>(duplicates));
+  impl_->loop_closure_checks.Add(labels).Increment(static_cast<double>(loop_closure_checks));
 }
 
 void ServiceMetrics::CountLocalization(const std::string& map, const std::string& status) {
@@ -108,9 +114,12 @@ std::string ServiceMetrics::Text() const {
 }
 
 void RecordFrames(ServiceMetrics& metrics, const std::string& map, const std::vector<FrameOutcome>& outcomes) {
-  std::size_t duplicates = 0;
-  for (const FrameOutcome& o : outcomes) duplicates += o.duplicate ? 1 : 0;
-  metrics.CountFrames(map, outcomes.size(), outcomes.size() - duplicates, duplicates);
+  std::size_t duplicates = 0, checks = 0;
+  for (const FrameOutcome& o : outcomes) {
+    duplicates += o.duplicate ? 1 : 0;
+    checks += o.result && o.result->loop_closure_checked ? 1 : 0;
+  }
+  metrics.CountFrames(map, outcomes.size(), outcomes.size() - duplicates, duplicates, checks);
 }
 
 void RecordLocalization(ServiceMetrics& metrics, const std::string& map, core::LocalizationStatus status) {

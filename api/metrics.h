@@ -7,6 +7,9 @@
 //   oltsm_frames_received_total{map}                 frames committed or answered duplicate
 //   oltsm_frames_applied_total{map}                  frames mapped (not duplicates)
 //   oltsm_frames_duplicate_total{map}                repeated (robot, boot_id, seq)
+//   oltsm_loop_closure_checks_total{map}             frames whose mapping ran a loop-closure query
+//                                                    (--loop-closure; each is a localizer query
+//                                                    on the map's writer strand)
 //   oltsm_localizations_total{map,status}            localized / ambiguous / not_localized
 //   oltsm_http_request_duration_seconds{route,method,map,code}   histogram (code: 2xx, 4xx, 5xx)
 //   oltsm_map_revision{map}, oltsm_map_nodes{map}, oltsm_map_edges{map}, oltsm_map_robots{map}
@@ -37,7 +40,8 @@ class ServiceMetrics {
   ServiceMetrics& operator=(const ServiceMetrics&) = delete;
 
   // Adds to the frame counters of `map`.
-  void CountFrames(const std::string& map, std::size_t received, std::size_t applied, std::size_t duplicates);
+  void CountFrames(const std::string& map, std::size_t received, std::size_t applied, std::size_t duplicates,
+                   std::size_t loop_closure_checks = 0);
   // Counts one localization answer of `map` with `status` ("localized", ...).
   void CountLocalization(const std::string& map, const std::string& status);
   // Observes one answered request: `route` is the route table's pattern
@@ -58,7 +62,8 @@ class ServiceMetrics {
 };
 
 // The hooks the handlers call (one line each; see docs/API.md "Metrics"):
-// after a frames request is answered with its outcomes,
+// after frames (a request, or a stream message) are answered with their
+// outcomes,
 void RecordFrames(ServiceMetrics& metrics, const std::string& map, const std::vector<FrameOutcome>& outcomes);
 // after a localization answer,
 void RecordLocalization(ServiceMetrics& metrics, const std::string& map, core::LocalizationStatus status);

@@ -14,6 +14,7 @@
 #include "api/handlers.h"
 #include "api/json_util.h"
 #include "api/map_runtime.h"
+#include "api/metrics.h"
 #include "api/problem.h"
 #include "api/result_json.h"
 #include "api/stream.h"
@@ -107,7 +108,9 @@ class RobotStream : public StreamHandler {
     frames.push_back(std::move(*frame));
     const std::string map_name = map_->settings().name;
     auto answers = answers_;
-    map_->SubmitFrames(std::move(frames), [answers, ticket, map_name](core::Result<std::vector<FrameOutcome>> r) {
+    ServiceMetrics* metrics = &app_.metrics();  // the App outlives every stream
+    map_->SubmitFrames(std::move(frames), [answers, ticket, map_name, metrics](core::Result<std::vector<FrameOutcome>> r) {
+      if (r.ok()) RecordFrames(*metrics, map_name, *r);
       if (!r.ok()) {
         json p = json::parse(ProblemResponse(r.status()).body);
         p["type_of_answer"] = "problem";

@@ -335,6 +335,8 @@ TEST(ExchangeTest, MetricsCountAndServeText) {
   ServiceMetrics m;
   std::vector<FrameOutcome> outcomes(3);
   outcomes[1].duplicate = true;
+  outcomes[2].result.emplace();
+  outcomes[2].result->loop_closure_checked = true;
   RecordFrames(m, "hall", outcomes);
   RecordFrames(m, "hall", outcomes);
   RecordLocalization(m, "hall", core::LocalizationStatus::kLocalized);
@@ -344,6 +346,7 @@ TEST(ExchangeTest, MetricsCountAndServeText) {
   EXPECT_NE(text.find("oltsm_frames_received_total{map=\"hall\"} 6"), std::string::npos) << text;
   EXPECT_NE(text.find("oltsm_frames_applied_total{map=\"hall\"} 4"), std::string::npos);
   EXPECT_NE(text.find("oltsm_frames_duplicate_total{map=\"hall\"} 2"), std::string::npos);
+  EXPECT_NE(text.find("oltsm_loop_closure_checks_total{map=\"hall\"} 2"), std::string::npos);
   EXPECT_NE(text.find("oltsm_localizations_total{map=\"hall\",status=\"localized\"} 1"), std::string::npos);
   EXPECT_NE(text.find("oltsm_http_request_duration_seconds_bucket{code=\"2xx\",map=\"hall\",method=\"POST\","
                       "route=\"/v1/maps/{map}/frames\",le=\"0.005\"} 1"),

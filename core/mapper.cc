@@ -730,8 +730,13 @@ Result<MappingResult> Mapper::ProcessFrame(const Frame& frame) {
   OLTSM_RETURN_IF_ERROR(Promote(s, w));
   if (s.wg_stale && !s.stg.empty()) OLTSM_RETURN_IF_ERROR(RefreshWorkingGraph(s));
 
-  // 6. Loop closure: every N frames and on each promotion.
-  if (w.promotions > 0 || s.frames_since_loop_check >= th.loop_closure_every) {
+  // 6. Loop closure: every N frames, and after promotions — at most once per
+  //    loop_closure_min_interval_s of the session's time.
+  if (w.promotions > 0) s.loop_check_owed = true;
+  if ((s.loop_check_owed || s.frames_since_loop_check >= th.loop_closure_every) &&
+      frame.stamp.seconds() - s.last_loop_check_s >= options_.loop_closure_min_interval_s) {
+    s.loop_check_owed = false;
+    s.last_loop_check_s = frame.stamp.seconds();
     OLTSM_RETURN_IF_ERROR(LoopClosure(s, w));
   }
 

@@ -41,6 +41,13 @@ struct MapperOptions {
   double promotion_gate_floor_m = 0.5;  // minimum radius of the pre-promotion check
   double duplicate_radius_m = 0.6;      // same-class nodes this close after a merge are one
   double untied_wait_s = 3.0;           // NEW/LOST: promote anyway after this long
+  // Loop-closure checks of one session run at least this far apart (stamp
+  // seconds): a promotion owes a check, paid once the interval has passed.
+  // Each check is a localizer query on the map's writer; at 30 frames/s a
+  // robot in new ground promotes several times a second, and 32 such robots
+  // asked for 116 checks/s (38 % of the writer's time) when every promotion
+  // was checked at once (docs/PERFORMANCE.md).
+  double loop_closure_min_interval_s = 0.5;
   // The compass bias is tracked across frames (core/heading_bias.h); off,
   // each frame corrects only the yaw error it measures itself.
   bool track_heading_bias = true;

@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <optional>
 #include <set>
@@ -93,6 +94,11 @@ struct Session {
   bool wg_stale = true;
   TentativeSet tentatives;
   std::int64_t frames_since_loop_check = 0;
+  // A promotion asked for a loop-closure check not run yet (the last one was
+  // less than MapperOptions::loop_closure_min_interval_s ago), and when the
+  // last one ran (stamp seconds; none yet: −∞).
+  bool loop_check_owed = false;
+  double last_loop_check_s = -std::numeric_limits<double>::infinity();
   std::int64_t frames_since_relocalization = 0;
   // A place match not yet acted on (Mapper::ConfirmPlace): one slot for
   // relocalization (tying the session), one for loop closure (merging).

@@ -43,10 +43,11 @@ struct MapperOptions {
   double untied_wait_s = 3.0;           // NEW/LOST: promote anyway after this long
   // Loop-closure checks of one session run at least this far apart (stamp
   // seconds): a promotion owes a check, paid once the interval has passed.
-  // Each check is a localizer query on the map's writer; at 30 frames/s a
-  // robot in new ground promotes several times a second, and 32 such robots
+  // Each check is a localizer query on the map's writer; a robot in new
+  // ground promotes several times a second, and 32 robots at 30 frames/s
   // asked for 116 checks/s (38 % of the writer's time) when every promotion
-  // was checked at once (docs/PERFORMANCE.md).
+  // was checked at once. 1.0 s was too sparse for ConfirmPlace on the fleet
+  // run (docs/MAPPING.md "Loop closure reads the published index").
   double loop_closure_min_interval_s = 0.5;
   // The compass bias is tracked across frames (core/heading_bias.h); off,
   // each frame corrects only the yaw error it measures itself.

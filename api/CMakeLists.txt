@@ -12,6 +12,7 @@ add_library(oltsm_api
   map_json.cc
   import_decoder.cc
   index_maintainer.cc
+  place_worker.cc
   map_runtime.cc
   events.cc
   exchange_handlers.cc

@@ -40,10 +40,17 @@ core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRec
   if (!maintainer.ok()) return maintainer.status();
   rt->maintainer_ = std::move(*maintainer);
   if (options.loop_closure) {
-    rt->mapper_->SetPlaceMatcher(std::make_unique<core::LocalizerPlaceMatcher>([raw = rt.get()] {
+    auto published = [raw = rt.get()] {
       std::lock_guard lock(raw->publish_mutex_);
       return raw->published_index_;
-    }));
+    };
+    // Relocalization (tying a NEW or LOST session) asks on the strand: the
+    // frame that asks acts on the answer. Loop-closure checks go to a worker
+    // thread and are applied at a later frame of their session.
+    rt->mapper_->SetPlaceMatcher(std::make_unique<core::LocalizerPlaceMatcher>(published));
+    auto worker = std::make_unique<PlaceWorker>(published);
+    rt->place_worker_ = worker.get();
+    rt->mapper_->SetAsyncPlaceMatcher(std::move(worker));
   }
   for (const storage::RobotRecord& r : loaded->robots) {
     rt->applied_[r.robot_id] = {r.boot_id, r.last_seq};
@@ -411,6 +418,7 @@ void MapRuntime::Close() {
   }
   queue_cv_.notify_all();
   if (strand_.joinable()) strand_.join();
+  if (place_worker_) place_worker_->Stop();  // before publish_mutex_ goes: it reads the index
   if (maintainer_) maintainer_->Stop();
   if (store_) store_->Close();
 }

@@ -28,6 +28,7 @@
 #include "api/admission.h"
 #include "api/events.h"
 #include "api/index_maintainer.h"
+#include "api/place_worker.h"
 #include "core/frame.h"
 #include "core/graph.h"
 #include "core/map_settings.h"
@@ -167,6 +168,8 @@ class MapRuntime {
   // The walk index, on a thread of its own; it publishes copies that readers
   // and the mapper's loop closure (when on) share.
   std::unique_ptr<IndexMaintainer> maintainer_;
+  // With loop closure: the thread answering its queries (owned by mapper_).
+  PlaceWorker* place_worker_ = nullptr;
   // When the maintainer wants the graph next though the strand is idle.
   std::optional<std::chrono::steady_clock::time_point> index_due_;  // strand only
   std::uint64_t index_generation_ = 0;                  // strand only

@@ -9,6 +9,12 @@ namespace oltsm::core {
 
 Result<PlaceMatch> LocalizerPlaceMatcher::Match(const Graph& graph, const ComponentLayouts& layouts,
                                                 const PlaceQuery& query) {
+  Result<PlaceMatch> m = MatchUnframed(graph, query);
+  if (!m.ok()) return m.status();
+  return FrameMatch(graph, layouts, query, std::move(*m));
+}
+
+Result<PlaceMatch> LocalizerPlaceMatcher::MatchUnframed(const Graph& graph, const PlaceQuery& query) {
   std::shared_ptr<const WalkIndex> published;
   const WalkIndex* index = nullptr;
   if (source_) {
@@ -36,8 +42,10 @@ Result<PlaceMatch> LocalizerPlaceMatcher::Match(const Graph& graph, const Compon
   LocalizeOptions lo;
   lo.query_yaw_enu_rad = query.robot_yaw_enu_rad;
   Localizer localizer(graph, *index, nullptr, options_);
-  localizer.SetComponentFrame([&](NodeId n) { return layouts.Position(n); },
-                              [&](NodeId n) { return layouts.ComponentOf(n); });
+  // The answer is placed by its anchor (FrameMatch), so the localizer is
+  // given a null frame: it never solves the anchor's component.
+  localizer.SetComponentFrame([](NodeId) { return std::optional<Eigen::Vector3d>(Eigen::Vector3d::Zero()); },
+                              [](NodeId) { return ComponentId{}; });
   Result<LocalizationResult> r = localizer.MatchAgainstMap(*q, excluded, lo);
   if (!r.ok()) return r.status();
   PlaceMatch m;
@@ -52,10 +60,10 @@ Result<PlaceMatch> LocalizerPlaceMatcher::Match(const Graph& graph, const Compon
       m.outcome = PlaceOutcome::kNotLocalized;
       break;
   }
-  m.component = r->component;
   m.score = r->score;
   for (const MatchedPair& p : r->pairs) m.pairs.emplace_back(static_cast<std::size_t>(p.query_index), p.node);
-  m.q_to_component = r->position - query.robot_p;
+  m.anchor = r->anchor;
+  m.anchor_p_robot = r->anchor_p_robot;
   return m;
 }
 

@@ -47,6 +47,11 @@ class LocalizerPlaceMatcher : public PlaceMatcher {
   // anchor's position in `layouts` plus the robot's offset from it: O(1),
   // no solve of the component).
   Result<PlaceMatch> Match(const Graph& graph, const ComponentLayouts& layouts, const PlaceQuery& query) override;
+  // The same answer without a frame (component, q_to_component unset; anchor
+  // and anchor_p_robot set): what a worker off the writer computes, framed
+  // later with FrameMatch. Thread-safe with an IndexSource (it reads only
+  // `graph` and the published index); with an index of its own it is not.
+  Result<PlaceMatch> MatchUnframed(const Graph& graph, const PlaceQuery& query);
   // Notes the nodes the delta touched; the index follows at the next read.
   void OnGraphChanged(const Graph& graph, const GraphDelta& delta) override;
   // Notes ids collected with AppendTouchedNodes (possibly elsewhere).

@@ -104,6 +104,19 @@ Result<std::vector<std::pair<NodeId, NodeId>>> FuseOverlappingDuplicates(
   return out;
 }
 
+PlaceMatch FrameMatch(const Graph& graph, const ComponentLayouts& layouts, const PlaceQuery& query, PlaceMatch match) {
+  const NodeId anchor = graph.Resolve(match.anchor);
+  const std::optional<Eigen::Vector3d> p = anchor.valid() ? layouts.Position(anchor) : std::nullopt;
+  if (!p) {
+    match.outcome = PlaceOutcome::kNotLocalized;
+    return match;
+  }
+  match.anchor = anchor;
+  match.component = layouts.ComponentOf(anchor);
+  match.q_to_component = *p + match.anchor_p_robot - query.robot_p;
+  return match;
+}
+
 Result<LoopClosureOutcome> ApplyLoopClosure(Graph& graph, ComponentLayouts& layouts, const PlaceQuery& query,
                                             const PlaceMatch& match, DeltaRecorder& recorder, int min_hops) {
   LoopClosureOutcome out;

@@ -8,6 +8,7 @@
 // (every merged-away id becomes an alias of its survivor).
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <unordered_map>
@@ -48,7 +49,17 @@ struct PlaceMatch {
   // Q → component frame: p_component = p_Q + q_to_component.
   Eigen::Vector3d q_to_component = Eigen::Vector3d::Zero();
   double score = 0.0;
+  // The best inlier and the robot's offset from it (ENU): what places the
+  // answer in a component frame (FrameMatch), however the frame moved since.
+  NodeId anchor;
+  Eigen::Vector3d anchor_p_robot = Eigen::Vector3d::Zero();
 };
+
+// Puts an answer made without a frame (component and q_to_component unset)
+// into `layouts`' frames: component = the anchor's, q_to_component = anchor
+// position + anchor_p_robot − query.robot_p. An anchor merged away since is
+// resolved; one gone or unplaced makes the answer kNotLocalized.
+PlaceMatch FrameMatch(const Graph& graph, const ComponentLayouts& layouts, const PlaceQuery& query, PlaceMatch match);
 
 // A global place matcher over the live long-term graph. Not thread-safe:
 // called on the map's writer.
@@ -63,6 +74,24 @@ class PlaceMatcher {
     (void)graph;
     (void)delta;
   }
+};
+
+// Place queries answered off the map's writer (the server's loop closure,
+// DESIGN §4: the writer must not wait for a localizer query). The mapper
+// hands over a query with the graph it was made on and applies the answer at
+// a later frame of the same session, against the graph as it is then (ids
+// resolved, pairs re-checked by ApplyLoopClosure, the frame from FrameMatch).
+// Submit and Finished are called on the writer; the answering happens
+// elsewhere.
+class AsyncPlaceMatcher {
+ public:
+  virtual ~AsyncPlaceMatcher() = default;
+  // Queues `query` (answered against `graph`, a copy-on-write copy the
+  // matcher keeps). False when the queue is full: nothing is kept, the
+  // mapper asks again at a later frame.
+  virtual bool Submit(std::uint64_t ticket, const Graph& graph, PlaceQuery query) = 0;
+  // The answers finished since the last call (unframed: FrameMatch them).
+  virtual std::vector<std::pair<std::uint64_t, Result<PlaceMatch>>> Finished() = 0;
 };
 
 struct LoopClosureOutcome {

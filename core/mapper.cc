@@ -130,6 +130,8 @@ std::vector<SessionInfo> Mapper::Sessions() const {
 }
 
 void Mapper::EndSession(Session& s, FrameWork& w, bool judge_passes) {
+  loop_queries_.erase(s.loop_ticket);  // an answer arriving later is dropped
+  s.loop_ticket = 0;
   std::vector<std::pair<NodeId, PassVerdict>> verdicts = s.passes.Close(nullptr);
   if (judge_passes) ApplyVerdicts(s, verdicts, w);
 }
@@ -422,10 +424,8 @@ Status Mapper::Promote(Session& s, FrameWork& w) {
   return Status::Ok();
 }
 
-Status Mapper::LoopClosure(Session& s, FrameWork& w) {
-  s.frames_since_loop_check = 0;
-  if (!matcher_ || s.stg.size() < 3) return Status::Ok();
-  w.result.loop_closure_checked = true;
+std::optional<PlaceQuery> Mapper::LoopQuery(const Session& s) const {
+  if (s.stg.size() < 3) return std::nullopt;
   PlaceQuery q;
   for (const StgEntry& e : s.stg.entries()) {
     const Node* n = graph_.FindNode(e.node);
@@ -436,14 +436,60 @@ Status Mapper::LoopClosure(Session& s, FrameWork& w) {
   for (NodeId n : s.stg.Nodes()) q.excluded.push_back(n);
   q.robot_p = s.robot_p;
   q.robot_yaw_enu_rad = std::atan2(s.heading_R_body(1, 0), s.heading_R_body(0, 0));
-  Result<PlaceMatch> m = matcher_->Match(graph_, layouts_, q);
+  return q;
+}
+
+Status Mapper::LoopClosure(Session& s, FrameWork& w) {
+  s.frames_since_loop_check = 0;
+  if (!matcher_) return Status::Ok();
+  std::optional<PlaceQuery> q = LoopQuery(s);
+  if (!q) return Status::Ok();
+  w.result.loop_closure_checked = true;
+  Result<PlaceMatch> m = matcher_->Match(graph_, layouts_, *q);
   if (!m.ok()) return m.status();
-  if (m->outcome != PlaceOutcome::kLocalized) return Status::Ok();
-  if (!ConfirmPlace(s, *m, s.pending_loop)) return Status::Ok();
+  return ApplyLoopMatch(s, *q, *m, w);
+}
+
+Status Mapper::ApplyLoopAnswer(Session& s, FrameWork& w) {
+  for (auto& [ticket, answer] : async_matcher_->Finished()) {
+    if (auto it = loop_queries_.find(ticket); it != loop_queries_.end()) it->second.answer = std::move(answer);
+  }
+  auto it = loop_queries_.find(s.loop_ticket);
+  if (s.loop_ticket == 0 || it == loop_queries_.end() || !it->second.answer) return Status::Ok();
+  const PlaceQuery q = std::move(it->second.query);
+  const Result<PlaceMatch> m = std::move(*it->second.answer);
+  loop_queries_.erase(it);
+  s.loop_ticket = 0;
+  // A failed query changes nothing; the next check asks again.
+  if (!m.ok()) return Status::Ok();
+  OLTSM_RETURN_IF_ERROR(ApplyLoopMatch(s, q, FrameMatch(graph_, layouts_, q, *m), w));
+  if (s.wg_stale && !s.stg.empty()) OLTSM_RETURN_IF_ERROR(RefreshWorkingGraph(s));
+  return Status::Ok();
+}
+
+Status Mapper::AsyncLoopClosure(Session& s, bool due, FrameWork& w) {
+  if (!due || s.loop_ticket != 0) return Status::Ok();
+  std::optional<PlaceQuery> q = LoopQuery(s);
+  if (!q) return Status::Ok();
+  const std::uint64_t ticket = next_loop_ticket_++;
+  if (!async_matcher_->Submit(ticket, graph_, *q)) return Status::Ok();  // full: asked again later
+  loop_queries_.emplace(ticket, LoopQueryInFlight{s.robot_id, std::move(*q), std::nullopt});
+  s.loop_ticket = ticket;
+  s.frames_since_loop_check = 0;
+  s.loop_check_owed = false;
+  s.last_loop_check_s = w.frame->stamp.seconds();
+  w.result.loop_closure_checked = true;
+  return Status::Ok();
+}
+
+Status Mapper::ApplyLoopMatch(Session& s, const PlaceQuery& q, const PlaceMatch& m, FrameWork& w) {
+  if (m.outcome != PlaceOutcome::kLocalized) return Status::Ok();
+  if (!ConfirmPlace(s, m, s.pending_loop)) return Status::Ok();
   // Inside one component the match is a drift correction: each pair's layout
   // distance must be drift the path between its two sightings can explain.
-  for (auto [qi, node] : m->pairs) {
-    const NodeId source = q.items[qi].source;
+  for (auto [qi, node] : m.pairs) {
+    const NodeId source = graph_.Resolve(q.items[qi].source);
+    node = graph_.Resolve(node);
     if (layouts_.ComponentOf(source) != layouts_.ComponentOf(node)) continue;
     const std::optional<Eigen::Vector3d> a = layouts_.Position(source), b = layouts_.Position(node);
     if (!a || !b) continue;
@@ -451,7 +497,7 @@ Status Mapper::LoopClosure(Session& s, FrameWork& w) {
       return Status::Ok();
     }
   }
-  Result<LoopClosureOutcome> applied = ApplyLoopClosure(graph_, layouts_, q, *m, w.recorder, kWorkingHops);
+  Result<LoopClosureOutcome> applied = ApplyLoopClosure(graph_, layouts_, q, m, w.recorder, kWorkingHops);
   if (!applied.ok()) return applied.status();
   for (const auto& pair : applied->merged) w.result.merged.push_back(pair);
   if (!applied->merged.empty()) {
@@ -547,6 +593,10 @@ Result<MappingResult> Mapper::ProcessFrame(const Frame& frame) {
   w.result.robot_id = frame.robot_id;
   w.result.boot_id = frame.boot_id;
   w.result.seq = frame.seq;
+  // An answer to this session's last loop-closure check, if it came back:
+  // applied before this frame is associated, as if the check had answered
+  // at the end of the frame that asked (core/loop_closure.h AsyncPlaceMatcher).
+  if (async_matcher_) OLTSM_RETURN_IF_ERROR(ApplyLoopAnswer(s, w));
   ++s.frames;
   ++s.frames_since_loop_check;
   ++s.frames_since_relocalization;
@@ -733,8 +783,11 @@ Result<MappingResult> Mapper::ProcessFrame(const Frame& frame) {
   // 6. Loop closure: every N frames, and after promotions — at most once per
   //    loop_closure_min_interval_s of the session's time.
   if (w.promotions > 0) s.loop_check_owed = true;
-  if ((s.loop_check_owed || s.frames_since_loop_check >= th.loop_closure_every) &&
-      frame.stamp.seconds() - s.last_loop_check_s >= options_.loop_closure_min_interval_s) {
+  const bool loop_due = (s.loop_check_owed || s.frames_since_loop_check >= th.loop_closure_every) &&
+                        frame.stamp.seconds() - s.last_loop_check_s >= options_.loop_closure_min_interval_s;
+  if (async_matcher_) {
+    OLTSM_RETURN_IF_ERROR(AsyncLoopClosure(s, loop_due, w));
+  } else if (loop_due) {
     s.loop_check_owed = false;
     s.last_loop_check_s = frame.stamp.seconds();
     OLTSM_RETURN_IF_ERROR(LoopClosure(s, w));
@@ -803,6 +856,7 @@ Status Mapper::LoadFrom(Graph graph, const std::vector<RobotState>& robots) {
   graph_ = std::move(graph);
   layouts_ = std::move(layouts);
   sessions_.clear();
+  loop_queries_.clear();  // answers still in flight are dropped
   miss_session_.clear();
   for (const RobotState& r : robots) {
     Session s;

@@ -106,6 +106,12 @@ class Mapper {
   // mapper never merges and NEW/LOST sessions start new components.
   void SetPlaceMatcher(std::unique_ptr<PlaceMatcher> matcher) { matcher_ = std::move(matcher); }
   PlaceMatcher* place_matcher() const { return matcher_.get(); }
+  // Loop-closure queries go to `matcher` instead (relocalization stays with
+  // the PlaceMatcher): a check hands its query over and goes on; the answer
+  // is applied at a later frame of the same session (at most one query of a
+  // session in flight). The writer then never waits for a localizer query.
+  void SetAsyncPlaceMatcher(std::unique_ptr<AsyncPlaceMatcher> matcher) { async_matcher_ = std::move(matcher); }
+  AsyncPlaceMatcher* async_place_matcher() const { return async_matcher_.get(); }
   // What `robot_id`'s detector reports and sees (DESIGN §3.7).
   void SetDetectorProfile(const std::string& robot_id, DetectorProfile profile);
 
@@ -151,6 +157,16 @@ class Mapper {
   Result<NodeId> AddPromotedNode(const Tentative& t, FrameWork& w);
   Status AddEdgeBetween(NodeId a, NodeId b, const Eigen::Vector3d& d_ab, const Eigen::Matrix3d& cov, FrameWork& w);
   Status LoopClosure(Session& s, FrameWork& w);
+  // The session's STG as a loop-closure query: positions in W, excluded =
+  // WG ∪ STG. Fewer than 3 items: none.
+  std::optional<PlaceQuery> LoopQuery(const Session& s) const;
+  // Acts on a (framed) answer to `q`: confirm, the drift rule, merge, fuse.
+  Status ApplyLoopMatch(Session& s, const PlaceQuery& q, const PlaceMatch& m, FrameWork& w);
+  // The asynchronous path of LoopClosure: hands the session's query over
+  // when one is due and none is in flight.
+  Status AsyncLoopClosure(Session& s, bool due, FrameWork& w);
+  // Applies the session's finished answer, if any (start of its frames).
+  Status ApplyLoopAnswer(Session& s, FrameWork& w);
   void ChangeDetection(Session& s, FrameWork& w);
   void ApplyVerdicts(Session& s, const std::vector<std::pair<NodeId, PassVerdict>>& verdicts, FrameWork& w);
   bool DetectorReports(const std::string& robot_id, ClassId c) const;
@@ -163,6 +179,16 @@ class Mapper {
   Graph graph_;
   ComponentLayouts layouts_;
   std::unique_ptr<PlaceMatcher> matcher_;
+  std::unique_ptr<AsyncPlaceMatcher> async_matcher_;
+  // Loop-closure queries handed to async_matcher_, by ticket, with their
+  // answer once finished; dropped when applied or when the session ends.
+  struct LoopQueryInFlight {
+    std::string robot_id;
+    PlaceQuery query;
+    std::optional<Result<PlaceMatch>> answer;
+  };
+  std::map<std::uint64_t, LoopQueryInFlight> loop_queries_;
+  std::uint64_t next_loop_ticket_ = 1;
   std::map<std::string, Session> sessions_;
   std::map<std::string, DetectorProfile> profiles_;
   std::map<std::string, std::set<ClassId>> classes_sent_;  // per robot, when no profile is registered

@@ -3,7 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <memory>
+#include <mutex>
 #include <random>
+#include <thread>
 
 #include "core/layout.h"
 #include "core/localizer_place_matcher.h"
@@ -267,6 +273,107 @@ TEST(MapperTest, LoopClosesThroughTheLocalizer) {
   EXPECT_LE(s.duplicate_rate(), 0.03);
   EXPECT_GE(s.recall(), 0.95);
   EXPECT_GE(s.precision(), 0.95);
+}
+
+// Loop-closure queries answered off the mapper's thread, as the server runs
+// them (api/place_worker.h): here a thread answers each query while the
+// mapper goes on, and the mapper applies an answer at the first frame of the
+// session after it came back. The answers arrive whenever the thread gets to
+// them, so how many frames late they are is not fixed; the loop still closes.
+class ThreadedPlaceMatcher : public AsyncPlaceMatcher {
+ public:
+  ThreadedPlaceMatcher() : thread_([this] { Run(); }) {}
+  ~ThreadedPlaceMatcher() override {
+    {
+      std::lock_guard lock(mutex_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  bool Submit(std::uint64_t ticket, const Graph& graph, PlaceQuery query) override {
+    std::lock_guard lock(mutex_);
+    jobs_.push_back({ticket, graph, std::move(query)});
+    ++submitted_;
+    cv_.notify_one();
+    return true;
+  }
+  std::vector<std::pair<std::uint64_t, Result<PlaceMatch>>> Finished() override {
+    std::lock_guard lock(mutex_);
+    std::vector<std::pair<std::uint64_t, Result<PlaceMatch>>> out;
+    out.swap(done_);
+    return out;
+  }
+  int submitted() {
+    std::lock_guard lock(mutex_);
+    return submitted_;
+  }
+
+ private:
+  struct Job {
+    std::uint64_t ticket;
+    Graph graph;
+    PlaceQuery query;
+  };
+  void Run() {
+    for (;;) {
+      Job job{0, Graph(), PlaceQuery()};
+      {
+        std::unique_lock lock(mutex_);
+        cv_.wait(lock, [&] { return stop_ || !jobs_.empty(); });
+        if (stop_) return;
+        job = std::move(jobs_.front());
+        jobs_.pop_front();
+      }
+      // Its own index over the query's graph: what the server's maintainer
+      // publishes, without the lag.
+      auto index = WalkIndex::Build(job.graph);
+      Result<PlaceMatch> answer = index.status();
+      if (index.ok()) {
+        auto shared = std::make_shared<const WalkIndex>(std::move(*index));
+        LocalizerPlaceMatcher matcher([shared] { return shared; });
+        answer = matcher.MatchUnframed(job.graph, job.query);
+      }
+      std::lock_guard lock(mutex_);
+      done_.emplace_back(job.ticket, std::move(answer));
+    }
+  }
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<Job> jobs_;
+  std::vector<std::pair<std::uint64_t, Result<PlaceMatch>>> done_;
+  int submitted_ = 0;
+  bool stop_ = false;
+  std::thread thread_;
+};
+
+TEST(MapperTest, LoopClosesWithQueriesAnsweredOffTheMappersThread) {
+  World world = LoopWorld();
+  Renderer r(world, sim::RealisticSensor(), 12);
+  auto mapper = NewMapper(false);
+  auto async = std::make_unique<ThreadedPlaceMatcher>();
+  ThreadedPlaceMatcher* raw = async.get();
+  mapper->SetAsyncPlaceMatcher(std::move(async));
+  const auto poses = sim::Polyline({{0, 0}, {30, 0}, {30, 20}, {0, 20}, {0, 0}, {30, 0}}, 1.0, 10.0);
+  Scorer scorer;
+  int merged = 0;
+  for (const SimFrame& f : RenderRun(r, poses, "r1", "b1", 0)) {
+    auto res = mapper->ProcessFrame(f.frame);
+    ASSERT_TRUE(res.ok()) << res.status().ToString();
+    scorer.Record(f, *res);
+    merged += static_cast<int>(res->merged.size());
+    // A robot's next frame comes 0.1 s later: time for the answer.
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  const MapScore s = scorer.Score(mapper->graph());
+  std::printf("loop (off-thread queries): %d objects, %d nodes, %d duplicates, %d merges, %d queries\n", s.covered,
+              s.nodes, s.duplicates, merged, raw->submitted());
+  EXPECT_GT(raw->submitted(), 0);
+  EXPECT_GT(merged, 0);
+  EXPECT_LE(s.duplicate_rate(), 0.03);
+  EXPECT_GE(s.recall(), 0.95);
+  EXPECT_GE(s.precision(), 0.95);
+  EXPECT_EQ(mapper->layouts().component_count(), 1u);
 }
 
 // The same loop with the matcher reading a published index that trails the

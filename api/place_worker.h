@@ -1,0 +1,70 @@
+#pragma once
+// Loop-closure queries of one map, answered on a thread of their own
+// (DESIGN §4: the map's writer never waits for a localizer query).
+//
+// The mapper's check builds its query on the strand and hands it over with a
+// copy-on-write copy of the graph it was made on; this thread answers it
+// against that copy and the walk index the maintainer publishes
+// (core/localizer_place_matcher.h, MatchUnframed), and the strand applies the
+// answer at the session's next frame (core/mapper.h SetAsyncPlaceMatcher):
+//
+//   strand: Submit(ticket, graph, query) ──► worker: MatchUnframed ──►
+//   strand (a later frame of that session): Finished() → FrameMatch → apply
+//
+// The queue is bounded: past `max_queued` queries Submit refuses and the
+// mapper asks again at a later frame, so a fleet in new ground cannot pile up
+// work faster than one core answers it.
+
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <mutex>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "core/graph.h"
+#include "core/localizer_place_matcher.h"
+#include "core/loop_closure.h"
+
+namespace oltsm::api {
+
+class PlaceWorker : public core::AsyncPlaceMatcher {
+ public:
+  // Starts the thread. `source` gives the published index (called on the
+  // worker thread; it must stay callable until Stop()).
+  PlaceWorker(core::LocalizerPlaceMatcher::IndexSource source, std::size_t max_queued = 32);
+  ~PlaceWorker() override;  // Stop()s
+  PlaceWorker(const PlaceWorker&) = delete;
+  PlaceWorker& operator=(const PlaceWorker&) = delete;
+
+  bool Submit(std::uint64_t ticket, const core::Graph& graph, core::PlaceQuery query) override;
+  std::vector<std::pair<std::uint64_t, core::Result<core::PlaceMatch>>> Finished() override;
+
+  // Stops the thread; a query being answered finishes, queued ones are
+  // dropped. Idempotent.
+  void Stop();
+
+  // Queries answered so far (observability, tests).
+  std::size_t answered() const;
+
+ private:
+  struct Job {
+    std::uint64_t ticket;
+    core::Graph graph;
+    core::PlaceQuery query;
+  };
+  void Run();
+
+  core::LocalizerPlaceMatcher matcher_;  // with an IndexSource: reads only its arguments
+  const std::size_t max_queued_;
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<Job> queue_;                                                  // guarded by mutex_
+  std::vector<std::pair<std::uint64_t, core::Result<core::PlaceMatch>>> done_;  // guarded by mutex_
+  std::size_t answered_ = 0;                                               // guarded by mutex_
+  bool stop_ = false;                                                      // guarded by mutex_
+  std::thread thread_;
+};
+
+}  // namespace oltsm::api

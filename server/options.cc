@@ -33,8 +33,9 @@ CommandLine ParseCommandLine(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--threads", options.threads, "I/O threads")->capture_default_str()->check(CLI::Range(1, 256));
   app.add_option("--tokens", options.tokens_file, "bearer tokens file (none: access checks off)");
-  app.add_flag("--loop-closure", options.loop_closure,
-               "merge and relocalize through the localizer (off by default: docs/MAPPING.md)");
+  app.add_flag("--loop-closure,!--no-loop-closure", options.loop_closure,
+               "merge and relocalize through the localizer while mapping (on by default; "
+               "--no-loop-closure: a robot's map grows only where it tracks, docs/MAPPING.md)");
   app.add_option("--index-refresh-ms", options.index_refresh_ms,
                  "most milliseconds the localization index trails the map (0: every snapshot)")
       ->capture_default_str()

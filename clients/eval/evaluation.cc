@@ -18,6 +18,7 @@
 #include "core/baselines/xview.h"
 #include "core/frames.h"
 #include "core/localizer.h"
+#include "core/localizer_place_matcher.h"
 #include "core/mapper.h"
 #include "core/query_builder.h"
 #include "core/walk_index.h"
@@ -136,11 +137,14 @@ core::Result<std::vector<core::Frame>> DecodeSession(const SessionData& s, const
 }
 
 core::Result<MappedBase> MapBase(const WorldTruth& world, const core::MapSettings& settings, const SessionData& base,
-                                 const std::vector<core::Frame>& frames, MappingReport* report) {
+                                 const std::vector<core::Frame>& frames, bool loop_closure, MappingReport* report) {
   MappedBase m;
   auto mapper = core::Mapper::Create(settings);
   if (!mapper.ok()) return mapper.status();
   m.mapper = std::move(*mapper);
+  // In process the matcher keeps its own index, updated before each match:
+  // the same answers as the server's published one without its lag.
+  if (loop_closure) m.mapper->SetPlaceMatcher(std::make_unique<core::LocalizerPlaceMatcher>());
   // votes[node][object] = detections of `object` associated to `node`.
   std::unordered_map<core::NodeId, std::map<std::int64_t, int>> votes;
   const auto start = Clock::now();
@@ -603,7 +607,7 @@ core::Result<EvalReport> RunEvaluation(const WorldTruth& world, SessionSource& s
   if (!base.ok()) return base.status();
   auto base_frames = DecodeSession(*base, settings);
   if (!base_frames.ok()) return base_frames.status();
-  auto mapped = MapBase(world, settings, *base, *base_frames, &report.mapping);
+  auto mapped = MapBase(world, settings, *base, *base_frames, options.loop_closure, &report.mapping);
   if (!mapped.ok()) return mapped.status();
   report.mapping.export_bytes = CompactExportBytes(mapped->mapper->graph(), settings);
   report.mapping.grid_bytes = GridBytes(world);

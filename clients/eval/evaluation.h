@@ -46,6 +46,10 @@ struct EvalOptions {
   double target_precision = 0.95;    // operating point on the base session
   std::uint64_t seed = 7;            // yaw of the heading-withheld queries
   bool baselines = true;
+  // The base session is mapped with loop closure (a LocalizerPlaceMatcher),
+  // as the server maps by default; false = no place matcher (the server's
+  // --no-loop-closure).
+  bool loop_closure = true;
   int max_queries_per_session = 0;   // 0 = every window (tests use fewer)
   std::string machine;               // free text for the report
 };

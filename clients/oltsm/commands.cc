@@ -438,6 +438,7 @@ int RunEval(const Common& common, const EvalArgs& args) {
   options.success_radius_m = eval::SuccessRadiusFor(world->world);
   options.seed = static_cast<std::uint64_t>(world->seed);
   options.baselines = !args.no_baselines;
+  options.loop_closure = !args.no_loop_closure;
   options.max_queries_per_session = args.max_queries;
   options.machine = eval::MachineDescription();
   eval::DirectorySessionSource sessions(args.dataset);

@@ -53,6 +53,7 @@ struct EvalArgs {
   std::string server;       // non-empty: ours through this server (baselines in process)
   int max_queries = 0;
   bool no_baselines = false;
+  bool no_loop_closure = false;
 };
 
 int RunReplay(const Common& common, const ReplayArgs& args);

@@ -109,6 +109,8 @@ int main(int argc, char** argv) {
   evc->add_option("--svg", ev.svg, "PR curves SVG path (default: next to --out)");
   evc->add_option("--max-queries", ev.max_queries, "windows per session (0 = all)")->check(CLI::NonNegativeNumber);
   evc->add_flag("--no-baselines", ev.no_baselines, "ours only");
+  evc->add_flag("--no-loop-closure", ev.no_loop_closure,
+                "map the base session without a place matcher (the server's --no-loop-closure)");
   evc->add_option("--server,--eval-server", ev.server, "ours through this running server (baselines stay in process)");
 
   try {

@@ -16,7 +16,10 @@ start_server "$WORK/data"
 $PY "$(dirname "$0")/streams.py" "127.0.0.1:$PORT" "$WORK/hallway" "$SERVER_PID" || fail "streams"
 stop_server
 QUEUE=32
-start_server "$WORK/data-resync" --ws-queue-messages "$QUEUE" --idle-timeout 120
+# Without loop closure each robot's replay of the session maps its own copy
+# of the hallway, so the events are many more than the queue holds (with it,
+# the later robots tie to the first one's nodes and add few events).
+start_server "$WORK/data-resync" --ws-queue-messages "$QUEUE" --idle-timeout 120 --no-loop-closure
 $PY "$(dirname "$0")/streams_resync.py" "127.0.0.1:$PORT" "$WORK/hallway" "$SERVER_PID" "$QUEUE" ||
   fail "streams (a subscriber that stops reading)"
 stop_server

@@ -27,7 +27,7 @@ struct ServiceMetrics::Impl {
   prometheus::Family<prometheus::Counter>& loop_closure_checks =
       prometheus::BuildCounter()
           .Name("oltsm_loop_closure_checks_total")
-          .Help("Frames whose mapping ran a loop-closure query (a localizer query on the writer strand), per map")
+          .Help("Frames whose mapping asked a loop-closure query (answered off the writer strand), per map")
           .Register(registry);
   prometheus::Family<prometheus::Counter>& localizations =
       prometheus::BuildCounter()

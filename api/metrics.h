@@ -7,9 +7,9 @@
 //   oltsm_frames_received_total{map}                 frames committed or answered duplicate
 //   oltsm_frames_applied_total{map}                  frames mapped (not duplicates)
 //   oltsm_frames_duplicate_total{map}                repeated (robot, boot_id, seq)
-//   oltsm_loop_closure_checks_total{map}             frames whose mapping ran a loop-closure query
-//                                                    (--loop-closure; each is a localizer query
-//                                                    on the map's writer strand)
+//   oltsm_loop_closure_checks_total{map}             frames whose mapping asked a loop-closure query
+//                                                    (each is a localizer query, answered on the
+//                                                    map's place worker: api/place_worker.h)
 //   oltsm_localizations_total{map,status}            localized / ambiguous / not_localized
 //   oltsm_http_request_duration_seconds{route,method,map,code}   histogram (code: 2xx, 4xx, 5xx)
 //   oltsm_map_revision{map}, oltsm_map_nodes{map}, oltsm_map_edges{map}, oltsm_map_robots{map}

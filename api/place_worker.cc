@@ -4,8 +4,9 @@
 
 namespace oltsm::api {
 
-PlaceWorker::PlaceWorker(core::LocalizerPlaceMatcher::IndexSource source, std::size_t max_queued)
-    : matcher_(std::move(source)), max_queued_(max_queued) {
+PlaceWorker::PlaceWorker(core::LocalizerPlaceMatcher::IndexSource source, core::LocalizerOptions options,
+                         std::size_t max_queued)
+    : matcher_(std::move(source), options), max_queued_(max_queued) {
   thread_ = std::thread([this] { Run(); });
 }
 

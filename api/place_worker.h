@@ -33,7 +33,8 @@ class PlaceWorker : public core::AsyncPlaceMatcher {
  public:
   // Starts the thread. `source` gives the published index (called on the
   // worker thread; it must stay callable until Stop()).
-  PlaceWorker(core::LocalizerPlaceMatcher::IndexSource source, std::size_t max_queued = 32);
+  PlaceWorker(core::LocalizerPlaceMatcher::IndexSource source, core::LocalizerOptions options = {},
+              std::size_t max_queued = 32);
   ~PlaceWorker() override;  // Stop()s
   PlaceWorker(const PlaceWorker&) = delete;
   PlaceWorker& operator=(const PlaceWorker&) = delete;

@@ -5,6 +5,7 @@ add_executable(oltsm_api_tests
   auth_test.cc
   exchange_test.cc
   index_maintainer_test.cc
+  place_worker_test.cc
   json_push_test.cc
   maps_api_test.cc
   router_test.cc

@@ -10,7 +10,8 @@
 #          phase's JSON lands in OUTDIR/load-*.json.
 # Environment: BENCH_LOAD_DURATION (full main run, s, default 60),
 #   BENCH_LOAD_STEPS (per-robot rates, default 5,10,20,30,40,60),
-#   BENCH_LOAD_CAMPUS_FRAMES (campus frames pre-loaded for localization, default all).
+#   BENCH_LOAD_CAMPUS_FRAMES (campus frames pre-loaded for localization, default all),
+#   BENCH_LOAD_SERVER_FLAGS (extra oltsm-server flags, e.g. --no-loop-closure).
 set -euo pipefail
 build=$(cd "$1" && pwd)
 mode=${2:-smoke}
@@ -46,7 +47,9 @@ PYEOF
 
 start() {  # start DATA_DIR: sets SERVER_PID, PORT
   local log="$WORK/server.$(date +%s%N).log"
-  "$SERVER" --data-dir "$1" --listen 127.0.0.1:0 --tokens "$WORK/tokens.json" --max-connections 512 >"$log" 2>&1 &
+  # shellcheck disable=SC2086  # BENCH_LOAD_SERVER_FLAGS is a list of flags
+  "$SERVER" --data-dir "$1" --listen 127.0.0.1:0 --tokens "$WORK/tokens.json" --max-connections 512 \
+    ${BENCH_LOAD_SERVER_FLAGS:-} >"$log" 2>&1 &
   SERVER_PID=$!
   PORT=""
   for ((i = 0; i < 400; i++)); do

@@ -44,13 +44,10 @@ core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRec
       std::lock_guard lock(raw->publish_mutex_);
       return raw->published_index_;
     };
-    // Loop-closure checks go to a worker thread and are applied at a later
-    // frame of their session. No place matcher on the strand: a NEW or LOST
-    // session does not relocalize there (a query per frame until tied, which
-    // stalled every robot's frames for a second when 32 sessions started at
-    // once on a large map); it maps a component of its own from its first
-    // promotions, and its first loop-closure checks merge that component
-    // into the map (docs/MAPPING.md "Relocalization by loop closure").
+    // Relocalization (tying a NEW or LOST session) asks on the strand: the
+    // frame that asks acts on the answer. Loop-closure checks go to a worker
+    // thread and are applied at a later frame of their session.
+    rt->mapper_->SetPlaceMatcher(std::make_unique<core::LocalizerPlaceMatcher>(published));
     auto worker = std::make_unique<PlaceWorker>(published);
     rt->place_worker_ = worker.get();
     rt->mapper_->SetAsyncPlaceMatcher(std::move(worker));

@@ -93,9 +93,10 @@ struct MapRuntimeOptions {
   SojournAdmissionOptions admission{0.0};
   // Loop closure and relocalization through the localizer (DESIGN §3.5–3.6),
   // against the index the maintainer publishes (it may trail the graph by a
-  // round). Each check is a localizer query on the writer strand (every 30
-  // frames per robot and on promotions); docs/PERFORMANCE.md has what 32
-  // robots at 30 frames/s cost with it.
+  // round). Loop-closure checks are answered on the map's PlaceWorker;
+  // relocalization of NEW/LOST sessions asks on the strand. Off here (the
+  // library default, for tests); oltsm-server turns it on unless
+  // --no-loop-closure (docs/PERFORMANCE.md has what it costs).
   bool loop_closure = false;
   // The walk index readers localize against follows the graph at most this
   // late (ms): index updates of a burst of frames are folded into one, and

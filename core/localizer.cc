@@ -656,9 +656,7 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
   const Positions* frame = layout_;
   auto component_position = [&](const Place& p) -> Eigen::Vector3d {
     const Eigen::Vector3d anchor_p_robot = p.robot - p.region.at(p.anchor);
-    if ((!frame || !frame->count(p.anchor)) && frame_position_) {
-      if (const std::optional<Eigen::Vector3d> a = frame_position_(p.anchor)) return *a + anchor_p_robot;
-    }
+    if (relative_to_anchor_) return anchor_p_robot;
     if (!frame || !frame->count(p.anchor)) {
       const std::vector<NodeId> nodes = NodesWithinHops(graph_, {p.anchor}, INT_MAX, true);
       Result<Positions> solved = SolveLayout(graph_, nodes, {});
@@ -670,17 +668,9 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
     if (frame && frame->count(p.anchor)) return frame->at(p.anchor) + anchor_p_robot;
     return anchor_p_robot;
   };
-  // The anchor's component as the caller knows it now (the index's labels
-  // may trail a merge by a round), else the index's.
-  auto component_of = [&](const Place& p) {
-    if (frame_component_) {
-      if (const ComponentId c = frame_component_(p.anchor); c.value > 0) return c;
-    }
-    return p.component;
-  };
   auto hypothesis = [&](const Place& p) {
     PlaceHypothesis h;
-    h.component = component_of(p);
+    h.component = p.component;
     h.anchor = p.anchor;
     h.anchor_p_robot = p.robot - p.region.at(p.anchor);
     h.position = component_position(p);
@@ -692,7 +682,7 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
 
   result.score = best.score;
   result.contradictions = best.contradictions;
-  result.component = component_of(best);
+  result.component = best.component;
   result.anchor = best.anchor;
   result.anchor_p_robot = best.robot - best.region.at(best.anchor);
   result.position = component_position(best);

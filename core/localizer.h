@@ -35,8 +35,6 @@
 //      ratio, or at least as many inliers) → AMBIGUOUS, else LOCALIZED;
 //      NOT_LOCALIZED below min_score or 3 inliers.
 
-#include <functional>
-#include <optional>
 #include <unordered_set>
 #include <vector>
 
@@ -109,22 +107,16 @@ class Localizer : public PlaceRecognizer {
 
   const LocalizerOptions& options() const { return options_; }
 
-  // Component-frame positions of live nodes kept by the caller (the mapper's
-  // incremental layouts: core/component_layout.h): the answer's position is
-  // the anchor's position there plus the robot's offset from it, and the
-  // component is the anchor's. Without it, and without a published layout
-  // holding the anchor, the anchor's whole component is solved per answer,
-  // which costs O(component) — the mapper's loop closure must not.
-  using FramePosition = std::function<std::optional<Eigen::Vector3d>(NodeId)>;
-  using FrameComponent = std::function<ComponentId(NodeId)>;
-  // Candidate regions are still solved per seed (SolveLayout over the
-  // region's edges): regions cut from incremental layouts, which place each
-  // node from one neighbour, gave 10 duplicates on the hospital's H0 where
-  // solved regions gave none (loop closure, one robot).
-  void SetComponentFrame(FramePosition position, FrameComponent component) {
-    frame_position_ = std::move(position);
-    frame_component_ = std::move(component);
-  }
+  // Answers placed by their anchor only: `position` (and each alternative's)
+  // is left as anchor_p_robot, relative to the anchor, and the anchor's
+  // component is not solved. For callers that place answers in frames of
+  // their own (the mapper's layouts: core/loop_closure.h FrameMatch); without
+  // this and without a published layout holding the anchor, the anchor's
+  // whole component is solved per answer, which costs O(component).
+  // (Candidate regions are still solved per seed: regions cut from the
+  // mapper's incremental layouts gave 10 duplicates on the hospital's H0
+  // where solved regions gave none.)
+  void SetAnswersRelativeToAnchor() { relative_to_anchor_ = true; }
 
  private:
   // RankCandidates scoring through `scorer` (kept for later pair scores).
@@ -135,8 +127,7 @@ class Localizer : public PlaceRecognizer {
   const WalkIndex& index_;
   const Positions* layout_;
   LocalizerOptions options_;
-  FramePosition frame_position_;
-  FrameComponent frame_component_;
+  bool relative_to_anchor_ = false;
 };
 
 // Free-function form of Localizer::MatchAgainstMap for mapping code that

@@ -42,10 +42,7 @@ Result<PlaceMatch> LocalizerPlaceMatcher::MatchUnframed(const Graph& graph, cons
   LocalizeOptions lo;
   lo.query_yaw_enu_rad = query.robot_yaw_enu_rad;
   Localizer localizer(graph, *index, nullptr, options_);
-  // The answer is placed by its anchor (FrameMatch), so the localizer is
-  // given a null frame: it never solves the anchor's component.
-  localizer.SetComponentFrame([](NodeId) { return std::optional<Eigen::Vector3d>(Eigen::Vector3d::Zero()); },
-                              [](NodeId) { return ComponentId{}; });
+  localizer.SetAnswersRelativeToAnchor();  // placed later by FrameMatch
   Result<LocalizationResult> r = localizer.MatchAgainstMap(*q, excluded, lo);
   if (!r.ok()) return r.status();
   PlaceMatch m;

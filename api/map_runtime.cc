@@ -45,9 +45,12 @@ core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRec
       return raw->published_index_;
     };
     // Relocalization (tying a NEW or LOST session) asks on the strand: the
-    // frame that asks acts on the answer. Loop-closure checks go to a worker
+    // frame that asks acts on the answer — unless async_relocalization, and
+    // then the worker answers it too. Loop-closure checks go to the worker
     // thread and are applied at a later frame of their session.
-    rt->mapper_->SetPlaceMatcher(std::make_unique<core::LocalizerPlaceMatcher>(published));
+    if (!options.async_relocalization) {
+      rt->mapper_->SetPlaceMatcher(std::make_unique<core::LocalizerPlaceMatcher>(published));
+    }
     auto worker = std::make_unique<PlaceWorker>(published);
     rt->place_worker_ = worker.get();
     rt->mapper_->SetAsyncPlaceMatcher(std::move(worker));

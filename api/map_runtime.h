@@ -98,6 +98,11 @@ struct MapRuntimeOptions {
   // library default, for tests); oltsm-server turns it on unless
   // --no-loop-closure (docs/PERFORMANCE.md has what it costs).
   bool loop_closure = false;
+  // With loop closure: relocalization asks the PlaceWorker too, and the
+  // strand never waits for a localizer query (core/mapper.h
+  // SetAsyncPlaceMatcher). Off by default: docs/MAPPING.md "Relocalization
+  // off the strand".
+  bool async_relocalization = false;
   // The walk index readers localize against follows the graph at most this
   // late (ms): index updates of a burst of frames are folded into one, and
   // the index is copied into a snapshot at most this often (DESIGN §4:

@@ -23,6 +23,7 @@ struct ServiceOptions {
   std::string tokens_file;     // "" = no file: auth disabled (tests, `make run`)
   std::string listen_address;  // shown by /v1 (informational)
   bool loop_closure = false;   // MapRuntimeOptions::loop_closure for every map
+  bool async_relocalization = false;  // MapRuntimeOptions::async_relocalization for every map
   int index_refresh_ms = 500;  // MapRuntimeOptions::index_refresh_ms for every map
   int max_queue_delay_ms = 40; // MapRuntimeOptions::max_queue_delay_ms for every map
   double admission_target_ms = 0.0;  // MapRuntimeOptions::admission.target_ms for every map (0: off)

@@ -130,8 +130,10 @@ std::vector<SessionInfo> Mapper::Sessions() const {
 }
 
 void Mapper::EndSession(Session& s, FrameWork& w, bool judge_passes) {
-  loop_queries_.erase(s.loop_ticket);  // an answer arriving later is dropped
+  queries_.erase(s.loop_ticket);  // an answer arriving later is dropped
+  queries_.erase(s.relocalization_ticket);
   s.loop_ticket = 0;
+  s.relocalization_ticket = 0;
   std::vector<std::pair<NodeId, PassVerdict>> verdicts = s.passes.Close(nullptr);
   if (judge_passes) ApplyVerdicts(s, verdicts, w);
 }
@@ -300,30 +302,80 @@ bool Mapper::ConfirmPlace(const Session& s, const PlaceMatch& match,
   return false;
 }
 
-Status Mapper::Relocalize(Session& s, FrameWork& w) {
-  s.frames_since_relocalization = 0;
-  if (!matcher_ || graph_.node_count() == 0) return Status::Ok();
+std::optional<PlaceQuery> Mapper::RelocalizationQuery(const Session& s, std::vector<int>& item_tentative) const {
   PlaceQuery q;
-  std::vector<int> item_tentative;
+  item_tentative.clear();
   for (const Tentative& t : s.tentatives.items()) {
     if (t.frames < 2) continue;
     q.items.push_back(PlaceQueryItem{t.class_id, t.colour, t.position(), NodeId{}});
     item_tentative.push_back(t.id);
   }
-  if (q.items.size() < 3) return Status::Ok();
+  if (q.items.size() < 3) return std::nullopt;
   q.robot_p = s.robot_p;
   q.robot_yaw_enu_rad = std::atan2(s.heading_R_body(1, 0), s.heading_R_body(0, 0));
-  Result<PlaceMatch> m = matcher_->Match(graph_, layouts_, q);
+  return q;
+}
+
+Status Mapper::Relocalize(Session& s, FrameWork& w) {
+  s.frames_since_relocalization = 0;
+  if (!matcher_ || graph_.node_count() == 0) return Status::Ok();
+  std::vector<int> item_tentative;
+  std::optional<PlaceQuery> q = RelocalizationQuery(s, item_tentative);
+  if (!q) return Status::Ok();
+  Result<PlaceMatch> m = matcher_->Match(graph_, layouts_, *q);
   if (!m.ok()) return m.status();
-  if (m->outcome != PlaceOutcome::kLocalized) {
+  return ApplyRelocalization(s, item_tentative, *m, w);
+}
+
+void Mapper::CollectAnswers() {
+  for (auto& [ticket, answer] : async_matcher_->Finished()) {
+    if (auto it = queries_.find(ticket); it != queries_.end()) it->second.answer = std::move(answer);
+  }
+}
+
+Status Mapper::AsyncRelocalize(Session& s, bool ready, FrameWork& w) {
+  if (s.relocalization_ticket != 0) {
+    CollectAnswers();
+    auto it = queries_.find(s.relocalization_ticket);
+    if (it != queries_.end() && !it->second.answer) return Status::Ok();  // still out: wait
+    if (it != queries_.end()) {
+      QueryInFlight done = std::move(it->second);
+      queries_.erase(it);
+      s.relocalization_ticket = 0;
+      // A failed query (not a failed match) changes nothing; asked again below.
+      if (done.answer->ok()) {
+        OLTSM_RETURN_IF_ERROR(ApplyRelocalization(
+            s, done.item_tentative, FrameMatch(graph_, layouts_, done.query, std::move(**done.answer)), w));
+      }
+      if (!s.stg.empty() || w.relocalization_failed) return Status::Ok();
+    }
+    s.relocalization_ticket = 0;
+  }
+  if (graph_.node_count() == 0 || (!ready && s.frames_since_relocalization < options_.relocalize_every)) {
+    return Status::Ok();
+  }
+  std::vector<int> item_tentative;
+  std::optional<PlaceQuery> q = RelocalizationQuery(s, item_tentative);
+  if (!q) return Status::Ok();
+  const std::uint64_t ticket = next_ticket_++;
+  if (!async_matcher_->Submit(ticket, graph_, *q)) return Status::Ok();  // full: asked again later
+  queries_.emplace(ticket, QueryInFlight{s.robot_id, std::move(*q), std::move(item_tentative), std::nullopt});
+  s.relocalization_ticket = ticket;
+  s.frames_since_relocalization = 0;
+  return Status::Ok();
+}
+
+Status Mapper::ApplyRelocalization(Session& s, const std::vector<int>& item_tentative, const PlaceMatch& m,
+                                   FrameWork& w) {
+  if (m.outcome != PlaceOutcome::kLocalized) {
     w.relocalization_failed = true;
     return Status::Ok();
   }
   // A NEW session has no past in the map: its first tie must be confirmed.
   // A LOST one was tracked until moments ago and re-ties as before.
-  if (s.state == SessionState::kNew && !ConfirmPlace(s, *m, s.pending_tie)) return Status::Ok();
+  if (s.state == SessionState::kNew && !ConfirmPlace(s, m, s.pending_tie)) return Status::Ok();
   // Tie the session: each matched tentative is that node.
-  for (auto [qi, node] : m->pairs) {
+  for (auto [qi, node] : m.pairs) {
     node = graph_.Resolve(node);
     const Node* n = graph_.FindNode(node);
     if (qi >= item_tentative.size() || !n || n->state != NodeState::kActive) continue;
@@ -357,10 +409,10 @@ Status Mapper::Promote(Session& s, FrameWork& w) {
   // new component) only once a query of ≥ 3 objects failed, or the map is
   // empty, or its oldest ready tentative has waited untied_wait_s.
   if (s.stg.empty()) {
-    OLTSM_RETURN_IF_ERROR(Relocalize(s, w));
+    if (!RelocalizesAsync()) OLTSM_RETURN_IF_ERROR(Relocalize(s, w));
     ready = s.tentatives.Ready(th, s.frames);
     if (ready.empty()) return Status::Ok();
-    if (s.stg.empty() && matcher_ && graph_.node_count() > 0 && !w.relocalization_failed) {
+    if (s.stg.empty() && (matcher_ || async_matcher_) && graph_.node_count() > 0 && !w.relocalization_failed) {
       double oldest = w.frame->stamp.seconds();
       for (int id : ready) oldest = std::min(oldest, s.tentatives.Find(id)->first_seen.seconds());
       if (w.frame->stamp.seconds() - oldest < options_.untied_wait_s) return Status::Ok();
@@ -451,14 +503,12 @@ Status Mapper::LoopClosure(Session& s, FrameWork& w) {
 }
 
 Status Mapper::ApplyLoopAnswer(Session& s, FrameWork& w) {
-  for (auto& [ticket, answer] : async_matcher_->Finished()) {
-    if (auto it = loop_queries_.find(ticket); it != loop_queries_.end()) it->second.answer = std::move(answer);
-  }
-  auto it = loop_queries_.find(s.loop_ticket);
-  if (s.loop_ticket == 0 || it == loop_queries_.end() || !it->second.answer) return Status::Ok();
+  CollectAnswers();
+  auto it = queries_.find(s.loop_ticket);
+  if (s.loop_ticket == 0 || it == queries_.end() || !it->second.answer) return Status::Ok();
   const PlaceQuery q = std::move(it->second.query);
   const Result<PlaceMatch> m = std::move(*it->second.answer);
-  loop_queries_.erase(it);
+  queries_.erase(it);
   s.loop_ticket = 0;
   // A failed query changes nothing; the next check asks again.
   if (!m.ok()) return Status::Ok();
@@ -471,9 +521,9 @@ Status Mapper::AsyncLoopClosure(Session& s, bool due, FrameWork& w) {
   if (!due || s.loop_ticket != 0) return Status::Ok();
   std::optional<PlaceQuery> q = LoopQuery(s);
   if (!q) return Status::Ok();
-  const std::uint64_t ticket = next_loop_ticket_++;
+  const std::uint64_t ticket = next_ticket_++;
   if (!async_matcher_->Submit(ticket, graph_, *q)) return Status::Ok();  // full: asked again later
-  loop_queries_.emplace(ticket, LoopQueryInFlight{s.robot_id, std::move(*q), std::nullopt});
+  queries_.emplace(ticket, QueryInFlight{s.robot_id, std::move(*q), {}, std::nullopt});
   s.loop_ticket = ticket;
   s.frames_since_loop_check = 0;
   s.loop_check_owed = false;
@@ -774,8 +824,15 @@ Result<MappingResult> Mapper::ProcessFrame(const Frame& frame) {
     }
   }
   s.tentatives.Expire(frame.stamp, options_.tentative_max_gap_s);
-  if (s.stg.empty() && s.frames_since_relocalization >= options_.relocalize_every) {
-    OLTSM_RETURN_IF_ERROR(Relocalize(s, w));
+  // An untied session relocalizes before it promotes; asynchronously, at
+  // every frame (an answer that came back is applied here, in the frame it
+  // arrived in, right before the promotions it decides).
+  if (s.stg.empty()) {
+    if (RelocalizesAsync()) {
+      OLTSM_RETURN_IF_ERROR(AsyncRelocalize(s, !s.tentatives.Ready(th, s.frames).empty(), w));
+    } else if (s.frames_since_relocalization >= options_.relocalize_every) {
+      OLTSM_RETURN_IF_ERROR(Relocalize(s, w));
+    }
   }
   OLTSM_RETURN_IF_ERROR(Promote(s, w));
   if (s.wg_stale && !s.stg.empty()) OLTSM_RETURN_IF_ERROR(RefreshWorkingGraph(s));
@@ -856,7 +913,7 @@ Status Mapper::LoadFrom(Graph graph, const std::vector<RobotState>& robots) {
   graph_ = std::move(graph);
   layouts_ = std::move(layouts);
   sessions_.clear();
-  loop_queries_.clear();  // answers still in flight are dropped
+  queries_.clear();  // answers still in flight are dropped
   miss_session_.clear();
   for (const RobotState& r : robots) {
     Session s;

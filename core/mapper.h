@@ -106,10 +106,15 @@ class Mapper {
   // mapper never merges and NEW/LOST sessions start new components.
   void SetPlaceMatcher(std::unique_ptr<PlaceMatcher> matcher) { matcher_ = std::move(matcher); }
   PlaceMatcher* place_matcher() const { return matcher_.get(); }
-  // Loop-closure queries go to `matcher` instead (relocalization stays with
-  // the PlaceMatcher): a check hands its query over and goes on; the answer
-  // is applied at a later frame of the same session (at most one query of a
-  // session in flight). The writer then never waits for a localizer query.
+  // Loop-closure queries go to `matcher` instead, and relocalization too
+  // when no PlaceMatcher is set: a check hands its query over and goes on;
+  // the answer is applied at a later frame of the same session (at most one
+  // query of each kind per session in flight). The writer then never waits
+  // for a localizer query. An untied session holds its ready tentatives
+  // while its relocalization query is out (as long as it would wait for a
+  // synchronous answer: untied_wait_s). With both matchers set,
+  // relocalization stays synchronous (docs/MAPPING.md "Relocalization off
+  // the strand" says why that is the server's default).
   void SetAsyncPlaceMatcher(std::unique_ptr<AsyncPlaceMatcher> matcher) { async_matcher_ = std::move(matcher); }
   AsyncPlaceMatcher* async_place_matcher() const { return async_matcher_.get(); }
   // What `robot_id`'s detector reports and sees (DESIGN §3.7).
@@ -148,6 +153,23 @@ class Mapper {
   void ObserveNode(NodeId id, const Observation& o, const Frame& frame, Session& s, FrameWork& w);
   Status RefreshWorkingGraph(Session& s);
   Status Relocalize(Session& s, FrameWork& w);
+  // Relocalization goes to the async matcher (no PlaceMatcher is set).
+  bool RelocalizesAsync() const { return !matcher_ && async_matcher_; }
+  // The session's tentatives seen in ≥ 2 frames as a relocalization query
+  // (positions in W), with the tentative id of each item; fewer than 3: none.
+  std::optional<PlaceQuery> RelocalizationQuery(const Session& s, std::vector<int>& item_tentative) const;
+  // Acts on a (framed) answer to a relocalization query: a failure marks the
+  // frame (its ready tentatives become a new component); a LOCALIZED answer
+  // ties the session (a NEW one once ConfirmPlace agrees): each matched
+  // tentative still held becomes its node.
+  Status ApplyRelocalization(Session& s, const std::vector<int>& item_tentative, const PlaceMatch& m,
+                             FrameWork& w);
+  // The asynchronous path of Relocalize, at the Promote step of every frame
+  // of an untied session: applies a finished answer, else asks when no query
+  // is out and either tentatives are ready or relocalize_every frames passed.
+  Status AsyncRelocalize(Session& s, bool ready, FrameWork& w);
+  // Moves the async matcher's finished answers to their queries.
+  void CollectAnswers();
   // Whether a LOCALIZED `match` may change the map (tie, merge, fuse): only
   // when `pending` holds an earlier match of the same component with the
   // same offset, made ≥ kConfirmTravelM of travel before. Otherwise the
@@ -180,15 +202,16 @@ class Mapper {
   ComponentLayouts layouts_;
   std::unique_ptr<PlaceMatcher> matcher_;
   std::unique_ptr<AsyncPlaceMatcher> async_matcher_;
-  // Loop-closure queries handed to async_matcher_, by ticket, with their
-  // answer once finished; dropped when applied or when the session ends.
-  struct LoopQueryInFlight {
+  // Queries handed to async_matcher_, by ticket, with their answer once
+  // finished; dropped when applied or when the session ends.
+  struct QueryInFlight {
     std::string robot_id;
     PlaceQuery query;
+    std::vector<int> item_tentative;  // relocalization: the tentative of each item
     std::optional<Result<PlaceMatch>> answer;
   };
-  std::map<std::uint64_t, LoopQueryInFlight> loop_queries_;
-  std::uint64_t next_loop_ticket_ = 1;
+  std::map<std::uint64_t, QueryInFlight> queries_;
+  std::uint64_t next_ticket_ = 1;
   std::map<std::string, Session> sessions_;
   std::map<std::string, DetectorProfile> profiles_;
   std::map<std::string, std::set<ClassId>> classes_sent_;  // per robot, when no profile is registered

@@ -99,9 +99,10 @@ struct Session {
   // last one ran (stamp seconds; none yet: −∞).
   bool loop_check_owed = false;
   double last_loop_check_s = -std::numeric_limits<double>::infinity();
-  // The loop-closure query handed to an AsyncPlaceMatcher and not applied
-  // yet (Mapper::loop_queries_); 0 = none.
+  // The loop-closure and relocalization queries handed to an
+  // AsyncPlaceMatcher and not applied yet (Mapper::queries_); 0 = none.
   std::uint64_t loop_ticket = 0;
+  std::uint64_t relocalization_ticket = 0;
   std::int64_t frames_since_relocalization = 0;
   // A place match not yet acted on (Mapper::ConfirmPlace): one slot for
   // relocalization (tying the session), one for loop closure (merging).

@@ -59,6 +59,7 @@ int RunServer(const ServerOptions& options) {
   service_options.data_dir = options.data_dir;
   service_options.tokens_file = options.tokens_file;
   service_options.loop_closure = options.loop_closure;
+  service_options.async_relocalization = options.async_relocalization;
   service_options.index_refresh_ms = options.index_refresh_ms;
   service_options.max_queue_delay_ms = options.max_queue_delay_ms;
   service_options.admission_target_ms = options.admission_target_ms;

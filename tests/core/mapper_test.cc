@@ -376,6 +376,49 @@ TEST(MapperTest, LoopClosesWithQueriesAnsweredOffTheMappersThread) {
   EXPECT_EQ(mapper->layouts().component_count(), 1u);
 }
 
+// With the async matcher alone, relocalization is answered off the mapper's
+// thread too: a second robot starting on robot r1's mapped loop hands its
+// queries over, holds its tentatives while they are out, and ties into r1's
+// component from an answer applied at a later frame — no component of its
+// own, and its objects are r1's nodes.
+TEST(MapperTest, NewSessionRelocalizesWithQueriesAnsweredOffTheMappersThread) {
+  World world = LoopWorld();
+  Renderer r(world, sim::RealisticSensor(), 12), r2(world, sim::RealisticSensor(), 13);
+  auto mapper = NewMapper(false);
+  auto async = std::make_unique<ThreadedPlaceMatcher>();
+  ThreadedPlaceMatcher* raw = async.get();
+  mapper->SetAsyncPlaceMatcher(std::move(async));
+  auto drive = [&](const std::vector<SimFrame>& frames, std::vector<MappingResult>* out) {
+    for (const SimFrame& f : frames) {
+      auto res = mapper->ProcessFrame(f.frame);
+      ASSERT_TRUE(res.ok()) << res.status().ToString();
+      if (out) out->push_back(*res);
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+  };
+  drive(RenderRun(r, sim::Polyline({{0, 0}, {30, 0}, {30, 20}, {0, 20}, {0, 0}}, 1.0, 10.0), "r1", "b1", 0), nullptr);
+  ASSERT_EQ(mapper->layouts().component_count(), 1u);
+  const std::int64_t last_of_r1 = mapper->graph().max_id().value;
+  const int before = raw->submitted();
+  std::vector<MappingResult> results;
+  drive(RenderRun(r2, sim::Polyline({{30, 0.5}, {30, 19.5}, {2, 19.5}}, 1.0, 10.0), "r2", "b2", 0), &results);
+  std::size_t first_tracking = results.size(), tied_to_r1 = 0, associations = 0;
+  for (std::size_t k = 0; k < results.size(); ++k) {
+    if (results[k].state == SessionState::kTracking && first_tracking == results.size()) first_tracking = k;
+    for (const auto& [det, node] : results[k].associations) {
+      ++associations;
+      tied_to_r1 += mapper->graph().Resolve(node).value <= last_of_r1;
+    }
+  }
+  std::printf("r2: %d queries handed over, tracking from frame %zu, %zu of %zu associations to r1's nodes\n",
+              raw->submitted() - before, first_tracking, tied_to_r1, associations);
+  EXPECT_GT(raw->submitted(), before);             // r2's relocalization was handed over
+  EXPECT_GT(first_tracking, 0u);                   // and answered at a later frame
+  EXPECT_LT(first_tracking, results.size() / 4);   // early in its run
+  EXPECT_GE(tied_to_r1, associations * 9 / 10);    // into r1's nodes, not a copy of them
+  EXPECT_EQ(mapper->layouts().component_count(), 1u);
+}
+
 // The same loop with the matcher reading a published index that trails the
 // graph, as the server runs it (api/map_runtime.h): here the index is rebuilt
 // from the graph only every 10 frames (1 s of driving; the server's

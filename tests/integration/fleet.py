@@ -131,7 +131,12 @@ def two_robots(base, data):
         a = StreamRobot(base, "fleet", "robot-a", fa, speed=SPEED)
         b = StreamRobot(base, "fleet", "robot-b", fb, speed=SPEED)
         t0 = time.monotonic()
-        await asyncio.gather(a.run(), b.run())
+
+        async def later(robot, lag_s):  # FLEET_LAG_A / FLEET_LAG_B: start one robot later (diagnostics)
+            await asyncio.sleep(lag_s)
+            await robot.run()
+        await asyncio.gather(later(a, float(os.environ.get("FLEET_LAG_A", "0"))),
+                             later(b, float(os.environ.get("FLEET_LAG_B", "0"))))
         took = time.monotonic() - t0
         await asyncio.sleep(1.5)  # the last events (edge batches flush within 1 s)
         stop.set()
@@ -196,6 +201,36 @@ def two_robots(base, data):
     for n in live:
         per_object.setdefault(majority[n], []).append(n)
     duplicates = sum(len(ns) - 1 for ns in per_object.values())
+    if os.environ.get("FLEET_TRACE"):
+        added_by = {}
+        for r in (a, b):
+            for k, (_, ans) in enumerate(r.answers):
+                for n in ans.get("new_nodes", []):
+                    added_by[n] = f"{r.robot_id}@{k}"
+        raw = {}
+        for r, truth in ((a, ta), (b, tb)):
+            for (frame, ans), t in zip(r.answers, truth):
+                for assoc in ans.get("associations", []):
+                    obj = t["detections"][assoc["detection"]]["object_id"]
+                    if obj is not None:
+                        v = raw.setdefault(assoc["node"], {})
+                        v[obj] = v.get(obj, 0) + 1
+        obj_of = {n: max(v, key=v.get) for n, v in raw.items()}
+        for r in (a, b):
+            for k, (_, ans) in enumerate(r.answers):
+                for m in ans.get("merged", []):
+                    print(f"{r.robot_id}@{k} merged node {m['from']} (object {obj_of.get(m['from'])}) "
+                          f"into {m['into']} (object {obj_of.get(m['into'])})")
+        _, page = call(base, "GET", "/v1/maps/fleet/export", expect=200)
+        for n in sorted(page["nodes"], key=lambda n: n["id"]):
+            o = objects.get(majority.get(n["id"]))
+            p = n.get("position") or {}
+            if o and p:
+                print(f"node {n['id']} object {o['id']} added {added_by.get(n['id'], '?')}: layout - truth = "
+                      f"({p['x'] - o['position']['x']:+.1f}, {p['y'] - o['position']['y']:+.1f})")
+        for obj, ns in sorted(per_object.items(), key=lambda kv: str(kv[0])):
+            if len(ns) > 1:
+                print(f"duplicate object {obj}: nodes " + ", ".join(f"{n} (added {added_by.get(n, '?')})" for n in ns))
     dup_frac = duplicates / max(info["nodes"], 1)
     merged_events = [e for e in events if e.get("type") == "node_merged"]
     added_events = [e for e in events if e.get("type") == "node_added"]

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <deque>
 #include <functional>
+#include <limits>
 #include <optional>
 #include <queue>
 #include <unordered_map>
@@ -115,6 +116,51 @@ PlaceMatch FrameMatch(const Graph& graph, const ComponentLayouts& layouts, const
   match.component = layouts.ComponentOf(anchor);
   match.q_to_component = *p + match.anchor_p_robot - query.robot_p;
   return match;
+}
+
+MergeEvidence MergeAgreement(const Graph& graph, const ComponentLayouts& layouts, ComponentId target,
+                             const Eigen::Vector3d& q_to_target,
+                             const std::unordered_map<NodeId, Eigen::Vector3d>& wg_positions, double radius_m) {
+  MergeEvidence out;
+  // The posed WG nodes and their bounding box (plane), grown by the radius:
+  // only target nodes inside it can count.
+  struct Posed {
+    ClassId class_id;
+    Eigen::Vector2d p;
+  };
+  std::vector<Posed> posed;
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const auto& [n, p] : wg_positions) {
+    const Node* node = graph.FindNode(n);
+    if (!node || node->state != NodeState::kActive || layouts.ComponentOf(n) == target) continue;
+    const Eigen::Vector2d q = (p + q_to_target).head<2>();
+    posed.push_back({node->class_id, q});
+    lo = lo.cwiseMin(q);
+    hi = hi.cwiseMax(q);
+  }
+  if (posed.empty()) return out;
+  lo.array() -= radius_m;
+  hi.array() += radius_m;
+  std::vector<Posed> nearby;
+  for (NodeId t : layouts.Members(target)) {
+    const Node* node = graph.FindNode(t);
+    const std::optional<Eigen::Vector3d> p = layouts.Position(t);
+    if (!node || node->state != NodeState::kActive || !p) continue;
+    const Eigen::Vector2d q = p->head<2>();
+    if ((q.array() >= lo.array()).all() && (q.array() <= hi.array()).all()) nearby.push_back({node->class_id, q});
+  }
+  for (const Posed& a : posed) {
+    bool any = false, same = false;
+    for (const Posed& b : nearby) {
+      if ((b.p - a.p).norm() > radius_m) continue;
+      any = true;
+      same = same || b.class_id == a.class_id;
+    }
+    if (same) ++out.support;
+    else if (any) ++out.contradictions;
+    else ++out.unmapped;
+  }
+  return out;
 }
 
 Result<LoopClosureOutcome> ApplyLoopClosure(Graph& graph, ComponentLayouts& layouts, const PlaceQuery& query,

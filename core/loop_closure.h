@@ -116,6 +116,27 @@ Result<std::vector<std::pair<NodeId, NodeId>>> FuseOverlappingDuplicates(
     Graph& graph, ComponentLayouts& layouts, const std::vector<NodeId>& nodes,
     const std::unordered_map<NodeId, Eigen::Vector3d>& positions, double radius_m, DeltaRecorder& recorder);
 
+// What the other component says about merging with it, from the session's
+// whole working graph — negative evidence like the localizer's
+// contradictions (core/localizer.h step 4), over more objects than the
+// query's five. Each active WG node not already in `target`, posed there:
+//
+//   p_target = p_W + q_to_target
+//
+// is *supported* if a node of its class of `target` lies within `radius_m`
+// (in the plane), *contradicted* if only nodes of other classes do (the
+// target is mapped there, and says something else is), *unmapped* if none.
+// A repeating corridor gives a false match whose query objects all agree,
+// but the wider WG then lands on objects of other classes.
+struct MergeEvidence {
+  int support = 0;
+  int contradictions = 0;
+  int unmapped = 0;
+};
+MergeEvidence MergeAgreement(const Graph& graph, const ComponentLayouts& layouts, ComponentId target,
+                             const Eigen::Vector3d& q_to_target,
+                             const std::unordered_map<NodeId, Eigen::Vector3d>& wg_positions, double radius_m);
+
 // True if b is within `hops` edges of a (BFS bounded by `hops`).
 bool WithinHops(const Graph& graph, NodeId a, NodeId b, int hops);
 

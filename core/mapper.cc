@@ -1,6 +1,7 @@
 #include "core/mapper.h"
 
 #include <Eigen/Geometry>
+#include <cstdio>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -50,6 +51,15 @@ void RotateFrame(double yaw_rad, std::vector<Observation>& obs, Eigen::Matrix3d&
 // loop_closure.h PlausibleDrift).
 constexpr double kLoopMinCorrectionM = 3.0;
 constexpr double kLoopDriftPerMetre = 0.1;
+
+// A merge of two components needs its WG to agree with the other side
+// (MergeAgreement): at least 3 supported nodes (the match's own pairs), and
+// this many per contradicted one, same-class within this radius. On the fleet run's hallway the true merges
+// had 20 supported / 2 contradicted and 16 / 0 WG nodes, a false one 48 m
+// off (a repeating stretch) 10 / 4 (docs/MAPPING.md "Merges checked against
+// the working graph").
+constexpr int kMergeSupportPerContradiction = 4;
+constexpr double kMergeAgreementRadiusM = 2.0;
 
 // The pre-promotion check looks this many hops around the STG.
 constexpr int kPromotionCheckHops = kWorkingHops + 3;
@@ -546,6 +556,18 @@ Status Mapper::ApplyLoopMatch(Session& s, const PlaceQuery& q, const PlaceMatch&
     if (!PlausibleDrift(graph_, source, node, (*a - *b).norm(), kLoopMinCorrectionM, kLoopDriftPerMetre)) {
       return Status::Ok();
     }
+  }
+  // Across components the match merges two maps for good: the session's
+  // whole WG, posed in the other component, must agree with what is mapped
+  // there (core/loop_closure.h MergeAgreement).
+  bool across = false;
+  for (auto [qi, node] : m.pairs) {
+    across = across || layouts_.ComponentOf(graph_.Resolve(q.items[qi].source)) != layouts_.ComponentOf(graph_.Resolve(node));
+  }
+  if (across) {
+    const MergeEvidence e =
+        MergeAgreement(graph_, layouts_, m.component, m.q_to_component, s.wg.positions, kMergeAgreementRadiusM);
+    if (e.support < 3 || e.contradictions * kMergeSupportPerContradiction > e.support) return Status::Ok();
   }
   Result<LoopClosureOutcome> applied = ApplyLoopClosure(graph_, layouts_, q, m, w.recorder, kWorkingHops);
   if (!applied.ok()) return applied.status();

@@ -39,7 +39,7 @@ struct MapperOptions {
   int relocalize_every = 5;           // frames between attempts while NEW / LOST
   int restore_after = 2;              // sightings that restore a retired node
   double promotion_gate_floor_m = 0.5;  // minimum radius of the pre-promotion check
-  double duplicate_radius_m = 0.6;      // same-class nodes this close after a merge are one
+  double duplicate_radius_m = 1.0;      // same-class nodes this close after a merge are one
   double untied_wait_s = 3.0;           // NEW/LOST: promote anyway after this long
   // Loop-closure checks of one session run at least this far apart (stamp
   // seconds): a promotion owes a check, paid once the interval has passed.

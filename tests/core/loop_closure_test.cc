@@ -48,6 +48,52 @@ TEST(LoopClosureTest, CrossComponentMatchMergesAndAliasesResolve) {
   EXPECT_EQ(rec.Collect(g).aliases.size(), 3u);
 }
 
+// MergeAgreement poses the WG in the target component and sorts each node:
+// a same-class target node within the radius supports, only other classes
+// there contradict, nothing there is unmapped; target members and retired
+// nodes are not counted.
+TEST(LoopClosureTest, MergeAgreementSortsThePosedWorkingGraph) {
+  Graph g;
+  ComponentLayouts l;
+  auto add = [&](int cls, std::optional<ComponentId> c, Eigen::Vector3d p) {
+    Node n;
+    n.class_id = ClassId{cls};
+    const NodeId id = g.AddNode(n);
+    l.AddNode(id, c, p);
+    return id;
+  };
+  // Target component: class 0 at (0,0), class 1 at (4,0), class 2 at (8,0).
+  const NodeId t0 = add(0, std::nullopt, {0, 0, 0});
+  const ComponentId target = l.ComponentOf(t0);
+  add(1, target, {4, 0, 0});
+  add(2, target, {8, 0, 0});
+  // The session's WG, in a component of its own; its positions in W
+  // (BuildWorkingGraph's) posed by q_to_target = (10, 0, 0).
+  std::unordered_map<NodeId, Eigen::Vector3d> wg;
+  auto wg_node = [&](int cls, Eigen::Vector3d p_w) {
+    const NodeId id = add(cls, std::nullopt, Eigen::Vector3d::Zero());
+    wg[id] = p_w;
+    return id;
+  };
+  wg_node(0, {-10.5, 0, 0});  // → (−0.5, 0): class 0 there: support
+  wg_node(2, {-6, 0.5, 0});   // → (4, 0.5): class 1 there: contradiction
+  wg_node(1, {10, 0, 0});     // → (20, 0): nothing there: unmapped
+  wg_node(2, {-3, 1.5, 0});   // → (7, 1.5): class 2 1.8 m away: support
+  wg_node(0, {-10, 3, 0});    // → (0, 3): class 0 3 m away: unmapped
+  const NodeId retired = wg_node(1, {-6, 0, 0});
+  g.MutableNode(retired)->state = NodeState::kRetired;
+  wg[t0] = Eigen::Vector3d(-10, 0, 0);  // already in the target: not evidence
+  const MergeEvidence e = MergeAgreement(g, l, target, Eigen::Vector3d(10, 0, 0), wg, 2.0);
+  EXPECT_EQ(e.support, 2);
+  EXPECT_EQ(e.contradictions, 1);
+  EXPECT_EQ(e.unmapped, 2);
+  // A tighter radius: the class-2 node 1.8 m off no longer supports and lands on nothing.
+  const MergeEvidence tight = MergeAgreement(g, l, target, Eigen::Vector3d(10, 0, 0), wg, 1.0);
+  EXPECT_EQ(tight.support, 1);
+  EXPECT_EQ(tight.contradictions, 1);
+  EXPECT_EQ(tight.unmapped, 3);
+}
+
 // Same component: a pair within 3 hops is left alone; a pair farther away fuses.
 TEST(LoopClosureTest, SameComponentFusesOnlyBeyondThreeHops) {
   Graph g;

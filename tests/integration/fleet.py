@@ -228,6 +228,15 @@ def two_robots(base, data):
             if o and p:
                 print(f"node {n['id']} object {o['id']} added {added_by.get(n['id'], '?')}: layout - truth = "
                       f"({p['x'] - o['position']['x']:+.1f}, {p['y'] - o['position']['y']:+.1f})")
+        for e in page["edges"]:
+            oi, oj = objects.get(majority.get(e["i"])), objects.get(majority.get(e["j"]))
+            if oi and oj:
+                tx = oj["position"]["x"] - oi["position"]["x"]
+                ty = oj["position"]["y"] - oi["position"]["y"]
+                err = ((e["d"]["x"] - tx) ** 2 + (e["d"]["y"] - ty) ** 2) ** 0.5
+                if err > 3.0:
+                    print(f"edge {e['i']}-{e['j']} (objects {oi['id']}-{oj['id']}, n_obs {e['n_obs']}): "
+                          f"d ({e['d']['x']:+.1f}, {e['d']['y']:+.1f}) truth ({tx:+.1f}, {ty:+.1f}), off {err:.1f} m")
         for obj, ns in sorted(per_object.items(), key=lambda kv: str(kv[0])):
             if len(ns) > 1:
                 print(f"duplicate object {obj}: nodes " + ", ".join(f"{n} (added {added_by.get(n, '?')})" for n in ns))

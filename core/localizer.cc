@@ -4,6 +4,7 @@
 #include <climits>
 #include <cmath>
 #include <map>
+#include <memory>
 #include <numbers>
 #include <optional>
 #include <string>
@@ -29,11 +30,28 @@ struct CandidatePair {
   NodeSimilarity similarity;
 };
 
+// The usable nodes of a region by class: active, live, not excluded.
+struct RegionNode {
+  NodeId node;
+  Eigen::Vector3d p;
+  const std::string* colour;
+};
+using RegionIndex = std::unordered_map<std::int64_t, std::vector<RegionNode>>;
+
+// A candidate region: the local layout around its seed (seed at the
+// origin), its usable nodes by class, and every node's position as a plain
+// list (the contradiction test scans them all).
+struct Region {
+  Positions layout;
+  RegionIndex index;
+  std::vector<Eigen::Vector3d> points;
+};
+
 // One verified place.
 struct Place {
   VerificationResult fit;
   std::vector<Correspondence> corrs;
-  Positions region;  // local layout, seed at the origin
+  std::shared_ptr<const Region> region;
   NodeId seed;
   ComponentId component;
   NodeId anchor;
@@ -47,14 +65,6 @@ Eigen::Vector3d RotateZ(double yaw, const Eigen::Vector3d& v) {
   const double c = std::cos(yaw), s = std::sin(yaw);
   return Eigen::Vector3d(c * v.x() - s * v.y(), s * v.x() + c * v.y(), v.z());
 }
-
-// The usable nodes of a region by class: active, live, not excluded.
-struct RegionNode {
-  NodeId node;
-  Eigen::Vector3d p;
-  const std::string* colour;
-};
-using RegionIndex = std::unordered_map<std::int64_t, std::vector<RegionNode>>;
 
 }  // namespace
 
@@ -374,30 +384,38 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
 
   // Region around a seed, seed at the origin: the published layout
   // re-centred (no solve per query), else a local layout anchored at it.
-  auto region_of = [&](NodeId seed) -> std::optional<Positions> {
+  // Regions are kept per seed for the query: the elsewhere search (stage 5)
+  // re-seeds many of the nodes stage 4 seeded (a third of the solves on the
+  // 12k campus), and a region depends on nothing but its seed (the graph,
+  // region_hops and `excluded` are fixed for the query), so a kept region is
+  // the one a new solve would give. Null when the solve fails.
+  std::unordered_map<NodeId, std::shared_ptr<const Region>> regions;
+  auto region_of = [&](NodeId seed) -> std::shared_ptr<const Region> {
+    auto [kept, inserted] = regions.emplace(seed, nullptr);
+    if (!inserted) return kept->second;
+    auto region = std::make_shared<Region>();
     const std::vector<NodeId> nodes = NodesWithinHops(graph_, {seed}, options_.region_hops);
     if (layout_ && layout_->count(seed)) {
       const Eigen::Vector3d origin = layout_->at(seed);
-      Positions out;
-      out.reserve(nodes.size());
+      region->layout.reserve(nodes.size());
       for (NodeId n : nodes)
-        if (auto p = layout_->find(n); p != layout_->end()) out.emplace(n, p->second - origin);
-      return out;
+        if (auto p = layout_->find(n); p != layout_->end()) region->layout.emplace(n, p->second - origin);
+    } else {
+      Result<Positions> solved = SolveLayout(graph_, nodes, {LayoutAnchor{seed, Eigen::Vector3d::Zero()}});
+      if (!solved.ok()) return nullptr;
+      region->layout = std::move(*solved);
     }
-    Result<Positions> solved = SolveLayout(graph_, nodes, {LayoutAnchor{seed, Eigen::Vector3d::Zero()}});
-    if (!solved.ok()) return std::nullopt;
-    return std::move(*solved);
-  };
-  auto index_of = [&](const Positions& region) {
-    RegionIndex idx;
-    for (const auto& [n, p] : region) {
+    region->points.reserve(region->layout.size());
+    for (const auto& [n, p] : region->layout) {
+      region->points.push_back(p);
       const Node* node = graph_.FindNode(n);
       if (!node || node->state != NodeState::kActive || graph_.Resolve(n) != n || excluded.count(n)) continue;
-      idx[node->class_id.value].push_back(RegionNode{n, p, &node->colour});
+      region->index[node->class_id.value].push_back(RegionNode{n, p, &node->colour});
     }
-    for (auto& [cls, list] : idx)
+    for (auto& [cls, list] : region->index)
       std::sort(list.begin(), list.end(), [](const RegionNode& x, const RegionNode& y) { return x.node < y.node; });
-    return idx;
+    kept->second = region;
+    return region;
   };
   // Guided matching under map_p = Rz(ψ) q + t: every query node takes the
   // nearest region node of its class (colour compatible) within
@@ -435,7 +453,8 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
   };
   // Guided matching from a pose, refit, once more; the place then holds
   // every object it explains. Inlier weights are the pairs' eq. 6 scores.
-  auto densify = [&](Place& place, const RegionIndex& idx, double yaw, Eigen::Vector3d t, Eigen::Vector3d centre) {
+  auto densify = [&](Place& place, double yaw, Eigen::Vector3d t, Eigen::Vector3d centre) {
+    const RegionIndex& idx = place.region->index;
     std::vector<Correspondence> pairs;
     VerificationResult fit;
     for (int round = 0; round < 2; ++round) {
@@ -451,22 +470,10 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
       centre /= static_cast<double>(pairs.size());
     }
     if (!fit.ok) return false;
-    place.fit = fit;
-    place.score = 0;
-    place.inlier_nodes.clear();
-    double best_sim = -1;
-    for (Correspondence& c : pairs) {
-      c.weight = similarity(c.query_index, c.node).score;
-      place.score += c.weight;
-      place.inlier_nodes.push_back(c.node);
-      if (c.weight > best_sim) {
-        best_sim = c.weight;
-        place.anchor = c.node;
-      }
-    }
-    place.score = std::min(1.0, place.score / static_cast<double>(qn));
     // Negative evidence: unmatched query nodes posed among the region's
-    // objects with no node of their class within τ.
+    // objects with no node of their class within τ. (Counted before the
+    // pairs are scored: a dropped place needs no eq. 6 scores, which cost a
+    // walk enumeration per new map node; the count reads no scores.)
     std::vector<char> matched(static_cast<std::size_t>(qn), 0);
     for (const Correspondence& c : pairs) matched[static_cast<std::size_t>(c.query_index)] = 1;
     const double cover2 = options_.contradiction_cover_m * options_.contradiction_cover_m;
@@ -476,7 +483,7 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
       const QueryNode& qa = query.nodes()[static_cast<std::size_t>(a)];
       const Eigen::Vector3d posed = RotateZ(yaw, qa.position) + t;
       bool covered_here = false;
-      for (const auto& [n, p] : place.region) {
+      for (const Eigen::Vector3d& p : place.region->points) {
         if ((p - posed).squaredNorm() <= cover2) {
           covered_here = true;
           break;
@@ -500,6 +507,20 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
         place.contradictions > options_.max_contradiction_ratio * static_cast<double>(pairs.size())) {
       return false;
     }
+    place.fit = fit;
+    place.score = 0;
+    place.inlier_nodes.clear();
+    double best_sim = -1;
+    for (Correspondence& c : pairs) {
+      c.weight = similarity(c.query_index, c.node).score;
+      place.score += c.weight;
+      place.inlier_nodes.push_back(c.node);
+      if (c.weight > best_sim) {
+        best_sim = c.weight;
+        place.anchor = c.node;
+      }
+    }
+    place.score = std::min(1.0, place.score / static_cast<double>(qn));
     place.robot = fit.t;  // the query origin, posed
     place.corrs = std::move(pairs);
     return true;
@@ -512,8 +533,9 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
   for (const RankedCandidate& seed : scored) {
     if (static_cast<int>(result.hypotheses) >= options_.max_places) break;
     if (covered.count(seed.node)) continue;
-    std::optional<Positions> layout = region_of(seed.node);
-    if (!layout) continue;
+    const std::shared_ptr<const Region> region = region_of(seed.node);
+    if (!region) continue;
+    const Positions* layout = &region->layout;
     ++result.hypotheses;
     // Only the seed and the inliers of the places found are covered: a
     // repeated place inside this region can still seed its own region.
@@ -534,7 +556,6 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
       signature = MixHash(signature ^ MixHash(static_cast<std::uint64_t>(c.node.value) * 1024 + static_cast<std::uint64_t>(c.query_index)));
     if (!verified_sets.insert(signature).second) continue;
     result.candidates_verified += static_cast<std::int64_t>(corrs.size());
-    const RegionIndex idx = index_of(*layout);
     // Up to places_per_region places per region: the best set, then the
     // best of the rest (a repeated place one door further along).
     std::vector<Correspondence> remaining = std::move(corrs);
@@ -554,8 +575,8 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
       Place place;
       place.seed = seed.node;
       place.component = component;
-      place.region = *layout;
-      if (!densify(place, idx, fit.yaw_rad, fit.t, centre)) continue;
+      place.region = region;
+      if (!densify(place, fit.yaw_rad, fit.t, centre)) continue;
       for (NodeId n : place.inlier_nodes) covered.insert(n);
       places.push_back(std::move(place));
     }
@@ -578,7 +599,7 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
     const std::vector<double> yaws = YawHypotheses(vopt);
     const double best_yaw = best.fit.yaw_rad;
     const Eigen::Vector3d best_t = best.fit.t;
-    const Positions best_region = best.region;
+    const std::shared_ptr<const Region> best_region = best.region;
     const ComponentId best_component = best.component;
     int tried = 0;
     std::vector<Place> found;
@@ -587,19 +608,19 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
       if (claimed.count(c.node)) continue;
       const Eigen::Vector3d q = query.nodes()[static_cast<std::size_t>(c.query_index)].position;
       if (index_.ComponentOf(c.node) == best_component) {
-        auto p = best_region.find(c.node);
-        if (p != best_region.end() && (p->second - (RotateZ(best_yaw, q) + best_t)).norm() <= separation) continue;
+        auto p = best_region->layout.find(c.node);
+        if (p != best_region->layout.end() && (p->second - (RotateZ(best_yaw, q) + best_t)).norm() <= separation) continue;
       }
       ++tried;
       claimed.insert(c.node);
-      std::optional<Positions> layout = region_of(c.node);
-      if (!layout) continue;
+      std::shared_ptr<const Region> region = region_of(c.node);
+      if (!region) continue;
       ++result.hypotheses;
-      const RegionIndex idx = index_of(*layout);
+      const RegionIndex& idx = region->index;
       Place place;
       place.seed = c.node;
       place.component = index_.ComponentOf(c.node);
-      place.region = std::move(*layout);
+      place.region = std::move(region);
       // 1-point pose per yaw hypothesis: the seed pair fixes t = −Rz(ψ) q
       // (the seed is the region's origin); the yaw explaining most query
       // nodes wins (smallest |ψ| on ties: the hypotheses are in that order).
@@ -614,7 +635,7 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
         }
       }
       if (static_cast<int>(most) < vopt.min_inliers) continue;
-      if (!densify(place, idx, yaw_at, -RotateZ(yaw_at, q), Eigen::Vector3d::Zero())) continue;
+      if (!densify(place, yaw_at, -RotateZ(yaw_at, q), Eigen::Vector3d::Zero())) continue;
       for (NodeId n : place.inlier_nodes) claimed.insert(n);
       found.push_back(std::move(place));
     }
@@ -626,9 +647,9 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
   //    place's region frame.
   const Place& best = places.front();
   auto robot_in_best_frame = [&](const Place& p) -> std::optional<Eigen::Vector3d> {
-    auto a = best.region.find(p.anchor);
-    if (a == best.region.end()) return std::nullopt;
-    return Eigen::Vector3d(a->second + (p.robot - p.region.at(p.anchor)));
+    auto a = best.region->layout.find(p.anchor);
+    if (a == best.region->layout.end()) return std::nullopt;
+    return Eigen::Vector3d(a->second + (p.robot - p.region->layout.at(p.anchor)));
   };
   const Place* runner_up = nullptr;
   std::vector<const Place*> distinct;
@@ -655,7 +676,7 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
   Positions component_layout;
   const Positions* frame = layout_;
   auto component_position = [&](const Place& p) -> Eigen::Vector3d {
-    const Eigen::Vector3d anchor_p_robot = p.robot - p.region.at(p.anchor);
+    const Eigen::Vector3d anchor_p_robot = p.robot - p.region->layout.at(p.anchor);
     if (relative_to_anchor_) return anchor_p_robot;
     if (!frame || !frame->count(p.anchor)) {
       const std::vector<NodeId> nodes = NodesWithinHops(graph_, {p.anchor}, INT_MAX, true);
@@ -672,7 +693,7 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
     PlaceHypothesis h;
     h.component = p.component;
     h.anchor = p.anchor;
-    h.anchor_p_robot = p.robot - p.region.at(p.anchor);
+    h.anchor_p_robot = p.robot - p.region->layout.at(p.anchor);
     h.position = component_position(p);
     h.yaw_correction_deg = WrapDeg(-p.fit.yaw_rad / kDeg);
     h.score = p.score;
@@ -684,7 +705,7 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
   result.contradictions = best.contradictions;
   result.component = best.component;
   result.anchor = best.anchor;
-  result.anchor_p_robot = best.robot - best.region.at(best.anchor);
+  result.anchor_p_robot = best.robot - best.region->layout.at(best.anchor);
   result.position = component_position(best);
   result.yaw_enu_rad = options.query_yaw_enu_rad + best.fit.yaw_rad;
   result.yaw_correction_deg = WrapDeg(-best.fit.yaw_rad / kDeg);

@@ -125,9 +125,17 @@ NodeSimilarity ScoreNode(const std::vector<Walk>& query_walks, const std::vector
   // S(q, m) = 1/|W_q| Σ_{w ∈ W_q} max_{w' : key(w') = key(w)} S_w(w, w')   (eq. 6)
   double sum = 0, sum_theta = 0;
   std::array<double, kMaxWalkLength> qn{}, mn{};
+  // Both lists are sorted by code hash, so each query walk's search starts
+  // where the previous one's ended (from the start again should a list
+  // come unsorted).
+  auto from = map_walks.begin();
+  std::uint64_t previous_hash = 0;
   for (const Walk& w : query_walks) {
-    auto it = std::lower_bound(map_walks.begin(), map_walks.end(), w.code_hash,
+    if (w.code_hash < previous_hash) from = map_walks.begin();
+    previous_hash = w.code_hash;
+    auto it = std::lower_bound(from, map_walks.end(), w.code_hash,
                                [](const Walk& a, std::uint64_t h) { return a.code_hash < h; });
+    from = it;
     if (it == map_walks.end() || it->code_hash != w.code_hash || w.length < 2) continue;
     const auto edges = static_cast<std::size_t>(w.edges());
     for (std::size_t e = 0; e < edges; ++e) qn[e] = w.vectors[e].norm();

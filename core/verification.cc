@@ -18,7 +18,8 @@ Eigen::Vector3d RotateZ(double yaw, const Eigen::Vector3d& v) {
 }
 
 // Keeps one pair per query node and per map node, lowest residual first.
-std::vector<int> Unique(const std::vector<Correspondence>& pairs, std::vector<std::pair<double, int>> scored) {
+// (`scored` is sorted in place.)
+std::vector<int> Unique(const std::vector<Correspondence>& pairs, std::vector<std::pair<double, int>>& scored) {
   std::sort(scored.begin(), scored.end());
   std::vector<int> out;
   std::vector<int> used_q;
@@ -152,24 +153,62 @@ std::vector<int> MaxConsistentSet(const std::vector<Correspondence>& pairs, doub
   return out;
 }
 
-std::vector<int> RansacTranslation(const std::vector<Correspondence>& pairs, double yaw_rad,
-                                   const VerificationOptions& options) {
+namespace {
+
+// The yaw-independent half of the RANSAC tests: τ(|p_j − p_i|) for every two
+// pairs of one component, row-major, −1 (never met: a distance is ≥ 0)
+// across components. Verify tries every yaw hypothesis on the same pairs,
+// so the matrix is computed once per Verify, not once per yaw; its entries
+// are the values the tests computed inline, so the inliers are the same.
+std::vector<double> PairTolerances(const std::vector<Correspondence>& pairs, const VerificationOptions& options) {
+  const std::size_t n = pairs.size();
+  std::vector<double> tol(n * n);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = 0; j < n; ++j) {
+      tol[i * n + j] = pairs[j].component != pairs[i].component
+                           ? -1.0
+                           : ConsistencyTolerance((pairs[j].map_p - pairs[i].map_p).norm(), options);
+    }
+  return tol;
+}
+
+// |v| ≤ limit (≥ 0) without the square root where |v|² decides it: |v| is
+// sqrt(|v|²) correctly rounded, so |v|² below limit²·(1 − 1e-9) means
+// |v| < limit and above limit²·(1 + 1e-9) means |v| > limit (the margin is
+// far above the rounding of |v|² and limit²); only in between is |v| itself
+// compared, so the answer is always that of |v| ≤ limit.
+bool NormWithin(const Eigen::Vector3d& v, double limit) {
+  const double n2 = v.squaredNorm();
+  const double l2 = limit * limit;
+  if (n2 < l2 * (1.0 - 1e-9)) return true;
+  if (n2 > l2 * (1.0 + 1e-9)) return false;
+  return v.norm() <= limit;
+}
+
+// RansacTranslation with the tolerances of PairTolerances(pairs).
+std::vector<int> Ransac(const std::vector<Correspondence>& pairs, const std::vector<double>& tol,
+                        double yaw_rad) {
   std::vector<int> best;
   double best_weight = -1;
   const std::size_t n = pairs.size();
-  std::vector<Eigen::Vector3d> shifted(n);  // p_b − Rz(ψ) q_a: each pair's translation
-  for (std::size_t i = 0; i < n; ++i) shifted[i] = pairs[i].map_p - RotateZ(yaw_rad, pairs[i].query_p);
+  // p_b − Rz(ψ) q_a: each pair's translation (cos ψ, sin ψ once).
+  const double c = std::cos(yaw_rad), s = std::sin(yaw_rad);
+  std::vector<Eigen::Vector3d> shifted(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d& q = pairs[i].query_p;
+    shifted[i] = pairs[i].map_p - Eigen::Vector3d(c * q.x() - s * q.y(), s * q.x() + c * q.y(), q.z());
+  }
+  std::vector<std::pair<double, int>> scored;
   for (std::size_t i = 0; i < n; ++i) {
     // Hypothesis t = p_i − Rz(ψ) q_i; its support is every pair consistent
     // with it; t is then re-estimated as the support's mean and the inliers
     // re-collected within τ/2 of it.
-    std::vector<std::pair<double, int>> scored{{0.0, static_cast<int>(i)}};
+    const double* row = &tol[i * n];
     Eigen::Vector3d sum = shifted[i];
     int count = 1;
     for (std::size_t j = 0; j < n; ++j) {
-      if (j == i || pairs[j].component != pairs[i].component) continue;
-      const double dist = (pairs[j].map_p - pairs[i].map_p).norm();
-      if ((shifted[j] - shifted[i]).norm() <= ConsistencyTolerance(dist, options)) {
+      if (j == i || row[j] < 0) continue;
+      if (NormWithin(shifted[j] - shifted[i], row[j])) {
         sum += shifted[j];
         ++count;
       }
@@ -177,12 +216,13 @@ std::vector<int> RansacTranslation(const std::vector<Correspondence>& pairs, dou
     const Eigen::Vector3d t = sum / count;
     scored.clear();
     for (std::size_t j = 0; j < n; ++j) {
-      if (pairs[j].component != pairs[i].component) continue;
-      const double dist = (pairs[j].map_p - pairs[i].map_p).norm();
-      const double r = (shifted[j] - t).norm();
-      if (r <= 0.5 * ConsistencyTolerance(dist, options)) scored.emplace_back(r, static_cast<int>(j));
+      if (row[j] < 0) continue;
+      const Eigen::Vector3d d = shifted[j] - t;
+      if (NormWithin(d, 0.5 * row[j])) scored.emplace_back(d.norm(), static_cast<int>(j));
     }
-    std::vector<int> inliers = Unique(pairs, std::move(scored));
+    // Unique keeps at most |scored| pairs: fewer than the best cannot win.
+    if (scored.size() < best.size()) continue;
+    std::vector<int> inliers = Unique(pairs, scored);
     double weight = 0;
     for (int k : inliers) weight += pairs[static_cast<std::size_t>(k)].weight;
     if (inliers.size() > best.size() || (inliers.size() == best.size() && weight > best_weight)) {
@@ -191,6 +231,13 @@ std::vector<int> RansacTranslation(const std::vector<Correspondence>& pairs, dou
     }
   }
   return best;
+}
+
+}  // namespace
+
+std::vector<int> RansacTranslation(const std::vector<Correspondence>& pairs, double yaw_rad,
+                                   const VerificationOptions& options) {
+  return Ransac(pairs, PairTolerances(pairs, options), yaw_rad);
 }
 
 VerificationResult FitYawTranslation(const std::vector<Correspondence>& pairs,
@@ -252,9 +299,9 @@ VerificationResult Verify(const std::vector<Correspondence>& pairs,
   if (static_cast<int>(pairs.size()) < options.min_inliers) return none;
   std::vector<int> best;
   double best_weight = -1;
+  const std::vector<double> tol = use_max_clique ? std::vector<double>{} : PairTolerances(pairs, options);
   for (double yaw : YawHypotheses(options)) {
-    std::vector<int> set = use_max_clique ? MaxConsistentSet(pairs, yaw, options)
-                                          : RansacTranslation(pairs, yaw, options);
+    std::vector<int> set = use_max_clique ? MaxConsistentSet(pairs, yaw, options) : Ransac(pairs, tol, yaw);
     double weight = 0;
     for (int k : set) weight += pairs[static_cast<std::size_t>(k)].weight;
     if (set.size() > best.size() || (set.size() == best.size() && weight > best_weight)) {
@@ -277,7 +324,7 @@ VerificationResult Verify(const std::vector<Correspondence>& pairs,
       scored.emplace_back(r, static_cast<int>(j));
     }
   }
-  std::vector<int> refined = Unique(pairs, std::move(scored));
+  std::vector<int> refined = Unique(pairs, scored);
   if (refined.size() < best.size()) refined = best;
   return FitYawTranslation(pairs, refined, options);
 }

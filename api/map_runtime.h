@@ -94,14 +94,16 @@ struct MapRuntimeOptions {
   // Loop closure and relocalization through the localizer (DESIGN §3.5–3.6),
   // against the index the maintainer publishes (it may trail the graph by a
   // round). Loop-closure checks are answered on the map's PlaceWorker;
-  // relocalization of NEW/LOST sessions asks on the strand. Off here (the
+  // relocalization of NEW/LOST sessions asks on the strand unless
+  // async_relocalization. Off here (the
   // library default, for tests); oltsm-server turns it on unless
   // --no-loop-closure (docs/PERFORMANCE.md has what it costs).
   bool loop_closure = false;
   // With loop closure: relocalization asks the PlaceWorker too, and the
   // strand never waits for a localizer query (core/mapper.h
-  // SetAsyncPlaceMatcher). Off by default: docs/MAPPING.md "Relocalization
-  // off the strand".
+  // SetAsyncPlaceMatcher). Off here (the library default, for tests);
+  // oltsm-server turns it on unless --no-async-relocalization
+  // (docs/MAPPING.md "Relocalization off the strand").
   bool async_relocalization = false;
   // The walk index readers localize against follows the graph at most this
   // late (ms): index updates of a burst of frames are folded into one, and

@@ -29,6 +29,11 @@ struct ServiceMetrics::Impl {
           .Name("oltsm_loop_closure_checks_total")
           .Help("Frames whose mapping asked a loop-closure query (answered off the writer strand), per map")
           .Register(registry);
+  prometheus::Family<prometheus::Counter>& relocalization_queries =
+      prometheus::BuildCounter()
+          .Name("oltsm_relocalization_queries_total")
+          .Help("Frames whose mapping asked a relocalization query (a NEW or LOST session), per map")
+          .Register(registry);
   prometheus::Family<prometheus::Counter>& localizations =
       prometheus::BuildCounter()
           .Name("oltsm_localizations_total")
@@ -78,12 +83,14 @@ ServiceMetrics::ServiceMetrics() : impl_(std::make_unique<Impl>()) {}
 ServiceMetrics::~ServiceMetrics() = default;
 
 void ServiceMetrics::CountFrames(const std::string& map, std::size_t received, std::size_t applied,
-                                 std::size_t duplicates, std::size_t loop_closure_checks) {
+                                 std::size_t duplicates, std::size_t loop_closure_checks,
+                                 std::size_t relocalization_queries) {
   const prometheus::Labels labels{{"map", impl_->MapLabel(map)}};
   impl_->frames_received.Add(labels).Increment(static_cast<double>(received));
   impl_->frames_applied.Add(labels).Increment(static_cast<double>(applied));
   impl_->frames_duplicate.Add(labels).Increment(static_cast<double>(duplicates));
   impl_->loop_closure_checks.Add(labels).Increment(static_cast<double>(loop_closure_checks));
+  impl_->relocalization_queries.Add(labels).Increment(static_cast<double>(relocalization_queries));
 }
 
 void ServiceMetrics::CountLocalization(const std::string& map, const std::string& status) {
@@ -114,12 +121,13 @@ std::string ServiceMetrics::Text() const {
 }
 
 void RecordFrames(ServiceMetrics& metrics, const std::string& map, const std::vector<FrameOutcome>& outcomes) {
-  std::size_t duplicates = 0, checks = 0;
+  std::size_t duplicates = 0, checks = 0, relocalizations = 0;
   for (const FrameOutcome& o : outcomes) {
     duplicates += o.duplicate ? 1 : 0;
     checks += o.result && o.result->loop_closure_checked ? 1 : 0;
+    relocalizations += o.result && o.result->relocalization_queried ? 1 : 0;
   }
-  metrics.CountFrames(map, outcomes.size(), outcomes.size() - duplicates, duplicates, checks);
+  metrics.CountFrames(map, outcomes.size(), outcomes.size() - duplicates, duplicates, checks, relocalizations);
 }
 
 void RecordLocalization(ServiceMetrics& metrics, const std::string& map, core::LocalizationStatus status) {

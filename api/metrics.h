@@ -10,6 +10,9 @@
 //   oltsm_loop_closure_checks_total{map}             frames whose mapping asked a loop-closure query
 //                                                    (each is a localizer query, answered on the
 //                                                    map's place worker: api/place_worker.h)
+//   oltsm_relocalization_queries_total{map}          frames whose mapping asked a relocalization query
+//                                                    (a NEW/LOST session; on the strand, or on the
+//                                                    place worker with --async-relocalization)
 //   oltsm_localizations_total{map,status}            localized / ambiguous / not_localized
 //   oltsm_http_request_duration_seconds{route,method,map,code}   histogram (code: 2xx, 4xx, 5xx)
 //   oltsm_map_revision{map}, oltsm_map_nodes{map}, oltsm_map_edges{map}, oltsm_map_robots{map}
@@ -41,7 +44,7 @@ class ServiceMetrics {
 
   // Adds to the frame counters of `map`.
   void CountFrames(const std::string& map, std::size_t received, std::size_t applied, std::size_t duplicates,
-                   std::size_t loop_closure_checks = 0);
+                   std::size_t loop_closure_checks = 0, std::size_t relocalization_queries = 0);
   // Counts one localization answer of `map` with `status` ("localized", ...).
   void CountLocalization(const std::string& map, const std::string& status);
   // Observes one answered request: `route` is the route table's pattern

@@ -332,6 +332,7 @@ Status Mapper::Relocalize(Session& s, FrameWork& w) {
   std::vector<int> item_tentative;
   std::optional<PlaceQuery> q = RelocalizationQuery(s, item_tentative);
   if (!q) return Status::Ok();
+  w.result.relocalization_queried = true;
   Result<PlaceMatch> m = matcher_->Match(graph_, layouts_, *q);
   if (!m.ok()) return m.status();
   return ApplyRelocalization(s, item_tentative, *m, w);
@@ -372,6 +373,7 @@ Status Mapper::AsyncRelocalize(Session& s, bool ready, FrameWork& w) {
   queries_.emplace(ticket, QueryInFlight{s.robot_id, std::move(*q), std::move(item_tentative), std::nullopt});
   s.relocalization_ticket = ticket;
   s.frames_since_relocalization = 0;
+  w.result.relocalization_queried = true;
   return Status::Ok();
 }
 

@@ -74,6 +74,7 @@ struct MappingResult {
   std::optional<RobotPose> pose;  // set iff state == kTracking
   std::size_t wg_size = 0;
   bool loop_closure_checked = false;
+  bool relocalization_queried = false;  // this frame asked (or handed over) a relocalization query
   GraphDelta delta;
 };
 

@@ -36,9 +36,10 @@ CommandLine ParseCommandLine(int argc, char** argv) {
   app.add_flag("--loop-closure,!--no-loop-closure", options.loop_closure,
                "merge and relocalize through the localizer while mapping (on by default; "
                "--no-loop-closure: a robot's map grows only where it tracks, docs/MAPPING.md)");
-  app.add_flag("--async-relocalization", options.async_relocalization,
-               "with loop closure, answer the relocalization of NEW/LOST sessions off the map's writer too "
-               "(no session-start stalls; the fleet merge is less reliable, docs/MAPPING.md)");
+  app.add_flag("--async-relocalization,!--no-async-relocalization", options.async_relocalization,
+               "with loop closure, answer the relocalization of NEW/LOST sessions off the map's writer "
+               "(on by default; --no-async-relocalization asks on the writer, and sessions starting at "
+               "once on a large map stall every frame, docs/MAPPING.md)");
   app.add_option("--index-refresh-ms", options.index_refresh_ms,
                  "most milliseconds the localization index trails the map (0: every snapshot)")
       ->capture_default_str()

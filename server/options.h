@@ -18,7 +18,7 @@ struct ServerOptions {
   int threads = 2;                        // I/O threads running the handlers
   std::string tokens_file;                // "" = access checks off (tests, `make run`)
   bool loop_closure = true;               // --loop-closure / --no-loop-closure
-  bool async_relocalization = false;      // --async-relocalization
+  bool async_relocalization = true;       // --async-relocalization / --no-async-relocalization
   int index_refresh_ms = 500;             // --index-refresh-ms
   int max_queue_delay_ms = 40;            // --max-queue-delay-ms
   double admission_target_ms = 0.0;       // --admission-target-ms (0: off)

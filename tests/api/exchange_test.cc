@@ -337,6 +337,8 @@ TEST(ExchangeTest, MetricsCountAndServeText) {
   outcomes[1].duplicate = true;
   outcomes[2].result.emplace();
   outcomes[2].result->loop_closure_checked = true;
+  outcomes[0].result.emplace();
+  outcomes[0].result->relocalization_queried = true;
   RecordFrames(m, "hall", outcomes);
   RecordFrames(m, "hall", outcomes);
   RecordLocalization(m, "hall", core::LocalizationStatus::kLocalized);
@@ -347,6 +349,7 @@ TEST(ExchangeTest, MetricsCountAndServeText) {
   EXPECT_NE(text.find("oltsm_frames_applied_total{map=\"hall\"} 4"), std::string::npos);
   EXPECT_NE(text.find("oltsm_frames_duplicate_total{map=\"hall\"} 2"), std::string::npos);
   EXPECT_NE(text.find("oltsm_loop_closure_checks_total{map=\"hall\"} 2"), std::string::npos);
+  EXPECT_NE(text.find("oltsm_relocalization_queries_total{map=\"hall\"} 2"), std::string::npos);
   EXPECT_NE(text.find("oltsm_localizations_total{map=\"hall\",status=\"localized\"} 1"), std::string::npos);
   EXPECT_NE(text.find("oltsm_http_request_duration_seconds_bucket{code=\"2xx\",map=\"hall\",method=\"POST\","
                       "route=\"/v1/maps/{map}/frames\",le=\"0.005\"} 1"),

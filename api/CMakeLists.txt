@@ -13,6 +13,7 @@ add_library(oltsm_api
   import_decoder.cc
   index_maintainer.cc
   place_worker.cc
+  compute_queue.cc
   map_runtime.cc
   events.cc
   exchange_handlers.cc

@@ -72,6 +72,7 @@ core::Result<std::shared_ptr<MapRuntime>> App::GetMap(const std::string& name) {
 }
 
 void App::CloseAll() {
+  localize_queue_.Stop();  // waiting localizations are answered 503
   std::map<std::string, std::shared_ptr<MapRuntime>> maps;
   {
     std::lock_guard lock(maps_mutex_);

@@ -3,12 +3,14 @@
 // each a function of the routed request that produces a response value.
 
 #include <atomic>
+#include <cstddef>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <string>
 
 #include "api/auth.h"
+#include "api/compute_queue.h"
 #include "api/metrics.h"
 #include "api/router.h"
 #include "api/service.h"
@@ -20,6 +22,11 @@ namespace oltsm::api {
 
 class MapRuntime;
 struct MapRuntimeOptions;
+
+// Localizations waiting for the localize thread beyond which POST /localize
+// is answered 503 with Retry-After (one query costs 20–80 ms of CPU on a
+// 10k-node map: 8 waiting are under a second of work).
+inline constexpr std::size_t kMaxQueuedLocalizations = 8;
 
 // State shared by the handlers: the catalog, the open maps, access rules.
 class App {
@@ -85,6 +92,10 @@ class App {
   // The checks of POST /v1/maps/{map}/import that the header decides.
   core::Result<std::shared_ptr<MapRuntime>> ImportTarget(const RequestContext& ctx);
   MapRuntimeOptions RuntimeOptions() const;
+  // The validated query of POST /localize, answered (on the localize thread).
+  void RunLocalization(MapRuntime& runtime, const std::string& map, const core::QueryGraph& query,
+                       const core::LocalizeOptions& options, bool resume, const std::string& robot_id,
+                       const Respond& respond);
 
   const ServiceOptions options_;
   std::unique_ptr<storage::Catalog> catalog_;
@@ -94,6 +105,9 @@ class App {
   std::map<std::string, std::shared_ptr<MapRuntime>> maps_;
   std::atomic<bool> ready_{false};
   std::atomic<bool> shutting_down_{false};
+  // POST /localize runs here, off the I/O threads (api/compute_queue.h);
+  // stopped first by CloseAll.
+  ComputeQueue localize_queue_{"oltsm-localize", kMaxQueuedLocalizations};
 };
 
 // Adds every route of the service to `router` (the route table).

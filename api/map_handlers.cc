@@ -193,11 +193,28 @@ void App::Localize(RequestContext ctx, Respond respond) {
     options.query_yaw_enu_rad = core::YawEnuFromCompassDeg(*heading);
   }
 
-  auto snap = (*runtime)->snapshot();
+  // The query itself runs on the localize thread (api/compute_queue.h): tens
+  // of milliseconds on a large map, which on this I/O thread every other
+  // connection it serves would wait for.
+  auto task = [this, rt = *runtime, map = ctx.params["map"], query = std::move(query), options, resume, robot_id,
+               respond](bool run) {
+    if (!run) return respond(ProblemResponse(core::Unavailable("the service is shutting down")));
+    RunLocalization(*rt, map, query, options, resume, robot_id, respond);
+  };
+  if (!localize_queue_.Post(std::move(task))) {
+    respond(ProblemResponse(core::Unavailable(
+        "too many localizations waiting (" + std::to_string(kMaxQueuedLocalizations) + "); retry later")));
+  }
+}
+
+void App::RunLocalization(MapRuntime& runtime, const std::string& map, const core::QueryGraph& query,
+                          const core::LocalizeOptions& options, bool resume, const std::string& robot_id,
+                          const Respond& respond) {
+  auto snap = runtime.snapshot();
   core::Localizer localizer(snap->graph, *snap->index);
   auto result = localizer.Localize(query, options);
   if (!result.ok()) return respond(ProblemResponse(result.status()));
-  json out = LocalizationToJson(*result, ctx.params["map"], snap->graph);
+  json out = LocalizationToJson(*result, map, snap->graph);
   out["revision"] = snap->revision;
   out["query_nodes"] = query.size();
   if (resume && result->status == core::LocalizationStatus::kLocalized) {
@@ -205,14 +222,14 @@ void App::Localize(RequestContext ctx, Respond respond) {
     const Eigen::Vector3d offset = result->anchor_p_robot;
     auto resumed = std::make_shared<std::promise<core::Status>>();
     auto fut = resumed->get_future();
-    core::Status posted = (*runtime)->Post([robot_id, anchor, offset, resumed](core::Mapper& m) {
+    core::Status posted = runtime.Post([robot_id, anchor, offset, resumed](core::Mapper& m) {
       resumed->set_value(m.ResumeSession(robot_id, anchor, offset));
     });
     core::Status st = posted.ok() ? fut.get() : posted;
     out["resumed"] = st.ok();
     if (!st.ok()) out["resume_error"] = st.message();
   }
-  RecordLocalization(metrics_, ctx.params["map"], result->status);
+  RecordLocalization(metrics_, map, result->status);
   respond(JsonResponse(200, out));
 }
 

@@ -134,18 +134,51 @@ Result<Positions> SolveLayout(const Graph& graph, const std::vector<NodeId>& nod
     if (is_fixed[a]) out[order[a]] = fixed_at[a];
   if (free_nodes.empty()) return out;
   const int nf = static_cast<int>(free_nodes.size());
+  // Node pairs joined by an edge between two free nodes, in free-node index,
+  // both directions, sorted and unique: the node graph's pattern.
+  std::vector<std::pair<int, int>> pairs;
+  pairs.reserve(2 * edges.size());
+  for (const LocalEdge& le : edges) {
+    const int va = var[static_cast<std::size_t>(le.a)], vc = var[static_cast<std::size_t>(le.c)];
+    if (va < 0 || vc < 0) continue;
+    pairs.emplace_back(va, vc);
+    pairs.emplace_back(vc, va);
+  }
+  const auto sort_unique = [](std::vector<std::pair<int, int>>& v) {
+    std::sort(v.begin(), v.end());
+    v.erase(std::unique(v.begin(), v.end()), v.end());
+  };
+  sort_unique(pairs);
   {
-    std::vector<Eigen::Triplet<double>> pattern;
-    pattern.reserve(free_nodes.size() + 2 * edges.size());
-    for (int v = 0; v < nf; ++v) pattern.emplace_back(v, v, 1.0);
-    for (const LocalEdge& le : edges) {
-      const int va = var[static_cast<std::size_t>(le.a)], vc = var[static_cast<std::size_t>(le.c)];
-      if (va < 0 || vc < 0) continue;
-      pattern.emplace_back(va, vc, 1.0);
-      pattern.emplace_back(vc, va, 1.0);
-    }
+    // The node graph in compressed columns with its diagonal (column c: rows
+    // r of the pairs (c, r) and c itself, ascending) — the pattern
+    // setFromTriplets built before, written directly. AMD reads the pattern
+    // only; the values are 1.
     Eigen::SparseMatrix<double> node_graph(nf, nf);
-    node_graph.setFromTriplets(pattern.begin(), pattern.end());
+    node_graph.resizeNonZeros(static_cast<Eigen::Index>(pairs.size()) + nf);
+    int* outer = node_graph.outerIndexPtr();
+    int* inner = node_graph.innerIndexPtr();
+    double* value = node_graph.valuePtr();
+    int k = 0;
+    std::size_t p = 0;
+    for (int c = 0; c < nf; ++c) {
+      outer[c] = k;
+      bool diagonal = false;
+      for (; p < pairs.size() && pairs[p].first == c; ++p) {
+        if (!diagonal && pairs[p].second > c) {
+          inner[k] = c;
+          value[k++] = 1.0;
+          diagonal = true;
+        }
+        inner[k] = pairs[p].second;
+        value[k++] = 1.0;
+      }
+      if (!diagonal) {
+        inner[k] = c;
+        value[k++] = 1.0;
+      }
+    }
+    outer[nf] = k;
     Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> pinv;
     Eigen::AMDOrdering<int>()(node_graph, pinv);
     const Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm = pinv.inverse();
@@ -153,15 +186,69 @@ Result<Positions> SolveLayout(const Graph& graph, const std::vector<NodeId>& nod
   }
 
   // Normal equations H x = b with H = Σ Aᵀ W A, W = Σ_ij⁻¹, for each edge
-  // residual r = x_j − x_i − d_ij.
+  // residual r = x_j − x_i − d_ij:
+  //   both free:  H_aa += W, H_cc += W, H_ac = H_ca −= W, b_a −= W d, b_c += W d
+  //   a fixed:    H_cc += W, b_c += W (x_a + d)      (c fixed: mirrored)
+  // H is assembled straight into its upper triangle in compressed columns
+  // (what SimplicialLDLT<Upper> factors without a copy): column 3p+u holds,
+  // ascending, the 3×3 blocks of the free neighbours q < p (rows 3q..3q+2,
+  // entry H(3p+u, 3q+v)), then rows 3p..3p+u of the diagonal block. Each
+  // entry sums its edges' terms in edge order — the values, pattern and
+  // order of the former triplet assembly of the lower triangle, transposed
+  // into the upper one, so the factorization is the same to the bit.
   const int n = nf * 3;
-  std::vector<Eigen::Triplet<double>> triplets;
-  triplets.reserve(36 * edges.size());
-  Eigen::VectorXd b = Eigen::VectorXd::Zero(n);
-  auto add_block = [&](int r, int c, const Eigen::Matrix3d& w) {
-    for (int u = 0; u < 3; ++u)
-      for (int v = 0; v < 3; ++v) triplets.emplace_back(3 * r + u, 3 * c + v, w(u, v));
+  // Lower neighbours per permuted node: (p, q), q < p, sorted and unique.
+  std::vector<std::pair<int, int>> lower;
+  lower.reserve(pairs.size() / 2);
+  for (const auto& [va, vc] : pairs) {
+    const int pa = var[static_cast<std::size_t>(free_nodes[static_cast<std::size_t>(va)])];
+    const int pc = var[static_cast<std::size_t>(free_nodes[static_cast<std::size_t>(vc)])];
+    if (pc < pa) lower.emplace_back(pa, pc);
+  }
+  sort_unique(lower);
+  std::vector<int> first(static_cast<std::size_t>(nf) + 1, 0);  // lower[first[p], first[p+1]): row p
+  for (const auto& pq : lower) ++first[static_cast<std::size_t>(pq.first) + 1];
+  for (int p = 0; p < nf; ++p) first[static_cast<std::size_t>(p) + 1] += first[static_cast<std::size_t>(p)];
+  Eigen::SparseMatrix<double> H(n, n);
+  // Column 3p+u: 3·(neighbours q < p) + u + 1 entries.
+  H.resizeNonZeros(static_cast<Eigen::Index>(9 * lower.size()) + 6 * nf);
+  int* outer = H.outerIndexPtr();
+  int* inner = H.innerIndexPtr();
+  double* value = H.valuePtr();
+  {
+    int k = 0;
+    for (int p = 0; p < nf; ++p) {
+      const std::size_t l0 = static_cast<std::size_t>(first[static_cast<std::size_t>(p)]);
+      const std::size_t l1 = static_cast<std::size_t>(first[static_cast<std::size_t>(p) + 1]);
+      for (int u = 0; u < 3; ++u) {
+        outer[3 * p + u] = k;
+        for (std::size_t l = l0; l < l1; ++l)
+          for (int v = 0; v < 3; ++v) inner[k++] = 3 * lower[l].second + v;
+        for (int v = 0; v <= u; ++v) inner[k++] = 3 * p + v;
+      }
+    }
+    outer[n] = k;
+    std::fill(value, value + k, 0.0);
+  }
+  // The place of block (p, q), q ≤ p, among the blocks of columns 3p..3p+2;
+  // H(3p+u, 3q+v) is value[outer[3p+u] + 3·block + v].
+  const auto block_of = [&](int p, int q) {
+    const std::size_t l0 = static_cast<std::size_t>(first[static_cast<std::size_t>(p)]);
+    const std::size_t l1 = static_cast<std::size_t>(first[static_cast<std::size_t>(p) + 1]);
+    if (q == p) return l1 - l0;  // the diagonal block comes last
+    const auto it = std::lower_bound(lower.begin() + static_cast<std::ptrdiff_t>(l0),
+                                     lower.begin() + static_cast<std::ptrdiff_t>(l1), std::pair<int, int>{p, q});
+    return static_cast<std::size_t>(it - lower.begin()) - l0;
   };
+  const auto at = [&](int p, std::size_t block, int u, int v) -> double& {
+    return value[static_cast<std::size_t>(outer[3 * p + u]) + 3 * block + static_cast<std::size_t>(v)];
+  };
+  const auto add_diagonal = [&](int p, const Eigen::Matrix3d& w) {
+    const std::size_t block = block_of(p, p);
+    for (int u = 0; u < 3; ++u)
+      for (int v = 0; v <= u; ++v) at(p, block, u, v) += w(u, v);
+  };
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(n);
   for (const LocalEdge& le : edges) {
     const NodeId id = order[static_cast<std::size_t>(le.a)];
     const Eigen::Vector3d d = OrientedVector(*le.edge, id);  // x_c − x_a = d
@@ -172,25 +259,27 @@ Result<Positions> SolveLayout(const Graph& graph, const std::vector<NodeId>& nod
     if (fi && fk) continue;
     if (!fi && !fk) {
       const int a = var[static_cast<std::size_t>(le.a)], c = var[static_cast<std::size_t>(le.c)];
-      add_block(a, a, W);
-      add_block(c, c, W);
-      add_block(a, c, -W);
-      add_block(c, a, -W);
+      add_diagonal(a, W);
+      add_diagonal(c, W);
+      // The lower block (max, min): H(3p+u, 3q+v) = −W(u, v) either way round.
+      const Eigen::Matrix3d minus_w = -W;
+      const int p = std::max(a, c), q = std::min(a, c);
+      const std::size_t block = block_of(p, q);
+      for (int u = 0; u < 3; ++u)
+        for (int v = 0; v < 3; ++v) at(p, block, u, v) += minus_w(u, v);
       b.segment<3>(3 * a) -= W * d;
       b.segment<3>(3 * c) += W * d;
     } else if (fi) {  // x_c = x_a + d
       const int c = var[static_cast<std::size_t>(le.c)];
-      add_block(c, c, W);
+      add_diagonal(c, W);
       b.segment<3>(3 * c) += W * (fixed_at[static_cast<std::size_t>(le.a)] + d);
     } else {  // x_a = x_c − d
       const int a = var[static_cast<std::size_t>(le.a)];
-      add_block(a, a, W);
+      add_diagonal(a, W);
       b.segment<3>(3 * a) += W * (fixed_at[static_cast<std::size_t>(le.c)] - d);
     }
   }
-  Eigen::SparseMatrix<double> H(n, n);
-  H.setFromTriplets(triplets.begin(), triplets.end());
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::NaturalOrdering<int>> solver(H);
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper, Eigen::NaturalOrdering<int>> solver(H);
   if (solver.info() != Eigen::Success) return Internal("layout normal equations are singular");
   const Eigen::VectorXd x = solver.solve(b);
   if (solver.info() != Eigen::Success) return Internal("layout solve failed");

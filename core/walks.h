@@ -64,13 +64,18 @@ class WalkGraph {
 
  private:
   friend class WalkEnumerator;  // walks.cc: reuses the buffers below
-  // A complete walk during enumeration: its bottom-k order and its steps.
+  // A complete walk during enumeration: its bottom-k order (the heap holds
+  // only these keys, so a sift moves 24 bytes, not the whole walk) and the
+  // slot of its payload.
   struct Candidate {
     std::uint64_t code_hash;
     std::uint64_t sector_hash;
     std::uint32_t order;
-    std::uint32_t sectors;
+    std::uint32_t slot;  // index into slots_
+  };
+  struct Payload {
     std::uint64_t code;
+    std::uint32_t sectors;
     std::array<const WalkStep*, kMaxWalkLength - 1> steps;
   };
   struct Vertex {
@@ -83,6 +88,7 @@ class WalkGraph {
   std::deque<Vertex> vertices_;  // deque: Steps() references stay valid as vertices are added
   std::unordered_map<NodeId, int> index_;
   std::vector<Candidate> heap_;  // the bottom-k kept so far (a max-heap)
+  std::vector<Payload> slots_;   // their payloads; an evicted walk's slot is reused
 };
 
 struct Walk {
@@ -122,6 +128,8 @@ class CodeTrie {
     return -1;
   }
   int length() const { return length_; }
+  // The radix the codes were built in (their digits read in it).
+  std::uint64_t radix() const { return radix_; }
   // The smallest sampling hash MixHash(S^C ⊕ MixHash(L)) of the codes below
   // trie node `at`: once the bottom-k heap is full and its largest kept hash
   // is smaller, no walk below `at` can enter it, and the enumeration skips
@@ -140,6 +148,7 @@ class CodeTrie {
   std::vector<TrieNode> nodes_;
   std::vector<TrieEdge> edges_;
   int length_ = 0;
+  std::uint64_t radix_ = 0;
 };
 
 // The walks of R nodes rooted at `root` whose class code S^C is one of

@@ -86,6 +86,7 @@ const std::vector<WalkStep>& WalkGraph::Steps(int v) {
 CodeTrie CodeTrie::Build(const std::vector<std::uint64_t>& codes, int length, std::uint64_t radix) {
   CodeTrie trie;
   trie.length_ = length;
+  trie.radix_ = radix;
   if (length < 1 || radix < 2) return trie;
   std::vector<std::uint64_t> sorted = codes;
   std::sort(sorted.begin(), sorted.end());
@@ -163,7 +164,12 @@ std::vector<Walk> WalkEnumerator::Run(WalkGraph& graph, int root, const WalkOpti
   };
   const std::size_t limit = static_cast<std::size_t>(options.cap);
   std::vector<Candidate>& heap = graph.heap_;
+  std::vector<WalkGraph::Payload>& slots = graph.slots_;
   heap.clear();
+  slots.clear();
+  // With a trie of the same radix, a complete walk's trie node is the leaf of
+  // its code, and its MinHash is the walk's sampling hash: no rehash.
+  const bool leaf_hash = codes && codes->radix() == options.radix;
   const std::uint64_t length_hash = MixHash(static_cast<std::uint64_t>(R));
   std::uint32_t order = 0;
 
@@ -211,18 +217,19 @@ std::vector<Walk> WalkEnumerator::Run(WalkGraph& graph, int root, const WalkOpti
     const std::uint64_t sec = sectors[d] * kBearingSectors + static_cast<std::uint64_t>(s->sector);
     if (depth + 2 == R) {  // a complete walk; leaves are never expanded
       Candidate cand;
-      cand.code_hash = MixHash(c ^ length_hash);
+      cand.code_hash = leaf_hash ? codes->MinHash(t) : MixHash(c ^ length_hash);
       cand.order = order++;
       if (heap.size() >= limit && cand.code_hash > heap.front().code_hash) continue;
       cand.sector_hash = MixHash(sec ^ (std::uint64_t{0x5ec} << 40));
-      cand.sectors = static_cast<std::uint32_t>(sec);
-      cand.code = c;
-      cand.steps = path;
       if (heap.size() < limit) {
+        cand.slot = static_cast<std::uint32_t>(slots.size());
+        slots.push_back(WalkGraph::Payload{c, static_cast<std::uint32_t>(sec), path});
         heap.push_back(cand);
         std::push_heap(heap.begin(), heap.end(), less);
       } else if (less(cand, heap.front())) {
         std::pop_heap(heap.begin(), heap.end(), less);
+        cand.slot = heap.back().slot;  // the evicted walk's payload is overwritten
+        slots[cand.slot] = WalkGraph::Payload{c, static_cast<std::uint32_t>(sec), path};
         heap.back() = cand;
         std::push_heap(heap.begin(), heap.end(), less);
       }
@@ -240,15 +247,16 @@ std::vector<Walk> WalkEnumerator::Run(WalkGraph& graph, int root, const WalkOpti
   out.resize(heap.size());
   for (std::size_t w = 0; w < heap.size(); ++w) {
     const Candidate& c = heap[w];
+    const WalkGraph::Payload& p = slots[c.slot];
     Walk& walk = out[w];
     walk.length = R;
-    walk.code = ClassCode{R, c.code};
+    walk.code = ClassCode{R, p.code};
     walk.code_hash = c.code_hash;
     walk.sector_hash = c.sector_hash;
-    walk.sectors = c.sectors;
+    walk.sectors = p.sectors;
     walk.vertices[0] = root;
     for (int e = 0; e + 1 < R; ++e) {
-      const WalkStep* s = c.steps[static_cast<std::size_t>(e)];
+      const WalkStep* s = p.steps[static_cast<std::size_t>(e)];
       walk.vertices[static_cast<std::size_t>(e + 1)] = s->to;
       walk.vectors[static_cast<std::size_t>(e)] = s->d;
     }

@@ -133,7 +133,8 @@ class CodeTrie {
   // The smallest sampling hash MixHash(S^C ⊕ MixHash(L)) of the codes below
   // trie node `at`: once the bottom-k heap is full and its largest kept hash
   // is smaller, no walk below `at` can enter it, and the enumeration skips
-  // the whole subtree (the result is unchanged).
+  // the whole subtree (the result is unchanged). At a node `length` digits
+  // deep it is the sampling hash of the one code ending there.
   std::uint64_t MinHash(int at) const { return nodes_[static_cast<std::size_t>(at)].min_hash; }
 
  private:

@@ -1,7 +1,9 @@
 #include "core/layout.h"
 
+#include <Eigen/Dense>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 
 namespace oltsm::core {
@@ -42,6 +44,79 @@ TEST(LayoutTest, ExactEdgesRecoverKnownPositions) {
     EXPECT_LT((it->second - (truth[k] - truth[0])).norm(), 0.01) << "node " << k + 1;
   }
   EXPECT_GE(p->size(), 30u);
+}
+
+// The sparse solve equals the dense solve of the same normal equations
+// (anisotropic covariances, two anchors, an anchor–anchor edge, a node off
+// the anchors' component left out), to 1e-9 relative.
+TEST(LayoutTest, SparseSolveMatchesDenseNormalEquations) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  Graph g;
+  const int count = 40;
+  for (int k = 0; k < count + 2; ++k) {
+    Node n;
+    n.class_id = ClassId{k % 3};
+    g.AddNode(n);
+  }
+  std::vector<Edge> edges;
+  const auto add = [&](int a, int c) {
+    Edge e;
+    e.i = NodeId{a + 1};
+    e.j = NodeId{c + 1};
+    e.d = Eigen::Vector3d(5 * u(rng), 5 * u(rng), u(rng));
+    Eigen::Matrix3d m = Eigen::Matrix3d::Identity() * 0.05;
+    for (int r = 0; r < 3; ++r)
+      for (int q = 0; q < 3; ++q) m(r, q) += 0.1 * u(rng);
+    e.cov = m * m.transpose() + Eigen::Matrix3d::Identity() * 0.01;
+    ASSERT_TRUE(g.SetEdge(e).ok());
+    edges.push_back(e);
+  };
+  for (int k = 1; k < count; ++k) add(k - 1, k);  // a chain, then chords
+  for (int k = 0; k + 5 < count; k += 3) add(k, k + 5);
+  add(count, count + 1);  // a pair off the anchors' component
+  const std::vector<LayoutAnchor> anchors{{NodeId{1}, Eigen::Vector3d(1, 2, 0)},
+                                          {NodeId{2}, Eigen::Vector3d(4, -1, 0.5)}};
+  std::vector<NodeId> nodes = g.NodeIds();
+  std::shuffle(nodes.begin(), nodes.end(), rng);
+  Result<Positions> p = SolveLayout(g, nodes, anchors);
+  ASSERT_TRUE(p.ok());
+  EXPECT_EQ(p->size(), static_cast<std::size_t>(count));
+  EXPECT_EQ(p->count(NodeId{count + 1}), 0u);
+  // Dense normal equations over nodes 3..count (0-based 2..count-1).
+  const int nf = count - 2, n = 3 * nf;
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(n);
+  const auto fixed = [&](int k) { return k < 2 ? anchors[static_cast<std::size_t>(k)].position : Eigen::Vector3d(); };
+  for (const Edge& e : edges) {
+    const int a = static_cast<int>(e.i.value) - 1, c = static_cast<int>(e.j.value) - 1;
+    if (a >= count) continue;
+    const Eigen::Matrix3d W = e.cov.inverse();
+    // r = x_c − x_a − d: free blocks x_k at 3(k − 2).
+    if (a >= 2) {
+      H.block<3, 3>(3 * (a - 2), 3 * (a - 2)) += W;
+      b.segment<3>(3 * (a - 2)) -= W * e.d;
+    }
+    if (c >= 2) {
+      H.block<3, 3>(3 * (c - 2), 3 * (c - 2)) += W;
+      b.segment<3>(3 * (c - 2)) += W * e.d;
+    }
+    if (a >= 2 && c >= 2) {
+      H.block<3, 3>(3 * (a - 2), 3 * (c - 2)) -= W;
+      H.block<3, 3>(3 * (c - 2), 3 * (a - 2)) -= W;
+    } else if (a < 2 && c >= 2) {
+      b.segment<3>(3 * (c - 2)) += W * fixed(a);
+    } else if (c < 2 && a >= 2) {
+      b.segment<3>(3 * (a - 2)) += W * fixed(c);
+    }
+  }
+  const Eigen::VectorXd x = H.ldlt().solve(b);
+  for (int k = 0; k < count; ++k) {
+    const Eigen::Vector3d want = k < 2 ? fixed(k) : Eigen::Vector3d(x.segment<3>(3 * (k - 2)));
+    const auto it = p->find(NodeId{k + 1});
+    ASSERT_NE(it, p->end()) << "node " << k + 1;
+    EXPECT_LE((it->second - want).norm(), 1e-9 * std::max(1.0, want.norm())) << "node " << k + 1;
+  }
 }
 
 }  // namespace

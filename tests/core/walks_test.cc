@@ -108,6 +108,28 @@ TEST(WalksTest, MatchingWalksAreTheWalksWithListedCodes) {
     EXPECT_EQ(by_trie[i].vertices, expected[i].vertices);
     EXPECT_EQ(by_trie[i].code, expected[i].code);
   }
+  // Under a tighter cap (evictions reuse the heap's slots), the filtered
+  // sample is the head of the filtered list, every field equal, its sampling
+  // hash (read from the trie's leaf) that of its code.
+  const std::size_t half = std::max<std::size_t>(expected.size() / 2, 1);
+  for (const std::size_t cap : {std::size_t{1}, std::size_t{3}, half}) {
+    WalkOptions tight = o;
+    tight.cap = static_cast<int>(cap);
+    {
+      const std::vector<Walk> head = EnumerateMatchingWalks(g, root, tight, CodeTrie::Build(codes, o.length, o.radix));
+      ASSERT_EQ(head.size(), cap);
+      for (std::size_t i = 0; i < cap; ++i) {
+        EXPECT_EQ(head[i].vertices, expected[i].vertices);
+        EXPECT_EQ(head[i].code, expected[i].code);
+        EXPECT_EQ(head[i].code_hash, expected[i].code_hash);
+        EXPECT_EQ(head[i].code_hash, MixHash(head[i].code.value ^ MixHash(static_cast<std::uint64_t>(o.length))));
+        EXPECT_EQ(head[i].sector_hash, expected[i].sector_hash);
+        EXPECT_EQ(head[i].sectors, expected[i].sectors);
+        for (int e = 0; e < head[i].edges(); ++e)
+          EXPECT_EQ(head[i].vectors[static_cast<std::size_t>(e)], expected[i].vectors[static_cast<std::size_t>(e)]);
+      }
+    }
+  }
   // A trie of another length matches nothing.
   EXPECT_TRUE(EnumerateMatchingWalks(g, root, o, CodeTrie::Build(codes, 3, o.radix)).empty());
 }

@@ -9,6 +9,24 @@
 #include <unordered_set>
 
 namespace oltsm::core {
+namespace {
+
+// SimplicialLDLT of a matrix given as its upper triangle, already in its
+// final order. Eigen's compute() with NaturalOrdering<int> still builds the
+// full symmetric matrix for an ordering it then ignores (its natural-order
+// shortcut tests for NaturalOrdering<Index>) and copies the upper triangle
+// unchanged; this factors the matrix as given: the same factorization,
+// without the two copies.
+class PreorderedLdlt
+    : public Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper, Eigen::NaturalOrdering<int>> {
+ public:
+  explicit PreorderedLdlt(const Eigen::SparseMatrix<double>& upper) {
+    analyzePattern_preordered(upper, true);
+    factorize_preordered<true>(upper);
+  }
+};
+
+}  // namespace
 
 std::vector<NodeId> NodesWithinHops(const Graph& graph, const std::vector<NodeId>& seeds, int hops,
                                     bool include_retired) {
@@ -279,7 +297,7 @@ Result<Positions> SolveLayout(const Graph& graph, const std::vector<NodeId>& nod
       b.segment<3>(3 * a) += W * (fixed_at[static_cast<std::size_t>(le.c)] - d);
     }
   }
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Upper, Eigen::NaturalOrdering<int>> solver(H);
+  const PreorderedLdlt solver(H);
   if (solver.info() != Eigen::Success) return Internal("layout normal equations are singular");
   const Eigen::VectorXd x = solver.solve(b);
   if (solver.info() != Eigen::Success) return Internal("layout solve failed");

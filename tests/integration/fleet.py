@@ -185,17 +185,21 @@ def two_robots(base, data):
             n = into[n]
         return n
 
-    votes = {}
-    for r, truth in ((a, ta), (b, tb)):
-        for (frame, ans), t in zip(r.answers, truth):
-            for assoc in ans.get("associations", []):
-                obj = t["detections"][assoc["detection"]]["object_id"]
-                if obj is not None:
-                    v = votes.setdefault(resolve(assoc["node"]), {})
-                    v[obj] = v.get(obj, 0) + 1
+    def majority_object(key):
+        """Node (as `key` names it) -> the true object most of its associations saw."""
+        votes = {}
+        for r, truth in ((a, ta), (b, tb)):
+            for (frame, ans), t in zip(r.answers, truth):
+                for assoc in ans.get("associations", []):
+                    obj = t["detections"][assoc["detection"]]["object_id"]
+                    if obj is not None:
+                        v = votes.setdefault(key(assoc["node"]), {})
+                        v[obj] = v.get(obj, 0) + 1
+        return {n: max(v, key=v.get) for n, v in votes.items()}
+
     _, info = call(base, "GET", "/v1/maps/fleet", expect=200)
     n_nodes, sizes = components(base, "fleet")
-    majority = {n: max(v, key=v.get) for n, v in votes.items()}
+    majority = majority_object(resolve)
     live = [n for n in majority]
     per_object = {}
     for n in live:
@@ -207,15 +211,7 @@ def two_robots(base, data):
             for k, (_, ans) in enumerate(r.answers):
                 for n in ans.get("new_nodes", []):
                     added_by[n] = f"{r.robot_id}@{k}"
-        raw = {}
-        for r, truth in ((a, ta), (b, tb)):
-            for (frame, ans), t in zip(r.answers, truth):
-                for assoc in ans.get("associations", []):
-                    obj = t["detections"][assoc["detection"]]["object_id"]
-                    if obj is not None:
-                        v = raw.setdefault(assoc["node"], {})
-                        v[obj] = v.get(obj, 0) + 1
-        obj_of = {n: max(v, key=v.get) for n, v in raw.items()}
+        obj_of = majority_object(lambda n: n)  # before merges: what each id was when added
         for r in (a, b):
             for k, (_, ans) in enumerate(r.answers):
                 for m in ans.get("merged", []):

@@ -2,12 +2,10 @@
 
 #include <utility>
 
-#include "storage/thread_role.h"
-
 namespace oltsm::api {
 
-ComputeQueue::ComputeQueue(std::string thread_name, std::size_t max_queued)
-    : name_(std::move(thread_name)), max_queued_(max_queued) {
+ComputeQueue::ComputeQueue(std::string thread_name, std::size_t max_queued, storage::ThreadRole role)
+    : name_(std::move(thread_name)), max_queued_(max_queued), role_(role) {
   thread_ = std::thread([this] { Run(); });
 }
 
@@ -34,7 +32,7 @@ void ComputeQueue::Stop() {
 }
 
 void ComputeQueue::Run() {
-  storage::SetThreadRole(name_.c_str(), storage::ThreadRole::kRequest);
+  storage::SetThreadRole(name_.c_str(), role_);
   for (;;) {
     Task task;
     {

@@ -1,5 +1,6 @@
 #pragma once
-// CPU work of one request taken off the I/O threads (DESIGN §4, §6): a
+// CPU work taken off the threads that answer (DESIGN §4, §6), e.g. a
+// request's: a
 // global localization costs tens of milliseconds on a 10k-node map, and on
 // an I/O thread every other connection that thread serves (robots' frames
 // among them) would wait that long. A ComputeQueue is one thread of its own
@@ -19,6 +20,8 @@
 #include <string>
 #include <thread>
 
+#include "storage/thread_role.h"
+
 namespace oltsm::api {
 
 class ComputeQueue {
@@ -28,8 +31,10 @@ class ComputeQueue {
   // answer its request.
   using Task = std::function<void(bool run)>;
 
-  // Starts the thread, named `thread_name` (≤ 15 characters are kept).
-  ComputeQueue(std::string thread_name, std::size_t max_queued);
+  // Starts the thread, named `thread_name` (≤ 15 characters are kept), with
+  // `role`'s priority (storage/thread_role.h).
+  ComputeQueue(std::string thread_name, std::size_t max_queued,
+               storage::ThreadRole role = storage::ThreadRole::kRequest);
   ~ComputeQueue();  // Stop()s
   ComputeQueue(const ComputeQueue&) = delete;
   ComputeQueue& operator=(const ComputeQueue&) = delete;
@@ -46,6 +51,7 @@ class ComputeQueue {
 
   const std::string name_;
   const std::size_t max_queued_;
+  const storage::ThreadRole role_;
   std::mutex mutex_;
   std::condition_variable cv_;
   std::deque<Task> queue_;  // guarded by mutex_

@@ -15,14 +15,12 @@
 // mapper asks again at a later frame, so a fleet in new ground cannot pile up
 // work faster than one core answers it.
 
-#include <condition_variable>
 #include <cstdint>
-#include <deque>
 #include <mutex>
-#include <thread>
 #include <utility>
 #include <vector>
 
+#include "api/compute_queue.h"
 #include "core/graph.h"
 #include "core/localizer_place_matcher.h"
 #include "core/loop_closure.h"
@@ -50,22 +48,11 @@ class PlaceWorker : public core::AsyncPlaceMatcher {
   std::size_t answered() const;
 
  private:
-  struct Job {
-    std::uint64_t ticket;
-    core::Graph graph;
-    core::PlaceQuery query;
-  };
-  void Run();
-
   core::LocalizerPlaceMatcher matcher_;  // with an IndexSource: reads only its arguments
-  const std::size_t max_queued_;
   mutable std::mutex mutex_;
-  std::condition_variable cv_;
-  std::deque<Job> queue_;                                                  // guarded by mutex_
   std::vector<std::pair<std::uint64_t, core::Result<core::PlaceMatch>>> done_;  // guarded by mutex_
   std::size_t answered_ = 0;                                               // guarded by mutex_
-  bool stop_ = false;                                                      // guarded by mutex_
-  std::thread thread_;
+  ComputeQueue queue_;  // last: stopped (joined) before the members its tasks use go
 };
 
 }  // namespace oltsm::api

@@ -1,7 +1,6 @@
 #include "core/mapper.h"
 
 #include <Eigen/Geometry>
-#include <cstdio>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -54,10 +53,10 @@ constexpr double kLoopDriftPerMetre = 0.1;
 
 // A merge of two components needs its WG to agree with the other side
 // (MergeAgreement): at least 3 supported nodes (the match's own pairs), and
-// this many per contradicted one, same-class within this radius. On the fleet run's hallway the true merges
-// had 20 supported / 2 contradicted and 16 / 0 WG nodes, a false one 48 m
-// off (a repeating stretch) 10 / 4 (docs/MAPPING.md "Merges checked against
-// the working graph").
+// this many per contradicted one, same-class within this radius. On the
+// fleet run's hallway the true merges had 20 supported / 2 contradicted and
+// 16 / 0 WG nodes, a false one 48 m off (a repeating stretch) 10 / 4
+// (docs/MAPPING.md "Merges checked against the working graph").
 constexpr int kMergeSupportPerContradiction = 4;
 constexpr double kMergeAgreementRadiusM = 2.0;
 
@@ -349,10 +348,10 @@ Status Mapper::AsyncRelocalize(Session& s, bool ready, FrameWork& w) {
     CollectAnswers();
     auto it = queries_.find(s.relocalization_ticket);
     if (it != queries_.end() && !it->second.answer) return Status::Ok();  // still out: wait
+    s.relocalization_ticket = 0;
     if (it != queries_.end()) {
       QueryInFlight done = std::move(it->second);
       queries_.erase(it);
-      s.relocalization_ticket = 0;
       // A failed query (not a failed match) changes nothing; asked again below.
       if (done.answer->ok()) {
         OLTSM_RETURN_IF_ERROR(ApplyRelocalization(
@@ -360,7 +359,6 @@ Status Mapper::AsyncRelocalize(Session& s, bool ready, FrameWork& w) {
       }
       if (!s.stg.empty() || w.relocalization_failed) return Status::Ok();
     }
-    s.relocalization_ticket = 0;
   }
   if (graph_.node_count() == 0 || (!ready && s.frames_since_relocalization < options_.relocalize_every)) {
     return Status::Ok();
@@ -370,7 +368,7 @@ Status Mapper::AsyncRelocalize(Session& s, bool ready, FrameWork& w) {
   if (!q) return Status::Ok();
   const std::uint64_t ticket = next_ticket_++;
   if (!async_matcher_->Submit(ticket, graph_, *q)) return Status::Ok();  // full: asked again later
-  queries_.emplace(ticket, QueryInFlight{s.robot_id, std::move(*q), std::move(item_tentative), std::nullopt});
+  queries_.emplace(ticket, QueryInFlight{std::move(*q), std::move(item_tentative), std::nullopt});
   s.relocalization_ticket = ticket;
   s.frames_since_relocalization = 0;
   w.result.relocalization_queried = true;
@@ -535,7 +533,7 @@ Status Mapper::AsyncLoopClosure(Session& s, bool due, FrameWork& w) {
   if (!q) return Status::Ok();
   const std::uint64_t ticket = next_ticket_++;
   if (!async_matcher_->Submit(ticket, graph_, *q)) return Status::Ok();  // full: asked again later
-  queries_.emplace(ticket, QueryInFlight{s.robot_id, std::move(*q), {}, std::nullopt});
+  queries_.emplace(ticket, QueryInFlight{std::move(*q), {}, std::nullopt});
   s.loop_ticket = ticket;
   s.frames_since_loop_check = 0;
   s.loop_check_owed = false;
@@ -564,7 +562,8 @@ Status Mapper::ApplyLoopMatch(Session& s, const PlaceQuery& q, const PlaceMatch&
   // there (core/loop_closure.h MergeAgreement).
   bool across = false;
   for (auto [qi, node] : m.pairs) {
-    across = across || layouts_.ComponentOf(graph_.Resolve(q.items[qi].source)) != layouts_.ComponentOf(graph_.Resolve(node));
+    const ComponentId from = layouts_.ComponentOf(graph_.Resolve(q.items[qi].source));
+    across = across || from != layouts_.ComponentOf(graph_.Resolve(node));
   }
   if (across) {
     const MergeEvidence e =

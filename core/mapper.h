@@ -206,7 +206,6 @@ class Mapper {
   // Queries handed to async_matcher_, by ticket, with their answer once
   // finished; dropped when applied or when the session ends.
   struct QueryInFlight {
-    std::string robot_id;
     PlaceQuery query;
     std::vector<int> item_tentative;  // relocalization: the tentative of each item
     std::optional<Result<PlaceMatch>> answer;

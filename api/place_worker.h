@@ -1,12 +1,13 @@
 #pragma once
-// Loop-closure queries of one map, answered on a thread of their own
-// (DESIGN §4: the map's writer never waits for a localizer query).
+// Loop-closure and relocalization queries of one map, answered on a thread
+// of their own (a ComputeQueue at nice +10; DESIGN §4: the map's writer
+// never waits for a localizer query).
 //
 // The mapper's check builds its query on the strand and hands it over with a
 // copy-on-write copy of the graph it was made on; this thread answers it
 // against that copy and the walk index the maintainer publishes
 // (core/localizer_place_matcher.h, MatchUnframed), and the strand applies the
-// answer at the session's next frame (core/mapper.h SetAsyncPlaceMatcher):
+// answer at a later frame of the session (core/mapper.h SetAsyncPlaceMatcher):
 //
 //   strand: Submit(ticket, graph, query) ──► worker: MatchUnframed ──►
 //   strand (a later frame of that session): Finished() → FrameMatch → apply

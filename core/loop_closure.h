@@ -78,12 +78,11 @@ class PlaceMatcher {
 
 // Place queries answered off the map's writer (the server's loop closure and
 // relocalization, DESIGN §4: the writer must not wait for a localizer
-// query). The mapper
-// hands over a query with the graph it was made on and applies the answer at
-// a later frame of the same session, against the graph as it is then (ids
-// resolved, pairs re-checked by ApplyLoopClosure, the frame from FrameMatch).
-// Submit and Finished are called on the writer; the answering happens
-// elsewhere.
+// query). The mapper hands over a query with the graph it was made on and
+// applies the answer at a later frame of the same session, against the
+// graph as it is then (ids resolved, pairs re-checked by ApplyLoopClosure,
+// the frame from FrameMatch). Submit and Finished are called on the writer;
+// the answering happens elsewhere.
 class AsyncPlaceMatcher {
  public:
   virtual ~AsyncPlaceMatcher() = default;

@@ -14,6 +14,7 @@ add_library(oltsm_api
   index_maintainer.cc
   place_worker.cc
   compute_queue.cc
+  helper_lanes.cc
   map_runtime.cc
   events.cc
   exchange_handlers.cc

@@ -1,5 +1,6 @@
 #include "api/handlers.h"
 
+#include <algorithm>
 #include <chrono>
 #include <nlohmann/json.hpp>
 
@@ -34,7 +35,10 @@ json MapRecordToJson(const storage::MapRecord& record, const MapSnapshot* snap) 
 }  // namespace
 
 App::App(ServiceOptions options, std::unique_ptr<storage::Catalog> catalog, std::unique_ptr<Authenticator> auth)
-    : options_(std::move(options)), catalog_(std::move(catalog)), auth_(std::move(auth)) {}
+    : options_(std::move(options)),
+      catalog_(std::move(catalog)),
+      auth_(std::move(auth)),
+      localize_lanes_("oltsm-loc-lane", std::max(options_.localize_lanes, 1) - 1) {}
 
 App::~App() { CloseAll(); }
 

@@ -11,6 +11,7 @@
 
 #include "api/auth.h"
 #include "api/compute_queue.h"
+#include "api/helper_lanes.h"
 #include "api/metrics.h"
 #include "api/router.h"
 #include "api/service.h"
@@ -105,6 +106,10 @@ class App {
   std::map<std::string, std::shared_ptr<MapRuntime>> maps_;
   std::atomic<bool> ready_{false};
   std::atomic<bool> shutting_down_{false};
+  // The localize thread's helpers: a localization's pair scores are spread
+  // over it and them (core/lanes.h). Declared before the queue, so destroyed
+  // after it.
+  HelperLanes localize_lanes_;
   // POST /localize runs here, off the I/O threads (api/compute_queue.h);
   // stopped first by CloseAll.
   ComputeQueue localize_queue_{"oltsm-localize", kMaxQueuedLocalizations};

@@ -212,6 +212,7 @@ void App::RunLocalization(MapRuntime& runtime, const std::string& map, const cor
                           const Respond& respond) {
   auto snap = runtime.snapshot();
   core::Localizer localizer(snap->graph, *snap->index);
+  localizer.SetLanes(&localize_lanes_);
   auto result = localizer.Localize(query, options);
   if (!result.ok()) return respond(ProblemResponse(result.status()));
   json out = LocalizationToJson(*result, map, snap->graph);

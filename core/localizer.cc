@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <climits>
 #include <cmath>
+#include <deque>
 #include <map>
 #include <memory>
 #include <numbers>
@@ -69,13 +70,19 @@ Eigen::Vector3d RotateZ(double yaw, const Eigen::Vector3d& v) {
 }  // namespace
 
 // eq. 6 for (query node, map node) pairs of one query: the query's walks once,
-// each map node's walks enumerated on first use and kept for the query.
+// each map node's walks enumerated on first use and kept for the query. With
+// lanes (core/lanes.h), ScoreAll spreads the map nodes of a batch over them,
+// each lane walking its own lazy WalkGraph of the map; a pair's score is a
+// function of the query, the graph and the pair alone, so the answer does not
+// depend on the lanes.
 class PairScorer {
  public:
   PairScorer(const Graph& graph, const QueryGraph& query, std::vector<WalkOptions> lengths,
-             const SimilarityOptions& options)
-      : lengths_(std::move(lengths)),
+             const SimilarityOptions& options, Lanes* lanes = nullptr)
+      : graph_(graph),
+        lengths_(std::move(lengths)),
         options_(options),
+        lanes_(lanes && lanes->count() > 1 ? lanes : nullptr),
         query_graph_(WalkGraph::FromQuery(query)),
         map_graph_(WalkGraph::OverMap(graph)) {
     walks_.resize(query.size());
@@ -96,28 +103,79 @@ class PairScorer {
   // walks[l]: node i's walks of the l-th length (bottom-k order).
   const std::vector<std::vector<Walk>>& QueryWalks(int i) const { return walks_[static_cast<std::size_t>(i)]; }
 
-  // The node score averages eq. 6 over the walk lengths, so the many long
-  // walks do not drown the robust short ones.
   NodeSimilarity Score(int i, NodeId node) {
     auto it = map_walks_.find(node);
-    if (it == map_walks_.end()) {
-      // Only the map walks whose class code some query walk of a node of
-      // this class has (a candidate always shares its query node's class).
-      std::vector<std::vector<Walk>> all(lengths_.size());
-      const int v = map_graph_.VertexOf(node);
-      auto tries = v < 0 ? tries_.end() : tries_.find(map_graph_.ClassOf(v).value);
-      if (tries != tries_.end()) {
-        for (std::size_t l = 0; l < lengths_.size(); ++l)
-          all[l] = EnumerateMatchingWalks(map_graph_, v, lengths_[l], tries->second[l]);
+    if (it == map_walks_.end()) it = map_walks_.emplace(node, MapWalks(map_graph_, node)).first;
+    return Combine(i, it->second);
+  }
+
+  // The scores of `pairs` (query index, map node), in their order: on the
+  // lanes when there are more than one and the batch has two new map nodes,
+  // else as Score one by one.
+  std::vector<NodeSimilarity> ScoreAll(const std::vector<std::pair<int, NodeId>>& pairs) {
+    std::vector<NodeSimilarity> out(pairs.size());
+    // The batch by map node, nodes in first-appearance order.
+    std::vector<NodeId> nodes;
+    std::vector<std::vector<std::size_t>> of_node;
+    std::unordered_map<NodeId, std::size_t> slot;
+    std::size_t fresh = 0;
+    for (std::size_t k = 0; k < pairs.size(); ++k) {
+      auto [at, inserted] = slot.emplace(pairs[k].second, nodes.size());
+      if (inserted) {
+        nodes.push_back(pairs[k].second);
+        of_node.emplace_back();
+        if (!map_walks_.count(pairs[k].second)) ++fresh;
       }
-      it = map_walks_.emplace(node, std::move(all)).first;
+      of_node[at->second].push_back(k);
     }
+    if (!lanes_ || fresh < 2) {
+      for (std::size_t k = 0; k < pairs.size(); ++k) out[k] = Score(pairs[k].first, pairs[k].second);
+      return out;
+    }
+    while (lane_graphs_.size() + 1 < static_cast<std::size_t>(lanes_->count()))
+      lane_graphs_.push_back(WalkGraph::OverMap(graph_));
+    // Each task is one map node: its walks (from the kept ones, or walked
+    // now into its own slot: map_walks_ is only read while the lanes run)
+    // and the scores of its pairs.
+    std::vector<std::optional<std::vector<std::vector<Walk>>>> walked(nodes.size());
+    lanes_->Run(nodes.size(), [&](int lane, std::size_t n) {
+      const std::vector<std::vector<Walk>>* walks = nullptr;
+      if (auto it = map_walks_.find(nodes[n]); it != map_walks_.end()) {
+        walks = &it->second;
+      } else {
+        WalkGraph& g = lane == 0 ? map_graph_ : lane_graphs_[static_cast<std::size_t>(lane - 1)];
+        walked[n] = MapWalks(g, nodes[n]);
+        walks = &*walked[n];
+      }
+      for (std::size_t k : of_node[n]) out[k] = Combine(pairs[k].first, *walks);
+    });
+    for (std::size_t n = 0; n < nodes.size(); ++n)
+      if (walked[n]) map_walks_.emplace(nodes[n], std::move(*walked[n]));
+    return out;
+  }
+
+ private:
+  // Only the map walks whose class code some query walk of a node of this
+  // class has (a candidate always shares its query node's class).
+  std::vector<std::vector<Walk>> MapWalks(WalkGraph& g, NodeId node) const {
+    std::vector<std::vector<Walk>> all(lengths_.size());
+    const int v = g.VertexOf(node);
+    auto tries = v < 0 ? tries_.end() : tries_.find(g.ClassOf(v).value);
+    if (tries != tries_.end()) {
+      for (std::size_t l = 0; l < lengths_.size(); ++l)
+        all[l] = EnumerateMatchingWalks(g, v, lengths_[l], tries->second[l]);
+    }
+    return all;
+  }
+  // The node score averages eq. 6 over the walk lengths, so the many long
+  // walks do not drown the robust short ones.
+  NodeSimilarity Combine(int i, const std::vector<std::vector<Walk>>& map_walks) const {
     const auto& qw = walks_[static_cast<std::size_t>(i)];
     NodeSimilarity out;
     int lengths_used = 0;
     for (std::size_t l = 0; l < qw.size(); ++l) {
       if (qw[l].empty()) continue;
-      const NodeSimilarity s = ScoreNode(qw[l], it->second[l], options_);
+      const NodeSimilarity s = ScoreNode(qw[l], map_walks[l], options_);
       out.score += s.score;
       out.s_theta += s.s_theta * s.matched_walks;
       out.matched_walks += s.matched_walks;
@@ -128,11 +186,13 @@ class PairScorer {
     return out;
   }
 
- private:
+  const Graph& graph_;
   std::vector<WalkOptions> lengths_;
   SimilarityOptions options_;
+  Lanes* lanes_;
   WalkGraph query_graph_;
-  WalkGraph map_graph_;
+  WalkGraph map_graph_;                // lane 0's
+  std::deque<WalkGraph> lane_graphs_;  // lanes 1.., built on first use
   std::vector<std::vector<std::vector<Walk>>> walks_;
   std::unordered_map<NodeId, std::vector<std::vector<Walk>>> map_walks_;
   // Per query class, per length: the class codes of that class's query
@@ -224,7 +284,7 @@ Result<std::vector<RankedCandidate>> Localizer::RankCandidates(const QueryGraph&
     }
   }
   PairScorer scorer(graph_, query, DescriptorWalkOptions(index_.options()),
-                    ScorerOptions(options_.similarity, options));
+                    ScorerOptions(options_.similarity, options), lanes_);
   return Rank(query, options, counters, scorer);
 }
 
@@ -338,8 +398,13 @@ Result<std::vector<RankedCandidate>> Localizer::Rank(const QueryGraph& query,
   }
 
   // 3. Scoring (eq. 6), map walks read from the snapshot.
-  for (const CandidatePair& c : candidates) {
-    scored.push_back(RankedCandidate{c.query_index, c.node, c.votes, scorer.Score(c.query_index, c.node)});
+  std::vector<std::pair<int, NodeId>> pairs;
+  pairs.reserve(candidates.size());
+  for (const CandidatePair& c : candidates) pairs.emplace_back(c.query_index, c.node);
+  const std::vector<NodeSimilarity> sims = scorer.ScoreAll(pairs);
+  for (std::size_t k = 0; k < candidates.size(); ++k) {
+    const CandidatePair& c = candidates[k];
+    scored.push_back(RankedCandidate{c.query_index, c.node, c.votes, sims[k]});
   }
   std::sort(scored.begin(), scored.end(), [](const RankedCandidate& a, const RankedCandidate& b) {
     if (a.similarity.score != b.similarity.score) return a.similarity.score > b.similarity.score;
@@ -363,7 +428,7 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
   if (!options.heading_known) vopt.yaw_step_deg = std::max(vopt.yaw_step_deg, 5.0);
   if (qn < vopt.min_inliers) return result;
   PairScorer scorer(graph_, query, DescriptorWalkOptions(index_.options()),
-                    ScorerOptions(options_.similarity, options));
+                    ScorerOptions(options_.similarity, options), lanes_);
   Result<std::vector<RankedCandidate>> ranked = Rank(query, options, &result, scorer);
   if (!ranked.ok()) return ranked.status();
   std::vector<RankedCandidate> scored;
@@ -372,13 +437,27 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
     known[c.node].emplace_back(c.query_index, c.similarity);
     if (c.similarity.score >= options_.min_similarity) scored.push_back(c);
   }
+  auto known_pair = [&](int qi, NodeId node) -> const NodeSimilarity* {
+    auto it = known.find(node);
+    if (it == known.end()) return nullptr;
+    for (const auto& [i, s] : it->second)
+      if (i == qi) return &s;
+    return nullptr;
+  };
   auto similarity = [&](int qi, NodeId node) -> NodeSimilarity {
-    auto& list = known[node];
-    for (const auto& [i, s] : list)
-      if (i == qi) return s;
+    if (const NodeSimilarity* s = known_pair(qi, node)) return *s;
     const NodeSimilarity s = scorer.Score(qi, node);
-    list.emplace_back(qi, s);
+    known[node].emplace_back(qi, s);
     return s;
+  };
+  // The pairs of `corrs` not scored yet, scored as one batch (on the lanes).
+  auto score_all = [&](const std::vector<Correspondence>& corrs) {
+    std::vector<std::pair<int, NodeId>> todo;
+    for (const Correspondence& c : corrs)
+      if (!known_pair(c.query_index, c.node)) todo.emplace_back(c.query_index, c.node);
+    if (todo.empty()) return;
+    const std::vector<NodeSimilarity> sims = scorer.ScoreAll(todo);
+    for (std::size_t k = 0; k < todo.size(); ++k) known[todo[k].second].emplace_back(todo[k].first, sims[k]);
   };
   const std::unordered_set<NodeId> excluded(options.excluded.begin(), options.excluded.end());
 
@@ -510,6 +589,7 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
     place.fit = fit;
     place.score = 0;
     place.inlier_nodes.clear();
+    score_all(pairs);
     double best_sim = -1;
     for (Correspondence& c : pairs) {
       c.weight = similarity(c.query_index, c.node).score;

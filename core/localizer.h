@@ -39,6 +39,7 @@
 #include <vector>
 
 #include "core/graph.h"
+#include "core/lanes.h"
 #include "core/layout.h"
 #include "core/place_recognizer.h"
 #include "core/query_graph.h"
@@ -107,6 +108,11 @@ class Localizer : public PlaceRecognizer {
 
   const LocalizerOptions& options() const { return options_; }
 
+  // Scores candidate pairs on `lanes` (core/lanes.h; null: on the caller's
+  // thread alone). The answer is the same either way. `lanes` must outlive
+  // the localizer's calls.
+  void SetLanes(Lanes* lanes) { lanes_ = lanes; }
+
   // Answers placed by their anchor only: `position` (and each alternative's)
   // is left as anchor_p_robot, relative to the anchor, and the anchor's
   // component is not solved. For callers that place answers in frames of
@@ -128,6 +134,7 @@ class Localizer : public PlaceRecognizer {
   const Positions* layout_;
   LocalizerOptions options_;
   bool relative_to_anchor_ = false;
+  Lanes* lanes_ = nullptr;
 };
 
 // Free-function form of Localizer::MatchAgainstMap for mapping code that

@@ -54,6 +54,11 @@ CommandLine ParseCommandLine(int argc, char** argv) {
                  "this from admission to commit, at the least, over 100 ms (0: off)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1000.0));
+  app.add_option("--localize-lanes", options.localize_lanes,
+                 "threads one POST /localize spreads its pair scores over (1: its own thread alone; the "
+                 "answer is the same, docs/SERVER.md)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 16));
   app.add_option("--max-connections", max_connections,
                  "open connections; beyond them: 503 with Retry-After, then close")
       ->capture_default_str()

@@ -7,6 +7,7 @@ add_executable(oltsm_api_tests
   index_maintainer_test.cc
   place_worker_test.cc
   compute_queue_test.cc
+  helper_lanes_test.cc
   json_push_test.cc
   maps_api_test.cc
   router_test.cc

@@ -1,0 +1,69 @@
+#include "api/helper_lanes.h"
+
+#include <utility>
+
+namespace oltsm::api {
+
+HelperLanes::HelperLanes(std::string thread_name, int helpers, storage::ThreadRole role)
+    : name_(std::move(thread_name)), role_(role) {
+  for (int k = 0; k < helpers; ++k) threads_.emplace_back([this, k] { Helper(k + 1); });
+}
+
+HelperLanes::~HelperLanes() {
+  {
+    std::lock_guard lock(mutex_);
+    stop_ = true;
+  }
+  start_cv_.notify_all();
+  for (std::thread& t : threads_) t.join();
+}
+
+void HelperLanes::Drain(int lane) {
+  for (;;) {
+    const std::size_t t = next_.fetch_add(1, std::memory_order_relaxed);
+    if (t >= tasks_) return;
+    (*fn_)(lane, t);
+  }
+}
+
+void HelperLanes::Run(std::size_t tasks, const std::function<void(int lane, std::size_t task)>& fn) {
+  if (tasks == 0) return;
+  std::lock_guard run(run_mutex_);
+  if (threads_.empty() || tasks == 1) {
+    for (std::size_t t = 0; t < tasks; ++t) fn(0, t);
+    return;
+  }
+  {
+    std::lock_guard lock(mutex_);
+    fn_ = &fn;
+    tasks_ = tasks;
+    next_.store(0, std::memory_order_relaxed);
+    busy_ = static_cast<int>(threads_.size());
+    ++generation_;
+  }
+  start_cv_.notify_all();
+  Drain(0);
+  std::unique_lock lock(mutex_);
+  done_cv_.wait(lock, [&] { return busy_ == 0; });
+  fn_ = nullptr;
+}
+
+void HelperLanes::Helper(int lane) {
+  storage::SetThreadRole(name_.c_str(), role_);
+  std::uint64_t seen = 0;
+  for (;;) {
+    {
+      std::unique_lock lock(mutex_);
+      start_cv_.wait(lock, [&] { return stop_ || generation_ != seen; });
+      if (stop_) return;
+      seen = generation_;
+    }
+    Drain(lane);
+    {
+      std::lock_guard lock(mutex_);
+      if (--busy_ == 0) done_cv_.notify_all();
+    }
+  }
+}
+
+}  // namespace oltsm::api

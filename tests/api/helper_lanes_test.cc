@@ -1,0 +1,112 @@
+#include "api/helper_lanes.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <random>
+#include <vector>
+
+#include "core/localizer.h"
+#include "tests/core/test_worlds.h"
+
+namespace oltsm::api {
+namespace {
+
+// Every task runs exactly once, on a lane in [0, count()), and the caller
+// takes part (lane 0).
+TEST(HelperLanesTest, RunsEveryTaskOnceOnItsLanes) {
+  HelperLanes lanes("test-lane", 2);
+  ASSERT_EQ(lanes.count(), 3);
+  for (int round = 0; round < 20; ++round) {
+    const std::size_t n = 500 + static_cast<std::size_t>(round);
+    std::vector<std::atomic<int>> runs(n);
+    std::vector<int> lane_of(n, -1);
+    lanes.Run(n, [&](int lane, std::size_t t) {
+      runs[t].fetch_add(1);
+      lane_of[t] = lane;
+    });
+    for (std::size_t t = 0; t < n; ++t) {
+      ASSERT_EQ(runs[t].load(), 1) << "task " << t;
+      ASSERT_GE(lane_of[t], 0);
+      ASSERT_LT(lane_of[t], 3);
+    }
+  }
+}
+
+// Two tasks that each wait for the other to start finish only when two lanes
+// run at once (with one lane the first would time out).
+TEST(HelperLanesTest, TwoLanesRunAtOnce) {
+  HelperLanes lanes("test-lane", 1);
+  std::mutex m;
+  std::condition_variable cv;
+  int started = 0;
+  std::atomic<int> met{0};
+  lanes.Run(2, [&](int, std::size_t) {
+    std::unique_lock lock(m);
+    ++started;
+    cv.notify_all();
+    if (cv.wait_for(lock, std::chrono::seconds(10), [&] { return started == 2; })) met.fetch_add(1);
+  });
+  EXPECT_EQ(met.load(), 2);
+}
+
+// Without helpers everything runs on the caller, in order.
+TEST(HelperLanesTest, NoHelpersRunsOnTheCaller) {
+  HelperLanes lanes("test-lane", 0);
+  EXPECT_EQ(lanes.count(), 1);
+  std::vector<std::size_t> order;
+  lanes.Run(5, [&](int lane, std::size_t t) {
+    EXPECT_EQ(lane, 0);
+    order.push_back(t);
+  });
+  EXPECT_EQ(order, (std::vector<std::size_t>{0, 1, 2, 3, 4}));
+}
+
+// A localization on two lanes gives the answer it gives alone, field by
+// field, on a 2000-node map with noisy queries (pairs, scores, alternatives).
+TEST(HelperLanesTest, LocalizationOnLanesAnswersAsAlone) {
+  core::testing::World world = core::testing::RandomWorld(2000, 101);
+  core::Result<core::WalkIndex> index = core::WalkIndex::Build(world.graph);
+  ASSERT_TRUE(index.ok());
+  core::Localizer alone(world.graph, *index, &world.layout);
+  core::Localizer spread(world.graph, *index, &world.layout);
+  HelperLanes lanes("test-lane", 1);
+  spread.SetLanes(&lanes);
+  std::mt19937_64 rng(7);
+  core::testing::QueryNoise noise;
+  noise.position_sigma_m = 0.15;
+  noise.missing = 0.2;
+  noise.false_rate = 0.1;
+  int localized = 0;
+  for (int k = 0; k < 12; ++k) {
+    const core::testing::QuerySample s = core::testing::MakeQuery(world, rng, noise);
+    core::Result<core::LocalizationResult> a = alone.Localize(s.query, core::LocalizeOptions{});
+    core::Result<core::LocalizationResult> b = spread.Localize(s.query, core::LocalizeOptions{});
+    ASSERT_TRUE(a.ok());
+    ASSERT_TRUE(b.ok());
+    EXPECT_EQ(a->status, b->status);
+    EXPECT_EQ(a->anchor, b->anchor);
+    EXPECT_EQ(a->score, b->score);
+    EXPECT_EQ(a->position, b->position);
+    EXPECT_EQ(a->postings_read, b->postings_read);
+    ASSERT_EQ(a->pairs.size(), b->pairs.size());
+    for (std::size_t p = 0; p < a->pairs.size(); ++p) {
+      EXPECT_EQ(a->pairs[p].node, b->pairs[p].node);
+      EXPECT_EQ(a->pairs[p].similarity, b->pairs[p].similarity);
+      EXPECT_EQ(a->pairs[p].s_theta, b->pairs[p].s_theta);
+    }
+    ASSERT_EQ(a->alternatives.size(), b->alternatives.size());
+    for (std::size_t p = 0; p < a->alternatives.size(); ++p) {
+      EXPECT_EQ(a->alternatives[p].anchor, b->alternatives[p].anchor);
+      EXPECT_EQ(a->alternatives[p].score, b->alternatives[p].score);
+    }
+    localized += a->status == core::LocalizationStatus::kLocalized;
+  }
+  EXPECT_GE(localized, 6);  // the comparison covers real answers, not only empty ones
+}
+
+}  // namespace
+}  // namespace oltsm::api

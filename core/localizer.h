@@ -55,7 +55,7 @@ struct LocalizerOptions {
   int probe_walks_per_node = 64;      // query walks (bottom-k) that probe the index
   int postings_per_query_node = 256;  // postings read per query node, rarest keys first
   double probe_step_deg = 5.0;        // yaw offsets probed across the window
-  int candidates_per_query_node = 6;  // top-C map nodes by votes
+  int candidates_per_query_node = 4;  // top-C map nodes by votes (was 6: docs/PERFORMANCE.md "Seventh session")
   int max_places = 8;                 // regions verified
   int region_hops = 6;                // local layout radius around a seed
   double min_similarity = 0.02;       // pairs below are dropped

@@ -39,6 +39,8 @@ int RunDatasetCommand(int argc, char** argv) {
   gen_cmd->add_option("--covariance", covariance, "auto (off for the campus) | on | off")
       ->check(CLI::IsMember({"auto", "on", "off"}));
   gen_cmd->add_option("--max-duration", gen.max_duration_s, "stop each session after this many seconds");
+  gen_cmd->add_option("--rate-hz", gen.rate_hz, "frames per second instead of the session table's (same world, same route)")
+      ->check(CLI::Range(0.001, 1000.0));
 
   std::string stats_in;
   bool stats_markdown = false;

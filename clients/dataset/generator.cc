@@ -785,7 +785,11 @@ Eigen::Vector2d PedestrianPosition(const WorldObject& pedestrian, double t) {
 core::Status GenerateDataset(const GenerateOptions& options) {
   core::Result<World> world = BuildWorld(options.world, options.seed);
   if (!world.ok()) return world.status();
-  const std::vector<SessionSpec> table = SessionTable(options.world);
+  std::vector<SessionSpec> table = SessionTable(options.world);
+  if (options.rate_hz > 0) {
+    if (!(options.rate_hz <= 1000.0)) return core::InvalidArgument("rate must be in (0, 1000] Hz", "--rate-hz");
+    for (SessionSpec& s : table) s.rate_hz = options.rate_hz;
+  }
   std::vector<bool> wanted(table.size(), options.sessions.empty());
   for (const std::string& name : options.sessions) {
     bool found = false;

@@ -54,6 +54,8 @@ struct GenerateOptions {
   std::vector<std::string> sessions;  // empty = all of the table
   CovarianceMode covariance = CovarianceMode::kAuto;  // auto: off for the campus
   double max_duration_s = 0.0;        // > 0: stop each session after this long (tests)
+  double rate_hz = 0.0;               // > 0: frames at this rate instead of the table's (the
+                                      // same world and route; a 30 frames/s robot's stamps)
 };
 
 // Generates the dataset into options.out_dir (created). InvalidArgument for

@@ -6,7 +6,8 @@
 #          a rate step for the highest rate with p99 ≤ 20 ms; 2× and 4×
 #          overload against per-robot token limits (429) and 64 robots at 2×
 #          without limits (queue, 503); localization p99 on a campus map while
-#          ingest runs, then 64 robots at 2× on that map (its RSS). Every
+#          ingest runs (campus frames as generated, 5/s, and the same route
+#          at 30/s), then 64 robots at 2× on that map (its RSS). Every
 #          phase's JSON lands in OUTDIR/load-*.json.
 # Environment: BENCH_LOAD_DURATION (full main run, s, default 60),
 #   BENCH_LOAD_STEPS (per-robot rates, default 5,10,20,30,40,60),
@@ -103,6 +104,12 @@ dur=${BENCH_LOAD_DURATION:-60}
 steps=${BENCH_LOAD_STEPS:-5,10,20,30,40,60}
 # Distinct trajectories: the campus base session, one stretch per robot.
 "$DATASET" generate --world campus --seed 1 --out "$WORK/campus" --sessions C0,C2 >/dev/null
+# The campus table's sessions are 5 frames/s: sent at 30/s, each robot moves
+# (and maps) 6× faster than it would. The same route at 30 frames/s, its
+# first hour (32 robots × 30 s need 16 min), is what a 30 frames/s robot
+# sends: the phase "localize-under-ingest-30hz" below.
+"$DATASET" generate --world campus --seed 1 --out "$WORK/campus30" --sessions C2 --rate-hz 30 \
+  --max-duration 3600 >/dev/null
 # The ~800 MB just written would otherwise be written back during the first
 # phase, behind the server's fsyncs (a 195 ms p99 in the first 60 s run).
 sync
@@ -125,7 +132,11 @@ create_map campus "$C/world.json"
 $PY "$here/load_prefill.py" "http://127.0.0.1:$PORT" campus "$C/C0.frames.jsonl" load-admin-token-0000 \
   "${BENCH_LOAD_CAMPUS_FRAMES:-0}"
 load localize-under-ingest --map campus --frames "$C/C2.frames.jsonl" --robots 32 --rates 30 --duration 30 \
-  --token-prefix load-free-token- --localize-frames "$C/C2.frames.jsonl" --localize-rate 2 \
+  --token-prefix load-free-token- --localize-frames "$C/C2.frames.jsonl" --localize-rate 4 \
+  --localize-token load-admin-token-0000
+# The same with frames stamped at 30 Hz (the robots move at 1 m/s, not 6).
+load localize-under-ingest-30hz --map campus --frames "$WORK/campus30/C2.frames.jsonl" --robots 32 --rates 30 \
+  --duration 30 --token-prefix load-free-token- --localize-frames "$C/C2.frames.jsonl" --localize-rate 4 \
   --localize-token load-admin-token-0000
 # Memory bound (DESIGN §8): the same 10k+-node map, 64 connections at 2× the target aggregate.
 load over2x-64conn-10k --map campus --frames "$C/C2.frames.jsonl" --robots 64 --rates 30 --duration 10 \

@@ -186,6 +186,51 @@ TEST(GeneratorTest, CampusHasTheCheckedInChecksum) {
   EXPECT_EQ(*sum, 0x6313fee7c35ab076ULL) << std::hex << *sum;
 }
 
+// --rate-hz samples the same world and route at another rate: world.json
+// differs only in the sessions' rate, stamps are 1/rate apart, and the robot covers the same
+// ground in the same session time (≈ 6× the frames at 30 Hz as at 5).
+TEST(GeneratorTest, RateOverrideSamplesTheSameRouteMoreOften) {
+  auto generate = [](double rate_hz, const std::string& dir) {
+    GenerateOptions o;
+    o.world = "campus";
+    o.seed = 7;
+    o.out_dir = TmpDir(dir);
+    o.sessions = {"C2"};
+    o.max_duration_s = 4.0;
+    o.rate_hz = rate_hz;
+    EXPECT_TRUE(GenerateDataset(o).ok());
+    return o.out_dir;
+  };
+  const std::string table = generate(0.0, "rate_table");
+  const std::string fast = generate(30.0, "rate_30");
+  auto world = [](const std::string& dir) {
+    std::ifstream in(dir + "/world.json");
+    return json::parse(in);
+  };
+  json a = world(table), b = world(fast);
+  ASSERT_EQ(a["sessions"].size(), 1u);
+  EXPECT_EQ(N(a["sessions"][0]["rate_hz"]), 5.0);
+  EXPECT_EQ(N(b["sessions"][0]["rate_hz"]), 30.0);
+  a.erase("sessions");
+  b.erase("sessions");
+  EXPECT_TRUE(a == b);  // the same objects, walls and frame
+  const std::vector<json> slow_frames = ReadJsonLines(table + "/C2.frames.jsonl");
+  const std::vector<json> fast_frames = ReadJsonLines(fast + "/C2.frames.jsonl");
+  ASSERT_EQ(slow_frames.size(), 21u);  // the campus table's 5 Hz over 4 s
+  ASSERT_EQ(fast_frames.size(), 121u);
+  auto stamp = [](const json& f) { return N(f["stamp"]["sec"]) + 1e-9 * N(f["stamp"]["nanosec"]); };
+  for (std::size_t k = 1; k < fast_frames.size(); ++k)
+    EXPECT_NEAR(stamp(fast_frames[k]) - stamp(fast_frames[k - 1]), 1.0 / 30.0, 1e-6);
+  EXPECT_NEAR(stamp(fast_frames.back()) - stamp(fast_frames.front()),
+              stamp(slow_frames.back()) - stamp(slow_frames.front()), 1e-6);
+  GenerateOptions bad;
+  bad.world = "campus";
+  bad.seed = 7;
+  bad.out_dir = TmpDir("rate_bad");
+  bad.rate_hz = 5000.0;
+  EXPECT_FALSE(GenerateDataset(bad).ok());
+}
+
 // The campus base route walks the corridor ring of every floor of every
 // building (what makes its map reach 10k nodes), riding the lift between.
 TEST(WorldTest, CampusRouteWalksEveryFloorOfEveryBuilding) {

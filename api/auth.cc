@@ -97,10 +97,19 @@ core::Result<Principal> Authenticator::Authenticate(const std::string& authoriza
 }
 
 core::Status Authenticator::Admit(const Principal& principal, double now_s, double cost) {
+  return Take(principal, now_s, cost, true);
+}
+
+core::Status Authenticator::WouldAdmit(const Principal& principal, double now_s, double cost) {
+  return Take(principal, now_s, cost, false);
+}
+
+core::Status Authenticator::Take(const Principal& principal, double now_s, double cost, bool take) {
   if (!enabled_ || principal.rate_per_s <= 0) return core::Status::Ok();
   std::lock_guard lock(mutex_);
   Bucket& b = buckets_.at(principal.index);
   const double capacity = std::max(principal.burst, 1.0);
+  // The refill is applied either way: it depends only on the time elapsed.
   if (b.last_s < 0) {
     b.tokens = capacity;
   } else {
@@ -108,7 +117,7 @@ core::Status Authenticator::Admit(const Principal& principal, double now_s, doub
   }
   b.last_s = now_s;
   if (b.tokens >= cost) {
-    b.tokens -= cost;
+    if (take) b.tokens -= cost;
     return core::Status::Ok();
   }
   const double wait_s = (cost - b.tokens) / principal.rate_per_s;

@@ -49,10 +49,16 @@ class Authenticator {
   // Token bucket of the principal: OK, or ResourceExhausted with retry-after
   // when over its rate. `now_s` is a monotonic clock reading. Thread-safe.
   core::Status Admit(const Principal& principal, double now_s, double cost = 1.0);
+  // The same check without taking tokens: ResourceExhausted (with the same
+  // retry-after) exactly when Admit(principal, now_s, cost) would refuse.
+  // Lets a handler refuse before it parses a body it would refuse anyway.
+  core::Status WouldAdmit(const Principal& principal, double now_s, double cost = 1.0);
 
   bool enabled() const { return enabled_; }
 
  private:
+  core::Status Take(const Principal& principal, double now_s, double cost, bool take);
+
   struct Entry {
     std::string token;
     Principal principal;

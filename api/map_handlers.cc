@@ -62,6 +62,12 @@ void App::PostFrames(RequestContext ctx, Respond respond) {
   if (shutting_down()) return respond(ProblemResponse(core::Unavailable("shutting down", 1000)));
   auto runtime = GetMap(ctx.params["map"]);
   if (!runtime.ok()) return respond(ProblemResponse(runtime.status()));
+  // A token out of frames is refused before its body is parsed: a request
+  // holds at least one frame, so Admit below would refuse it too (it charges
+  // the request's real count). Parsing is most of a refusal's cost.
+  if (core::Status st = auth().WouldAdmit(ctx.principal, MonotonicSeconds()); !st.ok()) {
+    return respond(ProblemResponse(st));
+  }
   auto body = JsonBody(ctx);
   if (!body.ok()) return respond(ProblemResponse(body.status()));
   const bool batch = body->contains("frames");

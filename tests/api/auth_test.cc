@@ -40,6 +40,26 @@ TEST(AuthTest, RateLimitIsATokenBucket) {
   EXPECT_TRUE((*auth)->Admit(p, 100.15).ok());
 }
 
+// WouldAdmit answers as Admit would and takes nothing: asking it any number
+// of times leaves the burst whole, and it refuses (same retry hint) exactly
+// when the bucket is empty.
+TEST(AuthTest, WouldAdmitTakesNoTokens) {
+  auto auth = Authenticator::FromJson(kTokens);
+  ASSERT_TRUE(auth.ok());
+  const Principal p = *(*auth)->Authenticate("Bearer robot-token-0123456789");
+  for (int k = 0; k < 10; ++k) EXPECT_TRUE((*auth)->WouldAdmit(p, 100.0).ok());
+  EXPECT_TRUE((*auth)->Admit(p, 100.0).ok());
+  EXPECT_TRUE((*auth)->WouldAdmit(p, 100.0).ok());
+  EXPECT_EQ((*auth)->WouldAdmit(p, 100.0, 2.0).code(), core::StatusCode::kResourceExhausted);
+  EXPECT_TRUE((*auth)->Admit(p, 100.0).ok());
+  core::Status would = (*auth)->WouldAdmit(p, 100.0);
+  core::Status over = (*auth)->Admit(p, 100.0);
+  EXPECT_EQ(would.code(), core::StatusCode::kResourceExhausted);
+  EXPECT_EQ(over.code(), core::StatusCode::kResourceExhausted);
+  EXPECT_EQ(would.retry_after_ms(), over.retry_after_ms());
+  EXPECT_TRUE((*auth)->WouldAdmit(p, 100.15).ok());
+}
+
 // A faulty tokens file is refused naming the entry.
 TEST(AuthTest, BadTokensFileNamesTheEntry) {
   auto short_token = Authenticator::FromJson(R"({"tokens":[{"token":"abc","role":"admin"}]})");

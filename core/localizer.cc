@@ -137,9 +137,9 @@ class PairScorer {
     // Each task is one map node: its walks (from the kept ones, or walked
     // now into its own slot: map_walks_ is only read while the lanes run)
     // and the scores of its pairs.
-    std::vector<std::optional<std::vector<std::vector<Walk>>>> walked(nodes.size());
+    std::vector<std::optional<std::vector<std::vector<WalkRef>>>> walked(nodes.size());
     lanes_->Run(nodes.size(), [&](int lane, std::size_t n) {
-      const std::vector<std::vector<Walk>>* walks = nullptr;
+      const std::vector<std::vector<WalkRef>>* walks = nullptr;
       if (auto it = map_walks_.find(nodes[n]); it != map_walks_.end()) {
         walks = &it->second;
       } else {
@@ -157,19 +157,19 @@ class PairScorer {
  private:
   // Only the map walks whose class code some query walk of a node of this
   // class has (a candidate always shares its query node's class).
-  std::vector<std::vector<Walk>> MapWalks(WalkGraph& g, NodeId node) const {
-    std::vector<std::vector<Walk>> all(lengths_.size());
+  std::vector<std::vector<WalkRef>> MapWalks(WalkGraph& g, NodeId node) const {
+    std::vector<std::vector<WalkRef>> all(lengths_.size());
     const int v = g.VertexOf(node);
     auto tries = v < 0 ? tries_.end() : tries_.find(g.ClassOf(v).value);
     if (tries != tries_.end()) {
       for (std::size_t l = 0; l < lengths_.size(); ++l)
-        all[l] = EnumerateMatchingWalks(g, v, lengths_[l], tries->second[l]);
+        all[l] = EnumerateMatchingWalkRefs(g, v, lengths_[l], tries->second[l]);
     }
     return all;
   }
   // The node score averages eq. 6 over the walk lengths, so the many long
   // walks do not drown the robust short ones.
-  NodeSimilarity Combine(int i, const std::vector<std::vector<Walk>>& map_walks) const {
+  NodeSimilarity Combine(int i, const std::vector<std::vector<WalkRef>>& map_walks) const {
     const auto& qw = walks_[static_cast<std::size_t>(i)];
     NodeSimilarity out;
     int lengths_used = 0;
@@ -194,7 +194,7 @@ class PairScorer {
   WalkGraph map_graph_;                // lane 0's
   std::deque<WalkGraph> lane_graphs_;  // lanes 1.., built on first use
   std::vector<std::vector<std::vector<Walk>>> walks_;
-  std::unordered_map<NodeId, std::vector<std::vector<Walk>>> map_walks_;
+  std::unordered_map<NodeId, std::vector<std::vector<WalkRef>>> map_walks_;
   // Per query class, per length: the class codes of that class's query
   // walks, and the same as a trie.
   std::unordered_map<std::int64_t, std::vector<std::vector<std::uint64_t>>> codes_;

@@ -115,8 +115,17 @@ bool SectorsWithinOne(std::uint32_t a, std::uint32_t b, std::size_t edges) {
 
 }  // namespace
 
-NodeSimilarity ScoreNode(const std::vector<Walk>& query_walks, const std::vector<Walk>& map_walks,
-                         const SimilarityOptions& options) {
+namespace {
+
+// A map walk's key and vectors, for a Walk and for a WalkRef.
+bool SameCode(const Walk& m, const Walk& q) { return m.code == q.code; }
+bool SameCode(const WalkRef& m, const Walk& q) { return m.length == q.length && m.code == q.code.value; }
+const Eigen::Vector3d& MapVector(const Walk& m, std::size_t e) { return m.vectors[e]; }
+const Eigen::Vector3d& MapVector(const WalkRef& m, std::size_t e) { return *m.vectors[e]; }
+
+template <typename MapWalk>
+NodeSimilarity ScoreNodeOver(const std::vector<Walk>& query_walks, const std::vector<MapWalk>& map_walks,
+                             const SimilarityOptions& options) {
   NodeSimilarity out;
   if (query_walks.empty()) return out;
   const Window window(options);
@@ -125,6 +134,7 @@ NodeSimilarity ScoreNode(const std::vector<Walk>& query_walks, const std::vector
   // S(q, m) = 1/|W_q| Σ_{w ∈ W_q} max_{w' : key(w') = key(w)} S_w(w, w')   (eq. 6)
   double sum = 0, sum_theta = 0;
   std::array<double, kMaxWalkLength> qn{}, mn{};
+  std::array<Eigen::Vector3d, kMaxWalkLength - 1> mv;  // the map walk's vectors, gathered
   // Both lists are sorted by code hash, so each query walk's search starts
   // where the previous one's ended (from the start again should a list
   // come unsorted).
@@ -134,7 +144,7 @@ NodeSimilarity ScoreNode(const std::vector<Walk>& query_walks, const std::vector
     if (w.code_hash < previous_hash) from = map_walks.begin();
     previous_hash = w.code_hash;
     auto it = std::lower_bound(from, map_walks.end(), w.code_hash,
-                               [](const Walk& a, std::uint64_t h) { return a.code_hash < h; });
+                               [](const MapWalk& a, std::uint64_t h) { return a.code_hash < h; });
     from = it;
     if (it == map_walks.end() || it->code_hash != w.code_hash || w.length < 2) continue;
     const auto edges = static_cast<std::size_t>(w.edges());
@@ -142,12 +152,13 @@ NodeSimilarity ScoreNode(const std::vector<Walk>& query_walks, const std::vector
     WalkPairScore best;
     double best_log = 0;  // −ln(best.score) once best.score > 0
     for (; it != map_walks.end() && it->code_hash == w.code_hash; ++it) {
-      if (it->code != w.code) continue;  // keys (L, S^C) must be equal
+      if (!SameCode(*it, w)) continue;  // keys (L, S^C) must be equal
       // With the heading known (window ≤ 20°), a rotation within the window
       // plus edge noise moves a bearing by less than one 45° sector: a map
       // walk with an edge two or more sectors away is not scored.
       if (sector_gate && !SectorsWithinOne(w.sectors, it->sectors, edges)) continue;
-      for (std::size_t e = 0; e < edges; ++e) mn[e] = it->vectors[e].norm();
+      for (std::size_t e = 0; e < edges; ++e) mv[e] = MapVector(*it, e);
+      for (std::size_t e = 0; e < edges; ++e) mn[e] = mv[e].norm();
       // Any rotation leaves |q_e| unchanged, so |Rz q_e − m_e| ≥ ||q_e| − |m_e||
       // and S_w ≤ exp(−Σ_e (|q_e| − |m_e|)² / 2σ_e²): a map walk whose bound
       // cannot beat the best so far is not scored.
@@ -161,7 +172,7 @@ NodeSimilarity ScoreNode(const std::vector<Walk>& query_walks, const std::vector
         if (bound >= best_log) continue;  // exp(−bound) ≤ best
       }
       const WalkPairScore s =
-          ScoreEdges(w.vectors.data(), qn.data(), it->vectors.data(), mn.data(), edges, options, window, false);
+          ScoreEdges(w.vectors.data(), qn.data(), mv.data(), mn.data(), edges, options, window, false);
       if (s.score > best.score) {
         best = s;
         best_log = -std::log(best.score);
@@ -176,6 +187,18 @@ NodeSimilarity ScoreNode(const std::vector<Walk>& query_walks, const std::vector
   out.score = sum / static_cast<double>(query_walks.size());
   out.s_theta = out.matched_walks ? sum_theta / out.matched_walks : 0.0;
   return out;
+}
+
+}  // namespace
+
+NodeSimilarity ScoreNode(const std::vector<Walk>& query_walks, const std::vector<Walk>& map_walks,
+                         const SimilarityOptions& options) {
+  return ScoreNodeOver(query_walks, map_walks, options);
+}
+
+NodeSimilarity ScoreNode(const std::vector<Walk>& query_walks, const std::vector<WalkRef>& map_walks,
+                         const SimilarityOptions& options) {
+  return ScoreNodeOver(query_walks, map_walks, options);
 }
 
 }  // namespace oltsm::core

@@ -61,5 +61,8 @@ struct NodeSimilarity {
 // returned by EnumerateWalks: sorted by code hash).
 NodeSimilarity ScoreNode(const std::vector<Walk>& query_walks, const std::vector<Walk>& map_walks,
                          const SimilarityOptions& options);
+// The same with the map walks as WalkRefs (EnumerateMatchingWalkRefs).
+NodeSimilarity ScoreNode(const std::vector<Walk>& query_walks, const std::vector<WalkRef>& map_walks,
+                         const SimilarityOptions& options);
 
 }  // namespace oltsm::core

@@ -133,15 +133,41 @@ CodeTrie CodeTrie::Build(const std::vector<std::uint64_t>& codes, int length, st
 
 // Shared by EnumerateWalks and EnumerateMatchingWalks: `codes` (null = all)
 // filters the class codes followed; the bottom-k of cap are kept.
-class WalkEnumerator {
- public:
-  static std::vector<Walk> Run(WalkGraph& graph, int root, const WalkOptions& options, const CodeTrie* codes);
+// The kept walks written out, in bottom-k order, as Walks or as WalkRefs.
+struct WalkOutput {
+  static void Write(const WalkGraph::Candidate& c, const WalkGraph::Payload& p, int root, int R, Walk& walk) {
+    walk.length = R;
+    walk.code = ClassCode{R, p.code};
+    walk.code_hash = c.code_hash;
+    walk.sector_hash = c.sector_hash;
+    walk.sectors = p.sectors;
+    walk.vertices[0] = root;
+    for (int e = 0; e + 1 < R; ++e) {
+      const WalkStep* s = p.steps[static_cast<std::size_t>(e)];
+      walk.vertices[static_cast<std::size_t>(e + 1)] = s->to;
+      walk.vectors[static_cast<std::size_t>(e)] = s->d;
+    }
+  }
+  static void Write(const WalkGraph::Candidate& c, const WalkGraph::Payload& p, int, int R, WalkRef& walk) {
+    walk.length = R;
+    walk.code = p.code;
+    walk.code_hash = c.code_hash;
+    walk.sectors = p.sectors;
+    for (int e = 0; e + 1 < R; ++e) walk.vectors[static_cast<std::size_t>(e)] = &p.steps[static_cast<std::size_t>(e)]->d;
+  }
 };
 
-std::vector<Walk> WalkEnumerator::Run(WalkGraph& graph, int root, const WalkOptions& options,
-                                      const CodeTrie* codes) {
+class WalkEnumerator {
+ public:
+  template <typename Out>
+  static std::vector<Out> Run(WalkGraph& graph, int root, const WalkOptions& options, const CodeTrie* codes);
+};
+
+template <typename Out>
+std::vector<Out> WalkEnumerator::Run(WalkGraph& graph, int root, const WalkOptions& options,
+                                     const CodeTrie* codes) {
   using Candidate = WalkGraph::Candidate;
-  std::vector<Walk> out;
+  std::vector<Out> out;
   const int R = options.length;
   if (root < 0 || static_cast<std::size_t>(root) >= graph.size() || R < 2 || R > kMaxWalkLength ||
       options.cap <= 0 || !CheckClassCodeBound(options.radix, R).ok()) {
@@ -245,38 +271,28 @@ std::vector<Walk> WalkEnumerator::Run(WalkGraph& graph, int root, const WalkOpti
   }
   std::sort_heap(heap.begin(), heap.end(), less);
   out.resize(heap.size());
-  for (std::size_t w = 0; w < heap.size(); ++w) {
-    const Candidate& c = heap[w];
-    const WalkGraph::Payload& p = slots[c.slot];
-    Walk& walk = out[w];
-    walk.length = R;
-    walk.code = ClassCode{R, p.code};
-    walk.code_hash = c.code_hash;
-    walk.sector_hash = c.sector_hash;
-    walk.sectors = p.sectors;
-    walk.vertices[0] = root;
-    for (int e = 0; e + 1 < R; ++e) {
-      const WalkStep* s = p.steps[static_cast<std::size_t>(e)];
-      walk.vertices[static_cast<std::size_t>(e + 1)] = s->to;
-      walk.vectors[static_cast<std::size_t>(e)] = s->d;
-    }
-  }
+  for (std::size_t w = 0; w < heap.size(); ++w) WalkOutput::Write(heap[w], slots[heap[w].slot], root, R, out[w]);
   return out;
 }
 
 std::vector<Walk> EnumerateWalks(WalkGraph& graph, int root, const WalkOptions& options) {
-  return WalkEnumerator::Run(graph, root, options, nullptr);
+  return WalkEnumerator::Run<Walk>(graph, root, options, nullptr);
 }
 
 std::vector<Walk> EnumerateMatchingWalks(WalkGraph& graph, int root, const WalkOptions& options,
                                          const std::vector<std::uint64_t>& codes) {
   const CodeTrie trie = CodeTrie::Build(codes, options.length, options.radix);
-  return WalkEnumerator::Run(graph, root, options, &trie);
+  return WalkEnumerator::Run<Walk>(graph, root, options, &trie);
 }
 
 std::vector<Walk> EnumerateMatchingWalks(WalkGraph& graph, int root, const WalkOptions& options,
                                          const CodeTrie& codes) {
-  return WalkEnumerator::Run(graph, root, options, &codes);
+  return WalkEnumerator::Run<Walk>(graph, root, options, &codes);
+}
+
+std::vector<WalkRef> EnumerateMatchingWalkRefs(WalkGraph& graph, int root, const WalkOptions& options,
+                                               const CodeTrie& codes) {
+  return WalkEnumerator::Run<WalkRef>(graph, root, options, &codes);
 }
 
 }  // namespace oltsm::core

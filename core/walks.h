@@ -64,6 +64,7 @@ class WalkGraph {
 
  private:
   friend class WalkEnumerator;  // walks.cc: reuses the buffers below
+  friend struct WalkOutput;     // walks.cc: reads the payloads below
   // A complete walk during enumeration: its bottom-k order (the heap holds
   // only these keys, so a sift moves 24 bytes, not the whole walk) and the
   // slot of its payload.
@@ -102,6 +103,19 @@ struct Walk {
   std::uint64_t code_hash = 0;   // MixHash of (L, S^C): the sampling order
   std::uint64_t sector_hash = 0; // MixHash of the bearing sectors: tie-break
   std::uint32_t sectors = 0;     // BearingSector of each edge, 3 bits, first edge highest
+  int edges() const { return length - 1; }
+};
+
+// A walk as eq. 6 reads the map side: its key, its sectors and its edge
+// vectors, which point into the WalkGraph's steps (valid while that graph
+// lives; a vertex's steps never move once expanded). 80 bytes against a
+// Walk's 248: a query keeps the walks of ~250 map nodes, ~300 each.
+struct WalkRef {
+  std::uint64_t code_hash = 0;  // as Walk::code_hash
+  std::uint64_t code = 0;       // S^C (Walk::code.value)
+  std::uint32_t sectors = 0;    // as Walk::sectors
+  int length = 0;               // R (nodes)
+  std::array<const Eigen::Vector3d*, kMaxWalkLength - 1> vectors{};
   int edges() const { return length - 1; }
 };
 
@@ -167,5 +181,8 @@ std::vector<Walk> EnumerateMatchingWalks(WalkGraph& graph, int root, const WalkO
 // result for a trie of another length).
 std::vector<Walk> EnumerateMatchingWalks(WalkGraph& graph, int root, const WalkOptions& options,
                                          const CodeTrie& codes);
+// The same walks, in the same order, as WalkRefs into `graph`.
+std::vector<WalkRef> EnumerateMatchingWalkRefs(WalkGraph& graph, int root, const WalkOptions& options,
+                                               const CodeTrie& codes);
 
 }  // namespace oltsm::core

@@ -6,6 +6,7 @@
 #include <random>
 #include <set>
 
+#include "core/similarity.h"
 #include "tests/core/test_worlds.h"
 
 namespace oltsm::core {
@@ -132,6 +133,51 @@ TEST(WalksTest, MatchingWalksAreTheWalksWithListedCodes) {
   }
   // A trie of another length matches nothing.
   EXPECT_TRUE(EnumerateMatchingWalks(g, root, o, CodeTrie::Build(codes, 3, o.radix)).empty());
+}
+
+// WalkRefs are the same walks in the same order: key, sectors and the very
+// vectors of the graph's steps, full list and under a tight cap; eq. 6 over
+// them equals eq. 6 over the Walks.
+TEST(WalksTest, WalkRefsAreTheMatchingWalks) {
+  testing::World w = testing::RandomWorld(300, 6);
+  WalkGraph g = WalkGraph::OverMap(w.graph);
+  for (const int node : {5, 77, 150}) {
+    const int root = g.VertexOf(w.ids[static_cast<std::size_t>(node)]);
+    WalkOptions o;
+    std::vector<std::uint64_t> codes;
+    for (const Walk& x : EnumerateWalks(g, root, WalkOptions{5, 1 << 20})) codes.push_back(x.code.value);
+    std::sort(codes.begin(), codes.end());
+    codes.erase(std::unique(codes.begin(), codes.end()), codes.end());
+    codes.resize((codes.size() + 1) / 2);  // half of the codes
+    const CodeTrie trie = CodeTrie::Build(codes, o.length, o.radix);
+    for (const int cap : {4, 256}) {
+      o.cap = cap;
+      const std::vector<Walk> walks = EnumerateMatchingWalks(g, root, o, trie);
+      const std::vector<WalkRef> refs = EnumerateMatchingWalkRefs(g, root, o, trie);
+      ASSERT_FALSE(walks.empty());
+      ASSERT_EQ(refs.size(), walks.size());
+      for (std::size_t i = 0; i < walks.size(); ++i) {
+        EXPECT_EQ(refs[i].code, walks[i].code.value);
+        EXPECT_EQ(refs[i].length, walks[i].length);
+        EXPECT_EQ(refs[i].code_hash, walks[i].code_hash);
+        EXPECT_EQ(refs[i].sectors, walks[i].sectors);
+        for (int e = 0; e < walks[i].edges(); ++e)
+          EXPECT_EQ(*refs[i].vectors[static_cast<std::size_t>(e)], walks[i].vectors[static_cast<std::size_t>(e)]);
+      }
+      // The node scored against itself and against a neighbour's walks.
+      for (const int other : {root, g.Steps(root).front().to}) {
+        const std::vector<Walk> query = EnumerateWalks(g, other, WalkOptions{});
+        const NodeSimilarity a = ScoreNode(query, walks, SimilarityOptions{});
+        const NodeSimilarity b = ScoreNode(query, refs, SimilarityOptions{});
+        EXPECT_EQ(a.score, b.score);
+        EXPECT_EQ(a.s_theta, b.s_theta);
+        EXPECT_EQ(a.matched_walks, b.matched_walks);
+        if (other == root && cap == 256) {
+          EXPECT_GT(a.matched_walks, 0);
+        }
+      }
+    }
+  }
 }
 
 // Bearing sectors: 8 of 45°, clockwise from north.

@@ -23,6 +23,7 @@ void HelperLanes::Drain(int lane) {
     const std::size_t t = next_.fetch_add(1, std::memory_order_relaxed);
     if (t >= tasks_) return;
     (*fn_)(lane, t);
+    done_.fetch_add(1, std::memory_order_acq_rel);
   }
 }
 
@@ -38,13 +39,17 @@ void HelperLanes::Run(std::size_t tasks, const std::function<void(int lane, std:
     fn_ = &fn;
     tasks_ = tasks;
     next_.store(0, std::memory_order_relaxed);
-    busy_ = static_cast<int>(threads_.size());
+    done_.store(0, std::memory_order_relaxed);
+    open_ = true;
     ++generation_;
   }
   start_cv_.notify_all();
   Drain(0);
   std::unique_lock lock(mutex_);
-  done_cv_.wait(lock, [&] { return busy_ == 0; });
+  // Every task done and no helper inside Drain (one that took a task is
+  // waited for; one still asleep will find the job closed).
+  done_cv_.wait(lock, [&] { return done_.load(std::memory_order_acquire) == tasks_ && active_ == 0; });
+  open_ = false;
   fn_ = nullptr;
 }
 
@@ -57,12 +62,15 @@ void HelperLanes::Helper(int lane) {
       start_cv_.wait(lock, [&] { return stop_ || generation_ != seen; });
       if (stop_) return;
       seen = generation_;
+      if (!open_) continue;
+      ++active_;
     }
     Drain(lane);
     {
       std::lock_guard lock(mutex_);
-      if (--busy_ == 0) done_cv_.notify_all();
+      --active_;
     }
+    done_cv_.notify_all();
   }
 }
 

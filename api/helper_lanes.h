@@ -2,9 +2,11 @@
 // core::Lanes over persistent helper threads (core/lanes.h): the caller is
 // lane 0 and `helpers` threads of their own are lanes 1..helpers. Tasks are
 // handed out one at a time from a shared counter, so a lane that drew cheap
-// tasks takes more of them. One Run at a time: a second caller waits for
-// the first to finish (the localize queue has one thread; the lanes are
-// its).
+// tasks takes more of them. A Run returns once every task is done: it does
+// not wait for a helper that has not woken yet (on a busy machine that can
+// take milliseconds); such a helper finds the job closed and goes back to
+// sleep. One Run at a time: a second caller waits for the first to finish
+// (the localize queue has one thread; the lanes are its).
 
 #include <atomic>
 #include <condition_variable>
@@ -45,9 +47,11 @@ class HelperLanes final : public core::Lanes {
   const std::function<void(int, std::size_t)>* fn_ = nullptr;
   std::size_t tasks_ = 0;
   std::atomic<std::size_t> next_{0};
-  std::uint64_t generation_ = 0;  // guarded by mutex_: one per Run
-  int busy_ = 0;                  // guarded by mutex_: helpers still draining
-  bool stop_ = false;             // guarded by mutex_
+  std::atomic<std::size_t> done_{0};  // tasks finished in this Run
+  std::uint64_t generation_ = 0;      // guarded by mutex_: one per Run
+  bool open_ = false;                 // guarded by mutex_: helpers may still join this Run
+  int active_ = 0;                    // guarded by mutex_: helpers inside Drain
+  bool stop_ = false;                 // guarded by mutex_
   std::vector<std::thread> threads_;
 };
 

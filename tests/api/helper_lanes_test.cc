@@ -36,6 +36,20 @@ TEST(HelperLanesTest, RunsEveryTaskOnceOnItsLanes) {
   }
 }
 
+// Many short Runs back to back: helpers often wake after the caller has
+// done every task (the job is closed by then); no task runs twice or is
+// lost, and no Run waits for a helper that never joins.
+TEST(HelperLanesTest, ShortRunsBackToBack) {
+  HelperLanes lanes("test-lane", 2);
+  std::vector<std::atomic<int>> runs(8);
+  for (int round = 0; round < 5000; ++round) {
+    const std::size_t n = 2 + static_cast<std::size_t>(round % 6);
+    for (auto& r : runs) r.store(0);
+    lanes.Run(n, [&](int, std::size_t t) { runs[t].fetch_add(1); });
+    for (std::size_t t = 0; t < runs.size(); ++t) ASSERT_EQ(runs[t].load(), t < n ? 1 : 0) << "round " << round;
+  }
+}
+
 // Two tasks that each wait for the other to start finish only when two lanes
 // run at once (with one lane the first would time out).
 TEST(HelperLanesTest, TwoLanesRunAtOnce) {

@@ -38,11 +38,4 @@ Result<ClassCode> ComputeClassCode(std::span<const ClassId> classes, std::uint64
   return ClassCode{length, code};
 }
 
-std::uint64_t MixHash(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ull;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
-  return x ^ (x >> 31);
-}
-
 }  // namespace oltsm::core

@@ -43,7 +43,13 @@ inline std::uint64_t ExtendClassCode(std::uint64_t code, ClassId c, std::uint64_
 }
 
 // 64-bit mix (splitmix64 finalizer); stable across platforms, used for every
-// hash that must agree between a query and the map.
-std::uint64_t MixHash(std::uint64_t x);
+// hash that must agree between a query and the map. Inline: walk enumeration
+// hashes every complete walk it meets.
+inline std::uint64_t MixHash(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ull;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  return x ^ (x >> 31);
+}
 
 }  // namespace oltsm::core

@@ -93,10 +93,11 @@ class App {
   // The checks of POST /v1/maps/{map}/import that the header decides.
   core::Result<std::shared_ptr<MapRuntime>> ImportTarget(const RequestContext& ctx);
   MapRuntimeOptions RuntimeOptions() const;
-  // The validated query of POST /localize, answered (on the localize thread).
+  // The validated query of POST /localize, answered (on the localize thread);
+  // `queued_at`: MonotonicSeconds() when it was queued.
   void RunLocalization(MapRuntime& runtime, const std::string& map, const core::QueryGraph& query,
                        const core::LocalizeOptions& options, bool resume, const std::string& robot_id,
-                       const Respond& respond);
+                       double queued_at, const Respond& respond);
 
   const ServiceOptions options_;
   std::unique_ptr<storage::Catalog> catalog_;

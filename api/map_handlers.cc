@@ -1,6 +1,7 @@
 // Handlers of one map's routes: frames, localize, robots, nodes, edges.
 #include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <future>
 #include <unordered_set>
 #include <chrono>
@@ -203,9 +204,9 @@ void App::Localize(RequestContext ctx, Respond respond) {
   // of milliseconds on a large map, which on this I/O thread every other
   // connection it serves would wait for.
   auto task = [this, rt = *runtime, map = ctx.params["map"], query = std::move(query), options, resume, robot_id,
-               respond](bool run) {
+               respond, posted = MonotonicSeconds()](bool run) {
     if (!run) return respond(ProblemResponse(core::Unavailable("the service is shutting down")));
-    RunLocalization(*rt, map, query, options, resume, robot_id, respond);
+    RunLocalization(*rt, map, query, options, resume, robot_id, posted, respond);
   };
   if (!localize_queue_.Post(std::move(task))) {
     respond(ProblemResponse(core::Unavailable(
@@ -215,15 +216,21 @@ void App::Localize(RequestContext ctx, Respond respond) {
 
 void App::RunLocalization(MapRuntime& runtime, const std::string& map, const core::QueryGraph& query,
                           const core::LocalizeOptions& options, bool resume, const std::string& robot_id,
-                          const Respond& respond) {
+                          double queued_at, const Respond& respond) {
+  const double started = MonotonicSeconds();
   auto snap = runtime.snapshot();
   core::Localizer localizer(snap->graph, *snap->index);
   localizer.SetLanes(&localize_lanes_);
   auto result = localizer.Localize(query, options);
   if (!result.ok()) return respond(ProblemResponse(result.status()));
+  const double done = MonotonicSeconds();
   json out = LocalizationToJson(*result, map, snap->graph);
   out["revision"] = snap->revision;
   out["query_nodes"] = query.size();
+  // Where the answer's time went on the server: waiting for the localize
+  // thread, then matching (the session resume below is not in it).
+  out["timing"] = {{"queued_ms", std::round((started - queued_at) * 1e5) / 100},
+                   {"compute_ms", std::round((done - started) * 1e5) / 100}};
   if (resume && result->status == core::LocalizationStatus::kLocalized) {
     const core::NodeId anchor = result->anchor;
     const Eigen::Vector3d offset = result->anchor_p_robot;

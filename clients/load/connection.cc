@@ -3,6 +3,7 @@
 #include <boost/asio/connect.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/write.hpp>
+#include <nlohmann/json.hpp>
 
 namespace oltsm::load {
 
@@ -157,7 +158,7 @@ void Connection::Read() {
       if (ec) return self->Fail();
       const auto& res = self->parser_->get();
       const bool keep = res.keep_alive();
-      self->OnAnswer(res.result_int(), res.count(http::field::retry_after) > 0);
+      self->OnAnswer(res.result_int(), res.count(http::field::retry_after) > 0, &res.body());
       if (!keep) return self->Fail();  // the server closes after this answer
       self->Read();
     });
@@ -175,11 +176,22 @@ void Connection::Read() {
   });
 }
 
-void Connection::OnAnswer(int status, bool retry_after) {
+void Connection::OnAnswer(int status, bool retry_after, const std::string* body) {
   if (in_flight_.empty()) return;  // an answer to a request of a phase already given up
   const Clock::time_point scheduled = in_flight_.front();
   in_flight_.pop_front();
-  if (recorder_ != nullptr) recorder_->Record(status, Micros(Clock::now() - scheduled), retry_after, scheduled);
+  if (recorder_ == nullptr) return MaybeFinish();
+  recorder_->Record(status, Micros(Clock::now() - scheduled), retry_after, scheduled);
+  // A localization's answer says where its server time went; frame answers
+  // carry no "timing" and are not parsed.
+  if (status == 200 && body != nullptr && body->find("\"timing\"") != std::string::npos) {
+    const nlohmann::json j = nlohmann::json::parse(*body, nullptr, false);
+    if (j.is_object() && j.contains("timing") && j["timing"].is_object()) {
+      const nlohmann::json& t = j["timing"];
+      if (t.value("queued_ms", nlohmann::json()).is_number() && t.value("compute_ms", nlohmann::json()).is_number())
+        recorder_->ServerTiming(t["queued_ms"].get<double>(), t["compute_ms"].get<double>());
+    }
+  }
   MaybeFinish();
 }
 

@@ -59,7 +59,8 @@ class Connection : public std::enable_shared_from_this<Connection> {
   void Send();
   void WriteNext();
   void Read();
-  void OnAnswer(int status, bool retry_after);
+  // `body`: the HTTP answer's body (null for a WebSocket answer).
+  void OnAnswer(int status, bool retry_after, const std::string* body = nullptr);
   void Fail();
   void MaybeFinish();
 

@@ -24,6 +24,11 @@ void Recorder::Record(int status, std::int64_t latency_us, bool retry_after,
   else ++other_by_second_[s];
 }
 
+void Recorder::ServerTiming(double queued_ms, double compute_ms) {
+  queued_us_.push_back(static_cast<std::int64_t>(queued_ms * 1000.0));
+  compute_us_.push_back(static_cast<std::int64_t>(compute_ms * 1000.0));
+}
+
 std::int64_t Recorder::answered() const {
   std::int64_t n = 0;
   for (const auto& [status, v] : latencies_us_) {
@@ -69,8 +74,13 @@ json Recorder::Summary() const {
     }
     per_second.push_back(std::move(row));
   }
-  return {{"scheduled", scheduled_}, {"answered", answered()}, {"ok", ok}, {"by_status", by_status},
-          {"send_lag_ms", Percentiles(lag)}, {"per_second", per_second}};
+  json out = {{"scheduled", scheduled_}, {"answered", answered()}, {"ok", ok}, {"by_status", by_status},
+              {"send_lag_ms", Percentiles(lag)}, {"per_second", per_second}};
+  if (!compute_us_.empty()) {
+    std::vector<std::int64_t> q = queued_us_, c = compute_us_;
+    out["server_timing"] = {{"queued", Percentiles(q)}, {"compute", Percentiles(c)}};
+  }
+  return out;
 }
 
 double ProcessCpuSeconds(const std::string& pid) {

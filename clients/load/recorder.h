@@ -30,12 +30,16 @@ class Recorder {
   // How late the client handed a request to its socket after its scheduled time.
   void SendLag(std::int64_t lag_us) { send_lag_us_.push_back(lag_us); }
   void Scheduled() { ++scheduled_; }
+  // The server's own timing of one answer (a localization's "timing":
+  // queued_ms, compute_ms), when the answer carries one.
+  void ServerTiming(double queued_ms, double compute_ms);
   std::int64_t scheduled() const { return scheduled_; }
   std::int64_t answered() const;
 
   // {"scheduled", "answered", "ok": {count, p50_ms, p99_ms, max_ms},
   //  "by_status": {"200": {...,"retry_after": n}, ...}, "send_lag_ms": {...},
-  //  "per_second": [{"s", "ok", "p50_ms", "p99_ms", "max_ms", "other"}, ...]}
+  //  "per_second": [{"s", "ok", "p50_ms", "p99_ms", "max_ms", "other"}, ...],
+  //  "server_timing": {"queued": {...}, "compute": {...}} (when answers had it)}
   // — per second of scheduled send: the 200s' latencies and the count of
   // every other answer (refusals, no answer), so a stall shows when it was.
   nlohmann::json Summary() const;
@@ -45,6 +49,7 @@ class Recorder {
   std::map<int, std::vector<std::int64_t>> latencies_us_;  // by status
   std::map<int, std::int64_t> retry_after_;                // by status
   std::vector<std::int64_t> send_lag_us_;
+  std::vector<std::int64_t> queued_us_, compute_us_;
   std::chrono::steady_clock::time_point start_{};
   std::vector<std::vector<std::int64_t>> ok_by_second_;  // 200s' latencies per second
   std::vector<std::int64_t> other_by_second_;

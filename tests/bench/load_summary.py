@@ -4,7 +4,7 @@ import sys
 
 if sys.argv[1] == "--header":
     print("| run | robots × fps | offered/s | ok/s | ok p50 / p99 / max ms | refused (status: n, p99 ms, with Retry-After) "
-          "| no answer | server CPU % | client CPU % | server RSS MiB (peak) | localize p50 / p99 ms "
+          "| no answer | server CPU % | client CPU % | server RSS MiB (peak) | localize p50 / p99 ms (server: queued, compute p50 / p99) "
           "| server-side ≤ 5 ms (class: n, share) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     sys.exit(0)
@@ -19,6 +19,9 @@ for r in json.load(open(path)):
     srv = r.get("server", {})
     loc = r.get("localize")
     locs = f"{loc['ok'].get('p50_ms', 0):.1f} / {loc['ok'].get('p99_ms', 0):.1f} ({loc['ok']['count']})" if loc else ""
+    st = loc.get("server_timing") if loc else None
+    if st:
+        locs += "; " + ", ".join(f"{st[k].get('p50_ms', 0):.1f} / {st[k].get('p99_ms', 0):.1f}" for k in ("queued", "compute"))
     sl = r.get("server_latency", {})
     server_side = ", ".join(f"{c}: {v['count']:.0f}, {100 * v['le_ms'].get('5', 0):.1f} %" for c, v in sorted(sl.items()))
     print(f"| {name} {r['transport']} | {r['robots']} × {r['rate_per_robot']:g} | {r['offered_fps']:g} | "

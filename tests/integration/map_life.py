@@ -134,6 +134,10 @@ for end in range(60, len(q_frames), 120):
     _, res = call("POST", "/v1/maps/hall/localize",
                   {"frames": window, "compass_heading_deg": window[-1]["compass_heading_deg"]}, expect=200)
     tried += 1
+    t = res.get("timing", {})
+    if not (isinstance(t.get("queued_ms"), (int, float)) and isinstance(t.get("compute_ms"), (int, float))
+            and t["queued_ms"] >= 0 and t["compute_ms"] > 0):
+        fail(f"localize answer without its server timing: {t}")
     if res["status"] != "localized":
         continue
     anchor = res["anchor"]["node"]

@@ -243,7 +243,7 @@ void App::RunLocalization(MapRuntime& runtime, const std::string& map, const cor
     out["resumed"] = st.ok();
     if (!st.ok()) out["resume_error"] = st.message();
   }
-  RecordLocalization(metrics_, map, result->status);
+  RecordLocalization(metrics_, map, result->status, started - queued_at, done - started);
   respond(JsonResponse(200, out));
 }
 

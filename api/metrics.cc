@@ -39,6 +39,12 @@ struct ServiceMetrics::Impl {
           .Name("oltsm_localizations_total")
           .Help("Localization answers by status, per map")
           .Register(registry);
+  prometheus::Family<prometheus::Histogram>& localization_stages =
+      prometheus::BuildHistogram()
+          .Name("oltsm_localization_stage_seconds")
+          .Help("Where a localization answer's server time went: queued (waiting for the localize thread) and "
+                "compute (matching), per map")
+          .Register(registry);
   prometheus::Family<prometheus::Histogram>& latency =
       prometheus::BuildHistogram()
           .Name("oltsm_http_request_duration_seconds")
@@ -97,6 +103,12 @@ void ServiceMetrics::CountLocalization(const std::string& map, const std::string
   impl_->localizations.Add({{"map", impl_->MapLabel(map)}, {"status", status}}).Increment();
 }
 
+void ServiceMetrics::ObserveLocalization(const std::string& map, double queued_seconds, double compute_seconds) {
+  const std::string label = impl_->MapLabel(map);
+  impl_->localization_stages.Add({{"map", label}, {"stage", "queued"}}, LatencyBuckets()).Observe(queued_seconds);
+  impl_->localization_stages.Add({{"map", label}, {"stage", "compute"}}, LatencyBuckets()).Observe(compute_seconds);
+}
+
 void ServiceMetrics::ObserveRequest(const std::string& route, const std::string& method, const std::string& map,
                                     int http_status, double seconds) {
   impl_->latency
@@ -130,8 +142,10 @@ void RecordFrames(ServiceMetrics& metrics, const std::string& map, const std::ve
   metrics.CountFrames(map, outcomes.size(), outcomes.size() - duplicates, duplicates, checks, relocalizations);
 }
 
-void RecordLocalization(ServiceMetrics& metrics, const std::string& map, core::LocalizationStatus status) {
+void RecordLocalization(ServiceMetrics& metrics, const std::string& map, core::LocalizationStatus status,
+                        double queued_seconds, double compute_seconds) {
   metrics.CountLocalization(map, core::LocalizationStatusName(status));
+  metrics.ObserveLocalization(map, queued_seconds, compute_seconds);
 }
 
 void RecordRequest(ServiceMetrics& metrics, const std::string& route, const std::string& method,

@@ -47,6 +47,9 @@ class ServiceMetrics {
                    std::size_t loop_closure_checks = 0, std::size_t relocalization_queries = 0);
   // Counts one localization answer of `map` with `status` ("localized", ...).
   void CountLocalization(const std::string& map, const std::string& status);
+  // Observes one localization answer's server time: waiting for the
+  // localize thread, and matching.
+  void ObserveLocalization(const std::string& map, double queued_seconds, double compute_seconds);
   // Observes one answered request: `route` is the route table's pattern
   // ("/v1/maps/{map}/frames"), `map` the {map} parameter or "" (give "" for
   // a 404 so unknown names never become labels), `seconds` from arrival to
@@ -68,8 +71,9 @@ class ServiceMetrics {
 // after frames (a request, or a stream message) are answered with their
 // outcomes,
 void RecordFrames(ServiceMetrics& metrics, const std::string& map, const std::vector<FrameOutcome>& outcomes);
-// after a localization answer,
-void RecordLocalization(ServiceMetrics& metrics, const std::string& map, core::LocalizationStatus status);
+// after a localization answer (with its time queued and matching),
+void RecordLocalization(ServiceMetrics& metrics, const std::string& map, core::LocalizationStatus status,
+                        double queued_seconds, double compute_seconds);
 // and when any routed request is answered.
 void RecordRequest(ServiceMetrics& metrics, const std::string& route, const std::string& method,
                    const std::string& map, int http_status, double seconds);

@@ -341,7 +341,7 @@ TEST(ExchangeTest, MetricsCountAndServeText) {
   outcomes[0].result->relocalization_queried = true;
   RecordFrames(m, "hall", outcomes);
   RecordFrames(m, "hall", outcomes);
-  RecordLocalization(m, "hall", core::LocalizationStatus::kLocalized);
+  RecordLocalization(m, "hall", core::LocalizationStatus::kLocalized, 0.0004, 0.03);
   RecordRequest(m, "/v1/maps/{map}/frames", "POST", "hall", 200, 0.003);
   RecordRequest(m, "/v1/maps/{map}/frames", "POST", "nosuchmap", 404, 0.001);
   const std::string text = m.Text();
@@ -351,6 +351,12 @@ TEST(ExchangeTest, MetricsCountAndServeText) {
   EXPECT_NE(text.find("oltsm_loop_closure_checks_total{map=\"hall\"} 2"), std::string::npos);
   EXPECT_NE(text.find("oltsm_relocalization_queries_total{map=\"hall\"} 2"), std::string::npos);
   EXPECT_NE(text.find("oltsm_localizations_total{map=\"hall\",status=\"localized\"} 1"), std::string::npos);
+  EXPECT_NE(text.find("oltsm_localization_stage_seconds_bucket{map=\"hall\",stage=\"queued\",le=\"0.0005\"} 1"),
+            std::string::npos) << text;
+  EXPECT_NE(text.find("oltsm_localization_stage_seconds_bucket{map=\"hall\",stage=\"compute\",le=\"0.02\"} 0"),
+            std::string::npos);
+  EXPECT_NE(text.find("oltsm_localization_stage_seconds_bucket{map=\"hall\",stage=\"compute\",le=\"0.05\"} 1"),
+            std::string::npos);
   EXPECT_NE(text.find("oltsm_http_request_duration_seconds_bucket{code=\"2xx\",map=\"hall\",method=\"POST\","
                       "route=\"/v1/maps/{map}/frames\",le=\"0.005\"} 1"),
             std::string::npos);

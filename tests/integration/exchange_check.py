@@ -254,6 +254,11 @@ loc = metric(samples, "oltsm_localizations_total", map="hall", status="localized
 if loc is None or loc < localized:
     fail(f"oltsm_localizations_total{{map=hall,status=localized}} is {loc}, want ≥ {localized}")
 ok(f"localizations counted: {loc:.0f} localized on 'hall'")
+for stage in ("queued", "compute"):
+    n = metric(samples, "oltsm_localization_stage_seconds_count", map="hall", stage=stage)
+    if n is None or n < loc:
+        fail(f"oltsm_localization_stage_seconds_count{{map=hall,stage={stage}}} is {n}, want ≥ {loc}")
+ok("localization stages timed: queued and compute observed for every answer")
 
 # --- stats and snapshot -----------------------------------------------------
 _, stats = call("GET", "/v1/maps/hall/stats", expect=200)

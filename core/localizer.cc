@@ -60,6 +60,7 @@ struct Place {
   double score = 0;
   std::vector<NodeId> inlier_nodes;
   int contradictions = 0;
+  bool contradicted = false;  // dropped as the answer, kept as a rival (ambiguity)
 };
 
 Eigen::Vector3d RotateZ(double yaw, const Eigen::Vector3d& v) {
@@ -530,6 +531,24 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
     }
     return out;
   };
+  // A place's score: its pairs' eq. 6 scores (the inlier weights) summed
+  // over the query's nodes; the anchor is its best-scored pair.
+  auto score_place = [&](Place& place) {
+    place.score = 0;
+    place.inlier_nodes.clear();
+    score_all(place.corrs);
+    double best_sim = -1;
+    for (Correspondence& c : place.corrs) {
+      c.weight = similarity(c.query_index, c.node).score;
+      place.score += c.weight;
+      place.inlier_nodes.push_back(c.node);
+      if (c.weight > best_sim) {
+        best_sim = c.weight;
+        place.anchor = c.node;
+      }
+    }
+    place.score = std::min(1.0, place.score / static_cast<double>(qn));
+  };
   // Guided matching from a pose, refit, once more; the place then holds
   // every object it explains. Inlier weights are the pairs' eq. 6 scores.
   auto densify = [&](Place& place, double yaw, Eigen::Vector3d t, Eigen::Vector3d centre) {
@@ -550,9 +569,12 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
     }
     if (!fit.ok) return false;
     // Negative evidence: unmatched query nodes posed among the region's
-    // objects with no node of their class within τ. (Counted before the
-    // pairs are scored: a dropped place needs no eq. 6 scores, which cost a
-    // walk enumeration per new map node; the count reads no scores.)
+    // objects with no node of their class within τ. A contradicted place
+    // cannot be the answer, but it stays a rival: it was a match, and a
+    // weaker place left standing beside it is no less ambiguous for its
+    // loss. (Counted before the pairs are scored: a rival is scored only if
+    // the answer needs it, and eq. 6 costs a walk enumeration per new map
+    // node.)
     std::vector<char> matched(static_cast<std::size_t>(qn), 0);
     for (const Correspondence& c : pairs) matched[static_cast<std::size_t>(c.query_index)] = 1;
     const double cover2 = options_.contradiction_cover_m * options_.contradiction_cover_m;
@@ -584,30 +606,18 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
     }
     if (place.contradictions >= options_.min_contradictions &&
         place.contradictions > options_.max_contradiction_ratio * static_cast<double>(pairs.size())) {
-      return false;
+      place.contradicted = true;  // a rival: scored only if the answer needs it (step 6)
     }
     place.fit = fit;
-    place.score = 0;
-    place.inlier_nodes.clear();
-    score_all(pairs);
-    double best_sim = -1;
-    for (Correspondence& c : pairs) {
-      c.weight = similarity(c.query_index, c.node).score;
-      place.score += c.weight;
-      place.inlier_nodes.push_back(c.node);
-      if (c.weight > best_sim) {
-        best_sim = c.weight;
-        place.anchor = c.node;
-      }
-    }
-    place.score = std::min(1.0, place.score / static_cast<double>(qn));
     place.robot = fit.t;  // the query origin, posed
     place.corrs = std::move(pairs);
+    if (!place.contradicted) score_place(place);
     return true;
   };
 
   // 4. Verification per place: the region around a seed candidate.
   std::vector<Place> places;
+  std::vector<Place> rivals;
   std::unordered_set<NodeId> covered;
   std::unordered_set<std::uint64_t> verified_sets;
   for (const RankedCandidate& seed : scored) {
@@ -657,6 +667,10 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
       place.component = component;
       place.region = region;
       if (!densify(place, fit.yaw_rad, fit.t, centre)) continue;
+      if (place.contradicted) {
+        rivals.push_back(std::move(place));
+        continue;
+      }
       for (NodeId n : place.inlier_nodes) covered.insert(n);
       places.push_back(std::move(place));
     }
@@ -716,6 +730,10 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
       }
       if (static_cast<int>(most) < vopt.min_inliers) continue;
       if (!densify(place, yaw_at, -RotateZ(yaw_at, q), Eigen::Vector3d::Zero())) continue;
+      if (place.contradicted) {
+        rivals.push_back(std::move(place));
+        continue;
+      }
       for (NodeId n : place.inlier_nodes) claimed.insert(n);
       found.push_back(std::move(place));
     }
@@ -731,22 +749,23 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
     if (a == best.region->layout.end()) return std::nullopt;
     return Eigen::Vector3d(a->second + (p.robot - p.region->layout.at(p.anchor)));
   };
+  // Another place than the best: another component, or an anchor more than
+  // `separation` away in the best place's frame sharing no matched pair (an
+  // inlier is a pair: a place one period along may reuse a map node of the
+  // overlap for another query node and still differ).
+  auto elsewhere = [&](const Place& p) {
+    if (p.component != best.component) return true;
+    for (const Correspondence& c : p.corrs)
+      for (const Correspondence& b : best.corrs)
+        if (c.query_index == b.query_index && c.node == b.node) return false;
+    const std::optional<Eigen::Vector3d> r = robot_in_best_frame(p);
+    return !r || (*r - best.robot).norm() > separation;
+  };
   const Place* runner_up = nullptr;
   std::vector<const Place*> distinct;
   for (std::size_t k = 1; k < places.size(); ++k) {
     const Place& p = places[k];
-    bool different = p.component != best.component;
-    if (!different) {
-      // An inlier is a matched pair: a place one period along may reuse a
-      // map node of the overlap for another query node and still differ.
-      bool shares = false;
-      for (const Correspondence& c : p.corrs)
-        for (const Correspondence& b : best.corrs)
-          shares = shares || (c.query_index == b.query_index && c.node == b.node);
-      const std::optional<Eigen::Vector3d> r = robot_in_best_frame(p);
-      different = !shares && (!r || (*r - best.robot).norm() > separation);
-    }
-    if (!different) continue;
+    if (!elsewhere(p)) continue;
     if (!runner_up) runner_up = &p;
     distinct.push_back(&p);
   }
@@ -815,7 +834,19 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
                            runner_up->fit.inliers.size() >= best.fit.inliers.size())) {
     result.status = LocalizationStatus::kAmbiguous;
   } else {
+    // A contradicted place elsewhere within the ratio is a rival too (in a
+    // corridor of doors the check drops some aliases of a place, never all;
+    // without this, dropping the strongest alias turned an AMBIGUOUS answer
+    // into a wrong LOCALIZED one — docs/PERFORMANCE.md "Eighth session").
+    // Scored only here, where it can change the answer.
     result.status = LocalizationStatus::kLocalized;
+    for (Place& p : rivals) {
+      score_place(p);
+      if (p.score >= options_.ambiguity_ratio * best.score && elsewhere(p)) {
+        result.status = LocalizationStatus::kAmbiguous;
+        break;
+      }
+    }
   }
   return result;
 }

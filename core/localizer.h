@@ -26,14 +26,16 @@
 //      A place whose pose puts query nodes where the region has objects
 //      (within contradiction_cover_m of one) but none of their class within
 //      τ — negative evidence, e.g. a sign where the map has only doors —
-//      is dropped when those contradictions are ≥ min_contradictions and
-//      more than max_contradiction_ratio × its inliers: in a corridor of
+//      cannot be the answer when those contradictions are ≥ min_contradictions
+//      and more than max_contradiction_ratio × its inliers: in a corridor of
 //      identical doors a place one period away explains the doors and
-//      contradicts everything else;
+//      contradicts everything else. It stays a rival for step 6;
 //   6. answer: best place vs best place elsewhere (another component, or an
 //      anchor > 2τ_0 + 1 m away sharing no inlier) within the margin (score
-//      ratio, or at least as many inliers) → AMBIGUOUS, else LOCALIZED;
-//      NOT_LOCALIZED below min_score or 3 inliers.
+//      ratio, or at least as many inliers) → AMBIGUOUS, and likewise when a
+//      contradicted place elsewhere scores within the ratio (the check
+//      removes aliases one by one; the aliases left are no surer for it),
+//      else LOCALIZED; NOT_LOCALIZED below min_score or 3 inliers.
 
 #include <unordered_set>
 #include <vector>

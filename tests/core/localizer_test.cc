@@ -239,11 +239,16 @@ TEST(LocalizerTest, MatchAgainstMapSkipsExcludedNodes) {
 // unmapped x = 0–20 m. A door period along, the query's doors all fit and
 // its other objects fall among the map's objects where the map has none of
 // their class — the contradictions drop such places. Adversarial (every
-// door is an inlier, few objects can contradict): the check halves the
-// wrong LOCALIZED answers over 12 seeds (4 → 2), it does not remove them.
+// door is an inlier, few objects can contradict). Over 60 seeds the check
+// alone gave 16 wrong LOCALIZED answers, as many as no check: dropping the
+// strongest alias left a weaker one standing alone. Since contradicted
+// places stay rivals for the ambiguity test it gives 8 of 60 (16 without;
+// 35 against 61 of 200 seeds). The bar, at most 1 in 6, is the one the
+// test held on 12 seeds, where it passed by the luck of the sample.
 TEST(LocalizerTest, UnmappedStretchOfADoorHallwayIsRarelyLocalized) {
   int localized_checked = 0, localized_unchecked = 0;
-  for (std::uint64_t seed = 1; seed <= 12; ++seed) {
+  constexpr int kSeeds = 60;
+  for (std::uint64_t seed = 1; seed <= kSeeds; ++seed) {
     std::mt19937_64 rng(seed);
     std::uniform_real_distribution<double> ux(0.0, 62.0), jitter(-0.05, 0.05);
     std::uniform_int_distribution<int> cls(1, 6);
@@ -276,10 +281,10 @@ TEST(LocalizerTest, UnmappedStretchOfADoorHallwayIsRarelyLocalized) {
       if (r->status == LocalizationStatus::kLocalized) ++(checked ? localized_checked : localized_unchecked);
     }
   }
-  std::printf("unmapped hallway stretch: LOCALIZED %d of 12 with the contradiction check, %d without\n",
-              localized_checked, localized_unchecked);
+  std::printf("unmapped hallway stretch: LOCALIZED %d of %d with the contradiction check, %d without\n",
+              localized_checked, kSeeds, localized_unchecked);
   EXPECT_LT(localized_checked, localized_unchecked);
-  EXPECT_LE(localized_checked, 2);
+  EXPECT_LE(localized_checked, kSeeds / 6);
 }
 
 // A malformed query is an error; a tiny one is NOT_LOCALIZED.

@@ -78,9 +78,17 @@ Eigen::Vector3d RotateZ(double yaw, const Eigen::Vector3d& v) {
 // depend on the lanes.
 class PairScorer {
  public:
-  PairScorer(const Graph& graph, const QueryGraph& query, std::vector<WalkOptions> lengths,
+  // A map node's walks per length (those sharing a code with the query's
+  // walks of its class) and its descriptor bound per length.
+  struct MapNodeWalks {
+    std::vector<std::vector<WalkRef>> walks;
+    std::vector<std::uint64_t> bounds;
+  };
+  // `index` (may be null): the map nodes' descriptor bounds.
+  PairScorer(const Graph& graph, const WalkIndex* index, const QueryGraph& query, std::vector<WalkOptions> lengths,
              const SimilarityOptions& options, Lanes* lanes = nullptr)
       : graph_(graph),
+        index_(index),
         lengths_(std::move(lengths)),
         options_(options),
         lanes_(lanes && lanes->count() > 1 ? lanes : nullptr),
@@ -138,9 +146,9 @@ class PairScorer {
     // Each task is one map node: its walks (from the kept ones, or walked
     // now into its own slot: map_walks_ is only read while the lanes run)
     // and the scores of its pairs.
-    std::vector<std::optional<std::vector<std::vector<WalkRef>>>> walked(nodes.size());
+    std::vector<std::optional<MapNodeWalks>> walked(nodes.size());
     lanes_->Run(nodes.size(), [&](int lane, std::size_t n) {
-      const std::vector<std::vector<WalkRef>>* walks = nullptr;
+      const MapNodeWalks* walks = nullptr;
       if (auto it = map_walks_.find(nodes[n]); it != map_walks_.end()) {
         walks = &it->second;
       } else {
@@ -158,25 +166,30 @@ class PairScorer {
  private:
   // Only the map walks whose class code some query walk of a node of this
   // class has (a candidate always shares its query node's class).
-  std::vector<std::vector<WalkRef>> MapWalks(WalkGraph& g, NodeId node) const {
-    std::vector<std::vector<WalkRef>> all(lengths_.size());
+  MapNodeWalks MapWalks(WalkGraph& g, NodeId node) const {
+    MapNodeWalks all;
+    all.walks.resize(lengths_.size());
+    all.bounds.assign(lengths_.size(), ~std::uint64_t{0});
     const int v = g.VertexOf(node);
     auto tries = v < 0 ? tries_.end() : tries_.find(g.ClassOf(v).value);
     if (tries != tries_.end()) {
-      for (std::size_t l = 0; l < lengths_.size(); ++l)
-        all[l] = EnumerateMatchingWalkRefs(g, v, lengths_[l], tries->second[l]);
+      for (std::size_t l = 0; l < lengths_.size(); ++l) {
+        if (index_) all.bounds[l] = index_->DescriptorBound(g.NodeOf(v), l);
+        all.walks[l] = EnumerateMatchingWalkRefs(g, v, lengths_[l], tries->second[l], all.bounds[l]);
+      }
     }
     return all;
   }
+
   // The node score averages eq. 6 over the walk lengths, so the many long
   // walks do not drown the robust short ones.
-  NodeSimilarity Combine(int i, const std::vector<std::vector<WalkRef>>& map_walks) const {
+  NodeSimilarity Combine(int i, const MapNodeWalks& map_walks) const {
     const auto& qw = walks_[static_cast<std::size_t>(i)];
     NodeSimilarity out;
     int lengths_used = 0;
     for (std::size_t l = 0; l < qw.size(); ++l) {
       if (qw[l].empty()) continue;
-      const NodeSimilarity s = ScoreNode(qw[l], map_walks[l], options_);
+      const NodeSimilarity s = ScoreNode(qw[l], map_walks.walks[l], options_, map_walks.bounds[l]);
       out.score += s.score;
       out.s_theta += s.s_theta * s.matched_walks;
       out.matched_walks += s.matched_walks;
@@ -188,6 +201,7 @@ class PairScorer {
   }
 
   const Graph& graph_;
+  const WalkIndex* index_;
   std::vector<WalkOptions> lengths_;
   SimilarityOptions options_;
   Lanes* lanes_;
@@ -195,7 +209,7 @@ class PairScorer {
   WalkGraph map_graph_;                // lane 0's
   std::deque<WalkGraph> lane_graphs_;  // lanes 1.., built on first use
   std::vector<std::vector<std::vector<Walk>>> walks_;
-  std::unordered_map<NodeId, std::vector<std::vector<WalkRef>>> map_walks_;
+  std::unordered_map<NodeId, MapNodeWalks> map_walks_;
   // Per query class, per length: the class codes of that class's query
   // walks, and the same as a trie.
   std::unordered_map<std::int64_t, std::vector<std::vector<std::uint64_t>>> codes_;
@@ -284,7 +298,7 @@ Result<std::vector<RankedCandidate>> Localizer::RankCandidates(const QueryGraph&
       return InvalidArgument("query node is invalid", "/nodes/" + std::to_string(i));
     }
   }
-  PairScorer scorer(graph_, query, DescriptorWalkOptions(index_.options()),
+  PairScorer scorer(graph_, &index_, query, DescriptorWalkOptions(index_.options()),
                     ScorerOptions(options_.similarity, options), lanes_);
   return Rank(query, options, counters, scorer);
 }
@@ -428,7 +442,7 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
   vopt.yaw_window_deg = options.heading_known ? std::clamp(options.yaw_window_deg, 0.0, 179.0) : 180.0;
   if (!options.heading_known) vopt.yaw_step_deg = std::max(vopt.yaw_step_deg, 5.0);
   if (qn < vopt.min_inliers) return result;
-  PairScorer scorer(graph_, query, DescriptorWalkOptions(index_.options()),
+  PairScorer scorer(graph_, &index_, query, DescriptorWalkOptions(index_.options()),
                     ScorerOptions(options_.similarity, options), lanes_);
   Result<std::vector<RankedCandidate>> ranked = Rank(query, options, &result, scorer);
   if (!ranked.ok()) return ranked.status();

@@ -120,14 +120,27 @@ namespace {
 // A map walk's key and vectors, for a Walk and for a WalkRef.
 bool SameCode(const Walk& m, const Walk& q) { return m.code == q.code; }
 bool SameCode(const WalkRef& m, const Walk& q) { return m.length == q.length && m.code == q.code.value; }
-const Eigen::Vector3d& MapVector(const Walk& m, std::size_t e) { return m.vectors[e]; }
-const Eigen::Vector3d& MapVector(const WalkRef& m, std::size_t e) { return *m.vectors[e]; }
+// The map walk's edge vectors, gathered, and their norms (a WalkRef's
+// steps carry them; a Walk's are computed).
+void MapEdges(const Walk& m, std::size_t edges, Eigen::Vector3d* v, double* n) {
+  for (std::size_t e = 0; e < edges; ++e) {
+    v[e] = m.vectors[e];
+    n[e] = v[e].norm();
+  }
+}
+void MapEdges(const WalkRef& m, std::size_t edges, Eigen::Vector3d* v, double* n) {
+  for (std::size_t e = 0; e < edges; ++e) {
+    v[e] = m.steps[e]->d;
+    n[e] = m.steps[e]->norm;
+  }
+}
 
 template <typename MapWalk>
 NodeSimilarity ScoreNodeOver(const std::vector<Walk>& query_walks, const std::vector<MapWalk>& map_walks,
-                             const SimilarityOptions& options) {
+                             const SimilarityOptions& options, std::uint64_t max_code_hash) {
   NodeSimilarity out;
   if (query_walks.empty()) return out;
+  std::size_t compared = 0;
   const Window window(options);
   const bool sector_gate = options.yaw_window_deg <= 20.0;
   const double sigma0_2 = options.sigma0_m * options.sigma0_m;
@@ -141,6 +154,8 @@ NodeSimilarity ScoreNodeOver(const std::vector<Walk>& query_walks, const std::ve
   auto from = map_walks.begin();
   std::uint64_t previous_hash = 0;
   for (const Walk& w : query_walks) {
+    if (w.code_hash > max_code_hash) continue;  // past the map sketch's range
+    ++compared;
     if (w.code_hash < previous_hash) from = map_walks.begin();
     previous_hash = w.code_hash;
     auto it = std::lower_bound(from, map_walks.end(), w.code_hash,
@@ -157,8 +172,7 @@ NodeSimilarity ScoreNodeOver(const std::vector<Walk>& query_walks, const std::ve
       // plus edge noise moves a bearing by less than one 45° sector: a map
       // walk with an edge two or more sectors away is not scored.
       if (sector_gate && !SectorsWithinOne(w.sectors, it->sectors, edges)) continue;
-      for (std::size_t e = 0; e < edges; ++e) mv[e] = MapVector(*it, e);
-      for (std::size_t e = 0; e < edges; ++e) mn[e] = mv[e].norm();
+      MapEdges(*it, edges, mv.data(), mn.data());
       // Any rotation leaves |q_e| unchanged, so |Rz q_e − m_e| ≥ ||q_e| − |m_e||
       // and S_w ≤ exp(−Σ_e (|q_e| − |m_e|)² / 2σ_e²): a map walk whose bound
       // cannot beat the best so far is not scored.
@@ -184,7 +198,8 @@ NodeSimilarity ScoreNodeOver(const std::vector<Walk>& query_walks, const std::ve
       ++out.matched_walks;
     }
   }
-  out.score = sum / static_cast<double>(query_walks.size());
+  if (compared == 0) return out;
+  out.score = sum / static_cast<double>(compared);
   out.s_theta = out.matched_walks ? sum_theta / out.matched_walks : 0.0;
   return out;
 }
@@ -193,12 +208,12 @@ NodeSimilarity ScoreNodeOver(const std::vector<Walk>& query_walks, const std::ve
 
 NodeSimilarity ScoreNode(const std::vector<Walk>& query_walks, const std::vector<Walk>& map_walks,
                          const SimilarityOptions& options) {
-  return ScoreNodeOver(query_walks, map_walks, options);
+  return ScoreNodeOver(query_walks, map_walks, options, ~std::uint64_t{0});
 }
 
 NodeSimilarity ScoreNode(const std::vector<Walk>& query_walks, const std::vector<WalkRef>& map_walks,
-                         const SimilarityOptions& options) {
-  return ScoreNodeOver(query_walks, map_walks, options);
+                         const SimilarityOptions& options, std::uint64_t max_code_hash) {
+  return ScoreNodeOver(query_walks, map_walks, options, max_code_hash);
 }
 
 }  // namespace oltsm::core

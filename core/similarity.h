@@ -10,6 +10,22 @@
 //     normalized by the query node's walk count, so map walks the query
 //     cannot see cost nothing.
 //
+// W_q and W_m are bottom-k sketches (core/walks.h): each node keeps the
+// walks whose sampling hash h is smallest, up to the cap. A dense map node
+// keeps only h ≤ T_m (T_m: the hash of its cap-th walk, its descriptor
+// bound, WalkIndex::DescriptorBound), so a query walk above T_m has no
+// partner there whatever the place — counting it would score every dense
+// node low for its density alone. Eq. 6 therefore runs over the hash range
+// both sketches cover:
+//
+//   W_q(m) = {w ∈ W_q : h(w) ≤ T_m}
+//   S(q, m) = 1/|W_q(m)| Σ_{w ∈ W_q(m)} max_{w' ∈ W_m, key(w') = key(w)} S_w   (0 if W_q(m) = ∅)
+//
+// — the bottom-k estimate of the same average over all walks (T_m = ∞, the
+// plain eq. 6, when the map node has fewer walks than the cap). The map
+// side then needs only its walks with h ≤ T_m, so the search for them skips
+// every code that hashes above it (docs/PERFORMANCE.md "Eighth session").
+//
 // The heading is a prior, not the truth: before scoring, the query walk is
 // rotated about z by the yaw that best aligns it to the map walk (2D
 // Procrustes), clamped to ±yaw_window (a full circle when the heading is
@@ -62,7 +78,10 @@ struct NodeSimilarity {
 NodeSimilarity ScoreNode(const std::vector<Walk>& query_walks, const std::vector<Walk>& map_walks,
                          const SimilarityOptions& options);
 // The same with the map walks as WalkRefs (EnumerateMatchingWalkRefs).
+// With `max_code_hash` (the map node's descriptor bound), eq. 6 runs over
+// the query walks whose sampling hash is at most it — the hash range both
+// bottom-k sketches cover — and averages over those (0 when none is).
 NodeSimilarity ScoreNode(const std::vector<Walk>& query_walks, const std::vector<WalkRef>& map_walks,
-                         const SimilarityOptions& options);
+                         const SimilarityOptions& options, std::uint64_t max_code_hash = ~std::uint64_t{0});
 
 }  // namespace oltsm::core

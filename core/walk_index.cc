@@ -101,6 +101,12 @@ WalkIndex::NodeInfo& WalkIndex::Info(NodeId id) {
   return nodes_.Mutable(k);
 }
 
+std::uint64_t WalkIndex::DescriptorBound(NodeId id, std::size_t length_index) const {
+  const NodeInfo* info = FindInfo(id);
+  if (!info || !info->indexed || length_index >= info->bounds.size()) return ~std::uint64_t{0};
+  return info->bounds[length_index];
+}
+
 const WalkIndex::NodeInfo* WalkIndex::FindInfo(NodeId id) const {
   if (!id.valid() || static_cast<std::size_t>(id.value) > nodes_.size()) return nullptr;
   return &nodes_[static_cast<std::size_t>(id.value - 1)];
@@ -137,12 +143,18 @@ ComponentId WalkIndex::ComponentOf(NodeId id) const {
   return ComponentId{Find(id.value)};
 }
 
-std::vector<std::uint64_t> WalkIndex::KeysOf(WalkGraph& walk_graph, NodeId id) const {
+std::vector<std::uint64_t> WalkIndex::KeysOf(WalkGraph& walk_graph, NodeId id,
+                                             std::array<std::uint64_t, 2>* bounds) const {
   std::vector<std::uint64_t> keys;
+  bounds->fill(~std::uint64_t{0});
   const int v = walk_graph.VertexOf(id);
   if (v < 0) return keys;
+  std::size_t l = 0;
   for (const WalkOptions& wo : DescriptorWalkOptions(options_)) {
     const std::vector<Walk> walks = EnumerateWalks(walk_graph, v, wo);
+    if (l < bounds->size() && !walks.empty() && walks.size() >= static_cast<std::size_t>(wo.cap))
+      (*bounds)[l] = walks.back().code_hash;
+    ++l;
     const int cap = wo.length == options_.walks.length ? options_.indexed_walks_per_node : options_.short_walks_per_node;
     const std::size_t n = std::min<std::size_t>(walks.size(), static_cast<std::size_t>(cap));
     for (std::size_t w = 0; w < n; ++w) keys.push_back(WalkIndexKey(walks[w]));
@@ -219,7 +231,7 @@ Result<WalkIndex> WalkIndex::Build(const Graph& graph, const WalkIndexOptions& o
     if (n->state != NodeState::kActive) continue;
     index.Info(id).indexed = true;
     ++index.indexed_nodes_;
-    for (std::uint64_t key : index.KeysOf(walk_graph, id)) {
+    for (std::uint64_t key : index.KeysOf(walk_graph, id, &index.Info(id).bounds)) {
       postings.emplace_back(key, static_cast<std::uint32_t>(id.value));
     }
   }
@@ -280,7 +292,7 @@ Status WalkIndex::Update(const Graph& graph, const std::vector<NodeId>& changed)
     info.indexed = true;
     ++indexed_nodes_;
     const auto node = static_cast<std::uint32_t>(id.value);
-    for (std::uint64_t key : KeysOf(walk_graph, id)) postings.emplace_back(key, node);
+    for (std::uint64_t key : KeysOf(walk_graph, id, &info.bounds)) postings.emplace_back(key, node);
   }
   if (!postings.empty()) {
     std::sort(postings.begin(), postings.end());

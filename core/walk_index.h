@@ -34,6 +34,7 @@
 // Not thread-safe for writes; const methods may run concurrently on a copy
 // that is no longer written, while the original goes on being updated.
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -99,6 +100,13 @@ class WalkIndex {
   // ln(1 + N / df).
   double Idf(std::size_t df) const;
 
+  // The node's descriptor bound for the l-th of DescriptorWalkOptions: the
+  // sampling hash (Walk::code_hash) of the last of its walks EnumerateWalks
+  // keeps when that many reach the cap, else ~0 (every walk is kept). Walk
+  // hashes depend on topology and classes only, so the bound is as current
+  // as the node's postings. ~0 for a node not indexed.
+  std::uint64_t DescriptorBound(NodeId id, std::size_t length_index) const;
+
   // Component of an indexed node: the smallest node id joined to it by
   // edges seen so far (a union-find; merges only join). ComponentId{} for
   // an unknown node.
@@ -122,6 +130,7 @@ class WalkIndex {
     std::int64_t parent = 0;       // union-find parent (node id value)
     std::uint32_t generation = 0;  // the Build (0) or Update that last wrote its postings
     bool indexed = false;
+    std::array<std::uint64_t, 2> bounds{~std::uint64_t{0}, ~std::uint64_t{0}};  // DescriptorBound
   };
   // Immutable postings sorted by (key, node), of generations [first, last];
   // directory[top `bits` bits of a key] = index of its first posting.
@@ -142,7 +151,8 @@ class WalkIndex {
   bool Live(const Run& run, std::uint32_t node) const;
   std::int64_t Find(std::int64_t v) const;
   void Union(std::int64_t a, std::int64_t b);
-  std::vector<std::uint64_t> KeysOf(WalkGraph& walk_graph, NodeId id) const;
+  // The keys `id` posts; its descriptor bounds into `bounds`.
+  std::vector<std::uint64_t> KeysOf(WalkGraph& walk_graph, NodeId id, std::array<std::uint64_t, 2>* bounds) const;
   // A run of `postings` (sorted) for generations [first, last].
   static std::shared_ptr<const Run> MakeRun(const Postings& postings, std::uint32_t first, std::uint32_t last);
   // The live postings of runs, merged into one run over their generations.

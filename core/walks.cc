@@ -30,7 +30,7 @@ WalkGraph WalkGraph::FromQuery(const QueryGraph& query) {
     v.expanded = true;
     for (int k : query.Neighbours(static_cast<int>(i))) {
       const Eigen::Vector3d d = query.Vector(static_cast<int>(i), k);
-      v.steps.push_back(WalkStep{k, d, BearingSector(d), query.nodes()[static_cast<std::size_t>(k)].class_id.value});
+      v.steps.push_back(WalkStep{k, d, d.norm(), BearingSector(d), query.nodes()[static_cast<std::size_t>(k)].class_id.value});
     }
     g.vertices_.push_back(std::move(v));
   }
@@ -77,7 +77,7 @@ const std::vector<WalkStep>& WalkGraph::Steps(int v) {
   for (const auto& [k, d] : nbrs) {
     const int to = VertexOf(k);  // may grow vertices_ (a deque: vx stays valid)
     if (to < 0) continue;
-    steps.push_back(WalkStep{to, d, BearingSector(d), ClassOf(to).value});
+    steps.push_back(WalkStep{to, d, d.norm(), BearingSector(d), ClassOf(to).value});
   }
   vx.steps = std::move(steps);
   return vx.steps;
@@ -153,19 +153,20 @@ struct WalkOutput {
     walk.code = p.code;
     walk.code_hash = c.code_hash;
     walk.sectors = p.sectors;
-    for (int e = 0; e + 1 < R; ++e) walk.vectors[static_cast<std::size_t>(e)] = &p.steps[static_cast<std::size_t>(e)]->d;
+    for (int e = 0; e + 1 < R; ++e) walk.steps[static_cast<std::size_t>(e)] = p.steps[static_cast<std::size_t>(e)];
   }
 };
 
 class WalkEnumerator {
  public:
   template <typename Out>
-  static std::vector<Out> Run(WalkGraph& graph, int root, const WalkOptions& options, const CodeTrie* codes);
+  static std::vector<Out> Run(WalkGraph& graph, int root, const WalkOptions& options, const CodeTrie* codes,
+                              std::uint64_t max_code_hash = ~std::uint64_t{0});
 };
 
 template <typename Out>
 std::vector<Out> WalkEnumerator::Run(WalkGraph& graph, int root, const WalkOptions& options,
-                                     const CodeTrie* codes) {
+                                     const CodeTrie* codes, std::uint64_t max_code_hash) {
   using Candidate = WalkGraph::Candidate;
   std::vector<Out> out;
   const int R = options.length;
@@ -235,8 +236,11 @@ std::vector<Out> WalkEnumerator::Run(WalkGraph& graph, int root, const WalkOptio
     if (codes) {
       t = codes->Child(trie[d], digit);
       if (t < 0) continue;
-      // No code below t hashes small enough to enter the full heap.
-      if (heap.size() >= limit && codes->MinHash(t) > heap.front().code_hash) continue;
+      // No code below t hashes small enough to pass the bound, or to enter
+      // the full heap.
+      const std::uint64_t bound =
+          heap.size() >= limit ? std::min(heap.front().code_hash, max_code_hash) : max_code_hash;
+      if (codes->MinHash(t) > bound) continue;
     }
     const std::uint64_t c = code[d] * options.radix + digit;
     path[d] = s;
@@ -245,6 +249,7 @@ std::vector<Out> WalkEnumerator::Run(WalkGraph& graph, int root, const WalkOptio
       Candidate cand;
       cand.code_hash = leaf_hash ? codes->MinHash(t) : MixHash(c ^ length_hash);
       cand.order = order++;
+      if (cand.code_hash > max_code_hash) continue;
       if (heap.size() >= limit && cand.code_hash > heap.front().code_hash) continue;
       cand.sector_hash = MixHash(sec ^ (std::uint64_t{0x5ec} << 40));
       if (heap.size() < limit) {
@@ -291,8 +296,8 @@ std::vector<Walk> EnumerateMatchingWalks(WalkGraph& graph, int root, const WalkO
 }
 
 std::vector<WalkRef> EnumerateMatchingWalkRefs(WalkGraph& graph, int root, const WalkOptions& options,
-                                               const CodeTrie& codes) {
-  return WalkEnumerator::Run<WalkRef>(graph, root, options, &codes);
+                                               const CodeTrie& codes, std::uint64_t max_code_hash) {
+  return WalkEnumerator::Run<WalkRef>(graph, root, options, &codes, max_code_hash);
 }
 
 }  // namespace oltsm::core

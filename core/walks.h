@@ -40,6 +40,7 @@ int SectorOfBearing(double bearing_deg, double offset_deg = 0.0);
 struct WalkStep {
   int to = -1;                                  // vertex index
   Eigen::Vector3d d = Eigen::Vector3d::Zero();  // vector from → to
+  double norm = 0.0;                            // |d|, computed once (eq. 6 reads it per pair)
   int sector = 0;                               // BearingSector(d), computed once
   std::int32_t to_class = 0;                    // ClassOf(to), read once
 };
@@ -106,16 +107,17 @@ struct Walk {
   int edges() const { return length - 1; }
 };
 
-// A walk as eq. 6 reads the map side: its key, its sectors and its edge
-// vectors, which point into the WalkGraph's steps (valid while that graph
-// lives; a vertex's steps never move once expanded). 80 bytes against a
-// Walk's 248: a query keeps the walks of ~250 map nodes, ~300 each.
+// A walk as eq. 6 reads the map side: its key, its sectors and its edges,
+// which point into the WalkGraph's steps (valid while that graph lives; a
+// vertex's steps never move once expanded) — each with its vector and that
+// vector's norm. 80 bytes against a Walk's 248: a query keeps the walks of
+// ~250 map nodes, ~300 each.
 struct WalkRef {
   std::uint64_t code_hash = 0;  // as Walk::code_hash
   std::uint64_t code = 0;       // S^C (Walk::code.value)
   std::uint32_t sectors = 0;    // as Walk::sectors
   int length = 0;               // R (nodes)
-  std::array<const Eigen::Vector3d*, kMaxWalkLength - 1> vectors{};
+  std::array<const WalkStep*, kMaxWalkLength - 1> steps{};
   int edges() const { return length - 1; }
 };
 
@@ -181,8 +183,13 @@ std::vector<Walk> EnumerateMatchingWalks(WalkGraph& graph, int root, const WalkO
 // result for a trie of another length).
 std::vector<Walk> EnumerateMatchingWalks(WalkGraph& graph, int root, const WalkOptions& options,
                                          const CodeTrie& codes);
-// The same walks, in the same order, as WalkRefs into `graph`.
+// The same walks, in the same order, as WalkRefs into `graph`; with
+// `max_code_hash`, only the walks whose sampling hash is at most it (the
+// node's descriptor bound, WalkIndex::DescriptorBound: then exactly the
+// walks of `codes` among the node's bottom-k, boundary code whole), and the
+// search skips every prefix whose codes all hash above it.
 std::vector<WalkRef> EnumerateMatchingWalkRefs(WalkGraph& graph, int root, const WalkOptions& options,
-                                               const CodeTrie& codes);
+                                               const CodeTrie& codes,
+                                               std::uint64_t max_code_hash = ~std::uint64_t{0});
 
 }  // namespace oltsm::core

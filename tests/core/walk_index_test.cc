@@ -73,6 +73,62 @@ TEST(WalkIndexTest, IncrementalUpdateMatchesRebuild) {
   EXPECT_EQ(index->ComponentOf(added), index->ComponentOf(w.ids[5]));
 }
 
+// A node's descriptor bound is the sampling hash of its cap-th walk when it
+// has that many (~0 when it has fewer, or is not indexed), per descriptor
+// length, and stays so through incremental updates.
+TEST(WalkIndexTest, DescriptorBoundIsTheCapthWalksHash) {
+  testing::World w = testing::RandomWorld(400, 14);
+  Graph& g = w.graph;
+  Result<WalkIndex> index = WalkIndex::Build(g);
+  ASSERT_TRUE(index.ok());
+  const std::vector<WalkOptions> lengths = DescriptorWalkOptions(index->options());
+  ASSERT_EQ(lengths.size(), 2u);
+  auto expect_bounds = [&](const WalkIndex& idx) {
+    WalkGraph wg = WalkGraph::OverMap(g);
+    int capped = 0, uncapped = 0;
+    for (NodeId id : g.NodeIds()) {
+      const int v = wg.VertexOf(id);
+      for (std::size_t l = 0; l < lengths.size(); ++l) {
+        if (v < 0) {
+          EXPECT_EQ(idx.DescriptorBound(id, l), ~std::uint64_t{0}) << id.value;
+          continue;
+        }
+        const std::vector<Walk> walks = EnumerateWalks(wg, v, lengths[l]);
+        if (walks.size() >= static_cast<std::size_t>(lengths[l].cap)) {
+          ++capped;
+          EXPECT_EQ(idx.DescriptorBound(id, l), walks.back().code_hash) << id.value;
+          // The bound lies below the hash of some walk the cap dropped.
+          WalkOptions all = lengths[l];
+          all.cap = 1 << 20;
+          const std::vector<Walk> every = EnumerateWalks(wg, v, all);
+          if (every.size() > walks.size()) {
+            EXPECT_LE(idx.DescriptorBound(id, l), every[walks.size()].code_hash);
+          }
+        } else {
+          ++uncapped;
+          EXPECT_EQ(idx.DescriptorBound(id, l), ~std::uint64_t{0}) << id.value;
+        }
+      }
+    }
+    EXPECT_GT(capped, 0);
+    EXPECT_GT(uncapped, 0);
+  };
+  expect_bounds(*index);
+  // Densify a corner and retire a node: the updated bounds are a rebuild's.
+  for (int k = 1; k < 8; ++k) {
+    ASSERT_TRUE(g.SetEdge(Edge{w.ids[0], w.ids[static_cast<std::size_t>(10 * k)], {1.0 * k, 0.5, 0},
+                               Eigen::Matrix3d::Identity() * 0.01, 1, 0}).ok());
+  }
+  std::vector<NodeId> changed{w.ids[0]};
+  for (int k = 1; k < 8; ++k) changed.push_back(w.ids[static_cast<std::size_t>(10 * k)]);
+  ASSERT_TRUE(index->Update(g, changed).ok());
+  g.MutableNode(w.ids[40])->state = NodeState::kRetired;
+  ASSERT_TRUE(index->Update(g, {w.ids[40]}).ok());
+  expect_bounds(*index);
+  EXPECT_EQ(index->DescriptorBound(w.ids[40], 0), ~std::uint64_t{0});
+  EXPECT_EQ(index->DescriptorBound(NodeId{999999}, 0), ~std::uint64_t{0});
+}
+
 // A refinement that keeps every bearing sector does not touch the index; one
 // that moves an edge into another sector does.
 TEST(WalkIndexTest, RefinementTouchesIndexOnlyOnSectorChange) {

@@ -162,7 +162,7 @@ TEST(WalksTest, WalkRefsAreTheMatchingWalks) {
         EXPECT_EQ(refs[i].code_hash, walks[i].code_hash);
         EXPECT_EQ(refs[i].sectors, walks[i].sectors);
         for (int e = 0; e < walks[i].edges(); ++e)
-          EXPECT_EQ(*refs[i].vectors[static_cast<std::size_t>(e)], walks[i].vectors[static_cast<std::size_t>(e)]);
+          EXPECT_EQ(refs[i].steps[static_cast<std::size_t>(e)]->d, walks[i].vectors[static_cast<std::size_t>(e)]);
       }
       // The node scored against itself and against a neighbour's walks.
       for (const int other : {root, g.Steps(root).front().to}) {
@@ -178,6 +178,68 @@ TEST(WalksTest, WalkRefsAreTheMatchingWalks) {
       }
     }
   }
+}
+
+// Under a descriptor bound T the matching walks are exactly the walks of
+// the listed codes with hash ≤ T (in bottom-k order, up to the cap), and
+// eq. 6 over them averages over the query walks with hash ≤ T only.
+TEST(WalksTest, BoundedMatchingWalksAreTheSketchWithinTheBound) {
+  testing::World w = testing::RandomWorld(300, 7);
+  WalkGraph g = WalkGraph::OverMap(w.graph);
+  WalkOptions every{5, 1 << 20};
+  int bounded_roots = 0;
+  for (const int node : {3, 40, 99, 180, 250}) {
+    const int root = g.VertexOf(w.ids[static_cast<std::size_t>(node)]);
+    const std::vector<Walk> all = EnumerateWalks(g, root, every);
+    if (all.size() < 8) continue;
+    std::vector<std::uint64_t> codes;
+    for (const Walk& x : all) codes.push_back(x.code.value);
+    std::sort(codes.begin(), codes.end());
+    codes.erase(std::unique(codes.begin(), codes.end()), codes.end());
+    std::vector<std::uint64_t> half;
+    for (std::size_t k = 0; k < codes.size(); k += 2) half.push_back(codes[k]);
+    const CodeTrie trie = CodeTrie::Build(half, 5, every.radix);
+    // A bound in the middle of the node's hashes.
+    const std::uint64_t bound = all[all.size() / 2].code_hash;
+    ++bounded_roots;
+    for (const int cap : {256, 1 << 20}) {
+      WalkOptions o{5, cap};
+      const std::vector<WalkRef> refs = EnumerateMatchingWalkRefs(g, root, o, trie, bound);
+      std::vector<const Walk*> expected;
+      for (const Walk& x : all)
+        if (x.code_hash <= bound && std::binary_search(half.begin(), half.end(), x.code.value)) expected.push_back(&x);
+      if (expected.size() > static_cast<std::size_t>(cap)) expected.resize(static_cast<std::size_t>(cap));
+      ASSERT_EQ(refs.size(), expected.size()) << node;
+      for (std::size_t i = 0; i < refs.size(); ++i) {
+        EXPECT_EQ(refs[i].code_hash, expected[i]->code_hash);
+        EXPECT_EQ(refs[i].sectors, expected[i]->sectors);
+      }
+      // No bound: the plain matching walks.
+      EXPECT_EQ(EnumerateMatchingWalkRefs(g, root, o, trie).size(), EnumerateMatchingWalks(g, root, o, trie).size());
+    }
+    // eq. 6 under a bound = eq. 6 over the query walks within it, against
+    // the full matching walks (the node's own walks as the query, the bound
+    // at their median).
+    const std::vector<Walk> query = EnumerateWalks(g, root, WalkOptions{});
+    const std::uint64_t qbound = query[query.size() / 2].code_hash;
+    std::vector<Walk> within;
+    for (const Walk& x : query)
+      if (x.code_hash <= qbound) within.push_back(x);
+    ASSERT_LT(within.size(), query.size());
+    const std::vector<WalkRef> refs = EnumerateMatchingWalkRefs(g, root, WalkOptions{}, trie, qbound);
+    const std::vector<Walk> plain = EnumerateMatchingWalks(g, root, WalkOptions{5, 1 << 20}, trie);
+    const NodeSimilarity a = ScoreNode(query, refs, SimilarityOptions{}, qbound);
+    const NodeSimilarity b = ScoreNode(within, plain, SimilarityOptions{});
+    ASSERT_GT(a.matched_walks, 0) << node;
+    EXPECT_DOUBLE_EQ(a.score, b.score) << node;
+    EXPECT_EQ(a.matched_walks, b.matched_walks) << node;
+    // A bound below every query walk scores 0 with nothing compared.
+    const NodeSimilarity none = ScoreNode(query, refs, SimilarityOptions{}, 0);
+    if (query.front().code_hash > 0) {
+      EXPECT_EQ(none.score, 0.0);
+    }
+  }
+  EXPECT_GT(bounded_roots, 2);
 }
 
 // Bearing sectors: 8 of 45°, clockwise from north.

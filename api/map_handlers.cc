@@ -204,9 +204,9 @@ void App::Localize(RequestContext ctx, Respond respond) {
   // of milliseconds on a large map, which on this I/O thread every other
   // connection it serves would wait for.
   auto task = [this, rt = *runtime, map = ctx.params["map"], query = std::move(query), options, resume, robot_id,
-               respond, posted = MonotonicSeconds()](bool run) {
+               respond, queued_at = MonotonicSeconds()](bool run) {
     if (!run) return respond(ProblemResponse(core::Unavailable("the service is shutting down")));
-    RunLocalization(*rt, map, query, options, resume, robot_id, posted, respond);
+    RunLocalization(*rt, map, query, options, resume, robot_id, queued_at, respond);
   };
   if (!localize_queue_.Post(std::move(task))) {
     respond(ProblemResponse(core::Unavailable(

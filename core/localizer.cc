@@ -84,8 +84,8 @@ class PairScorer {
     std::vector<std::vector<WalkRef>> walks;
     std::vector<std::uint64_t> bounds;
   };
-  // `index` (may be null): the map nodes' descriptor bounds.
-  PairScorer(const Graph& graph, const WalkIndex* index, const QueryGraph& query, std::vector<WalkOptions> lengths,
+  // `index`: the map nodes' descriptor bounds.
+  PairScorer(const Graph& graph, const WalkIndex& index, const QueryGraph& query, std::vector<WalkOptions> lengths,
              const SimilarityOptions& options, Lanes* lanes = nullptr)
       : graph_(graph),
         index_(index),
@@ -174,7 +174,7 @@ class PairScorer {
     auto tries = v < 0 ? tries_.end() : tries_.find(g.ClassOf(v).value);
     if (tries != tries_.end()) {
       for (std::size_t l = 0; l < lengths_.size(); ++l) {
-        if (index_) all.bounds[l] = index_->DescriptorBound(g.NodeOf(v), l);
+        all.bounds[l] = index_.DescriptorBound(g.NodeOf(v), l);
         all.walks[l] = EnumerateMatchingWalkRefs(g, v, lengths_[l], tries->second[l], all.bounds[l]);
       }
     }
@@ -201,7 +201,7 @@ class PairScorer {
   }
 
   const Graph& graph_;
-  const WalkIndex* index_;
+  const WalkIndex& index_;
   std::vector<WalkOptions> lengths_;
   SimilarityOptions options_;
   Lanes* lanes_;
@@ -298,7 +298,7 @@ Result<std::vector<RankedCandidate>> Localizer::RankCandidates(const QueryGraph&
       return InvalidArgument("query node is invalid", "/nodes/" + std::to_string(i));
     }
   }
-  PairScorer scorer(graph_, &index_, query, DescriptorWalkOptions(index_.options()),
+  PairScorer scorer(graph_, index_, query, DescriptorWalkOptions(index_.options()),
                     ScorerOptions(options_.similarity, options), lanes_);
   return Rank(query, options, counters, scorer);
 }
@@ -442,7 +442,7 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
   vopt.yaw_window_deg = options.heading_known ? std::clamp(options.yaw_window_deg, 0.0, 179.0) : 180.0;
   if (!options.heading_known) vopt.yaw_step_deg = std::max(vopt.yaw_step_deg, 5.0);
   if (qn < vopt.min_inliers) return result;
-  PairScorer scorer(graph_, &index_, query, DescriptorWalkOptions(index_.options()),
+  PairScorer scorer(graph_, index_, query, DescriptorWalkOptions(index_.options()),
                     ScorerOptions(options_.similarity, options), lanes_);
   Result<std::vector<RankedCandidate>> ranked = Rank(query, options, &result, scorer);
   if (!ranked.ok()) return ranked.status();

@@ -94,14 +94,29 @@ class PairScorer {
         lanes_(lanes && lanes->count() > 1 ? lanes : nullptr),
         query_graph_(WalkGraph::FromQuery(query)),
         map_graph_(WalkGraph::OverMap(graph)) {
-    walks_.resize(query.size());
-    for (std::size_t i = 0; i < query.size(); ++i) {
+    // Each query node's walks, one node per task on the lanes; each lane
+    // enumerates on its own copy of the query's WalkGraph (an enumeration
+    // reuses buffers its graph holds; a query's vertices are all expanded
+    // up front, so the copies are equal and only read otherwise).
+    const std::size_t qn = query.size();
+    walks_.resize(qn);
+    std::vector<WalkGraph> lane_queries(lanes_ && qn > 1 ? static_cast<std::size_t>(lanes_->count() - 1) : 0,
+                                        query_graph_);
+    auto walk_node = [&](int lane, std::size_t i) {
+      WalkGraph& g = lane == 0 ? query_graph_ : lane_queries[static_cast<std::size_t>(lane - 1)];
+      for (std::size_t l = 0; l < lengths_.size(); ++l)
+        walks_[i].push_back(EnumerateWalks(g, static_cast<int>(i), lengths_[l]));
+    };
+    if (!lane_queries.empty()) {
+      lanes_->Run(qn, walk_node);
+    } else {
+      for (std::size_t i = 0; i < qn; ++i) walk_node(0, i);
+    }
+    for (std::size_t i = 0; i < qn; ++i) {
       auto& codes = codes_[query.nodes()[i].class_id.value];
       codes.resize(lengths_.size());
-      for (std::size_t l = 0; l < lengths_.size(); ++l) {
-        walks_[i].push_back(EnumerateWalks(query_graph_, static_cast<int>(i), lengths_[l]));
-        for (const Walk& w : walks_[i].back()) codes[l].push_back(w.code.value);
-      }
+      for (std::size_t l = 0; l < lengths_.size(); ++l)
+        for (const Walk& w : walks_[i][l]) codes[l].push_back(w.code.value);
     }
     for (auto& [cls, per_length] : codes_) {
       auto& tries = tries_[cls];

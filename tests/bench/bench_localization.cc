@@ -80,8 +80,11 @@ void Run(benchmark::State& state, const PlaceRecognizer& r, const Map& m, const 
     }
     postings += static_cast<double>(res->postings_read);
     verified += static_cast<double>(res->candidates_verified);
+    // Right: the robot within 2 m of the truth relative to the answer's
+    // anchor (the same test as against the layout when one is published,
+    // and one that holds in the frame of a solved component when none is).
     if (res->status == LocalizationStatus::kLocalized &&
-        (res->position - testing::TruthInLayout(m.world, s, res->anchor)).norm() <= 2.0) {
+        (res->anchor_p_robot - (testing::TruthInLayout(m.world, s, res->anchor) - m.world.layout.at(res->anchor))).norm() <= 2.0) {
       right += 1;
     }
     n += 1;
@@ -101,6 +104,15 @@ void Run(benchmark::State& state, const PlaceRecognizer& r, const Map& m, const 
 void BM_OursHeading(benchmark::State& state) {
   Map& m = MapOf(static_cast<int>(state.range(0)));
   Localizer loc(m.world.graph, m.index, &m.world.layout);
+  Run(state, loc, m, LocalizeOptions{});
+}
+// As the server runs it: no published layout, so every candidate region is
+// solved around its seed and a LOCALIZED answer solves its anchor's whole
+// component to place the robot in that component's frame — O(component) per
+// answer (RandomWorld is one component).
+void BM_OursNoLayout(benchmark::State& state) {
+  Map& m = MapOf(static_cast<int>(state.range(0)));
+  Localizer loc(m.world.graph, m.index);
   Run(state, loc, m, LocalizeOptions{});
 }
 void BM_OursHeadingWithheld(benchmark::State& state) {
@@ -212,6 +224,8 @@ BENCHMARK(BM_QueryDescriptors)->Apply(Sizes);
 BENCHMARK(BM_OursFixed)->Apply(FixedQueries);
 BENCHMARK(BM_OursFixedWithheld)->Apply(FixedQueries);
 BENCHMARK(BM_OursHeading)->Apply(Sizes);
+// 1k and 10k only: past that each answer's component solve is the whole run.
+BENCHMARK(BM_OursNoLayout)->Arg(1000)->Arg(10000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OursHeadingWithheld)->Apply(Sizes);
 BENCHMARK(BM_XView)->Apply(Sizes);
 BENCHMARK(BM_SemanticHistogram)->Apply(Sizes);

@@ -84,7 +84,7 @@ void Run(benchmark::State& state, const PlaceRecognizer& r, const Map& m, const 
     // anchor (the same test as against the layout when one is published,
     // and one that holds in the frame of a solved component when none is).
     if (res->status == LocalizationStatus::kLocalized &&
-        (res->anchor_p_robot - (testing::TruthInLayout(m.world, s, res->anchor) - m.world.layout.at(res->anchor))).norm() <= 2.0) {
+        (res->anchor_p_robot - testing::TruthRelativeTo(m.world, s, res->anchor)).norm() <= 2.0) {
       right += 1;
     }
     n += 1;
@@ -107,7 +107,7 @@ void BM_OursHeading(benchmark::State& state) {
   Run(state, loc, m, LocalizeOptions{});
 }
 // As the server runs it: no published layout, so every candidate region is
-// solved around its seed and a LOCALIZED answer solves its anchor's whole
+// solved around its seed and an answer solves its anchor's whole
 // component to place the robot in that component's frame — O(component) per
 // answer (RandomWorld is one component).
 void BM_OursNoLayout(benchmark::State& state) {

@@ -196,5 +196,12 @@ inline Eigen::Vector3d TruthInLayout(const World& w, const QuerySample& s, NodeI
     if (w.ids[i] == node) return w.layout.at(node) + (s.robot - w.objects[i].p);
   return Eigen::Vector3d::Constant(1e9);
 }
+// The true robot position relative to `node` (robot − the node's object):
+// what an answer's anchor_p_robot should be, in any frame.
+inline Eigen::Vector3d TruthRelativeTo(const World& w, const QuerySample& s, NodeId node) {
+  for (std::size_t i = 0; i < w.ids.size(); ++i)
+    if (w.ids[i] == node) return s.robot - w.objects[i].p;
+  return Eigen::Vector3d::Constant(1e9);
+}
 
 }  // namespace oltsm::core::testing

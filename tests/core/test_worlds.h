@@ -190,18 +190,18 @@ inline QuerySample MakeQuery(const World& w, std::mt19937_64& rng, const QueryNo
   return QuerySample{};
 }
 
-// The robot's true position in the component frame of `node`'s component.
-inline Eigen::Vector3d TruthInLayout(const World& w, const QuerySample& s, NodeId node) {
-  for (std::size_t i = 0; i < w.ids.size(); ++i)
-    if (w.ids[i] == node) return w.layout.at(node) + (s.robot - w.objects[i].p);
-  return Eigen::Vector3d::Constant(1e9);
-}
 // The true robot position relative to `node` (robot − the node's object):
 // what an answer's anchor_p_robot should be, in any frame.
 inline Eigen::Vector3d TruthRelativeTo(const World& w, const QuerySample& s, NodeId node) {
   for (std::size_t i = 0; i < w.ids.size(); ++i)
     if (w.ids[i] == node) return s.robot - w.objects[i].p;
   return Eigen::Vector3d::Constant(1e9);
+}
+// The robot's true position in the component frame of `node`'s component.
+inline Eigen::Vector3d TruthInLayout(const World& w, const QuerySample& s, NodeId node) {
+  auto p = w.layout.find(node);
+  if (p == w.layout.end()) return Eigen::Vector3d::Constant(1e9);
+  return p->second + TruthRelativeTo(w, s, node);
 }
 
 }  // namespace oltsm::core::testing

@@ -12,6 +12,7 @@ add_library(oltsm_api
   map_json.cc
   import_decoder.cc
   index_maintainer.cc
+  layout_publisher.cc
   place_worker.cc
   compute_queue.cc
   helper_lanes.cc

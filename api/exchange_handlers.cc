@@ -71,9 +71,23 @@ void App::Export(RequestContext ctx, Respond respond) {
   if (!runtime.ok()) return respond(ProblemResponse(runtime.status()));
   if (core::Status st = OnlyQueryParams(ctx, {"format"}); !st.ok()) return respond(ProblemResponse(st));
   const std::string format = ctx.query.count("format") ? ctx.query.at("format") : "json";
+  if (format != "json" && format != "graphml" && format != "geojson") {
+    return respond(ProblemResponse(core::InvalidArgument("must be json, graphml or geojson", "format")));
+  }
   auto snap = (*runtime)->snapshot();
-  const ExportInput in{&(*runtime)->settings(), &snap->graph, snap->revision};
-  core::Result<std::string> body = core::InvalidArgument("must be json, graphml or geojson", "format");
+  // The published frames when they are of this revision; else solved here
+  // and offered, so answers that follow are placed in the frames exported.
+  LayoutPublisher& publisher = (*runtime)->frames();
+  std::shared_ptr<const core::ComponentFrames> frames = publisher.Current();
+  if (!frames || frames->revision != snap->revision) {
+    auto solved = core::SolveComponentFrames(snap->graph, snap->revision);
+    if (!solved.ok()) return respond(ProblemResponse(solved.status()));
+    frames = std::make_shared<const core::ComponentFrames>(std::move(*solved));
+    publisher.Offer(frames);
+  }
+  ExportInput in{&(*runtime)->settings(), &snap->graph, snap->revision};
+  in.frames = frames.get();
+  core::Result<std::string> body = core::Internal("unreachable export format");
   std::string content_type;
   if (format == "json") {
     body = ExportJson(in);
@@ -247,6 +261,9 @@ void App::Metrics(RequestContext, Respond respond) {
     metrics->SetMapGauges(name, snap->revision, static_cast<std::int64_t>(snap->graph.node_count()),
                           static_cast<std::int64_t>(snap->graph.edge_count()),
                           static_cast<std::int64_t>(snap->robots.size()));
+    LayoutPublisher& frames = runtime->frames();
+    const auto current = frames.Current();
+    metrics->SetFramesGauges(name, current ? current->revision : 0, frames.solves(), frames.last_solve_seconds());
   }
   respond(TextResponse(200, MetricsContentType(), metrics->Text()));
 }

@@ -78,46 +78,38 @@ core::Status CheckInput(const ExportInput& in) {
 
 }  // namespace
 
-core::Result<Placements> PlaceComponents(const core::Graph& graph) {
+Placements PlaceComponents(const core::ComponentFrames& frames) {
   Placements out;
-  // Components by BFS in id order: the first node reached of a component is
-  // its smallest id, which names it and is pinned at its origin (DESIGN §1).
-  std::unordered_set<core::NodeId> seen;
-  for (core::NodeId root : graph.NodeIds()) {
-    if (seen.count(root)) continue;
-    std::vector<core::NodeId> members;
-    std::deque<core::NodeId> queue{root};
-    seen.insert(root);
-    while (!queue.empty()) {
-      const core::NodeId n = queue.front();
-      queue.pop_front();
-      members.push_back(n);
-      for (core::NodeId k : graph.Neighbours(n)) {
-        if (seen.insert(k).second) queue.push_back(k);
-      }
-    }
-    const core::ComponentId component{root.value};
-    if (members.size() == 1) {
-      out[root] = Placement{component, Eigen::Vector3d::Zero()};
-      continue;
-    }
-    std::sort(members.begin(), members.end());
-    auto solved = core::SolveLayout(graph, members, {core::LayoutAnchor{root, Eigen::Vector3d::Zero()}});
-    if (!solved.ok()) return solved.status();
-    for (core::NodeId n : members) {
-      auto it = solved->find(n);
-      const Eigen::Vector3d p = it == solved->end() ? Eigen::Vector3d::Zero() : it->second;
-      out[n] = Placement{component, Eigen::Vector3d(RoundNm(p.x()), RoundNm(p.y()), RoundNm(p.z()))};
-    }
+  out.reserve(frames.component.size());
+  for (const auto& [n, c] : frames.component) {
+    auto it = frames.positions.find(n);
+    const Eigen::Vector3d p = it == frames.positions.end() ? Eigen::Vector3d::Zero() : it->second;
+    out[n] = Placement{c, Eigen::Vector3d(RoundNm(p.x()), RoundNm(p.y()), RoundNm(p.z()))};
   }
   return out;
 }
+
+core::Result<Placements> PlaceComponents(const core::Graph& graph) {
+  auto frames = core::SolveComponentFrames(graph);
+  if (!frames.ok()) return frames.status();
+  return PlaceComponents(*frames);
+}
+
+namespace {
+
+// The input's frames when they are of its revision, else a solve now.
+core::Result<Placements> PlacementsOf(const ExportInput& in) {
+  if (in.frames && in.frames->revision == in.revision) return PlaceComponents(*in.frames);
+  return PlaceComponents(*in.graph);
+}
+
+}  // namespace
 
 core::Result<std::string> ExportJson(const ExportInput& in) {
   OLTSM_RETURN_IF_ERROR(CheckInput(in));
   const core::Graph& g = *in.graph;
   const core::MapSettings& settings = *in.settings;
-  auto placements = PlaceComponents(g);
+  auto placements = PlacementsOf(in);
   if (!placements.ok()) return placements.status();
 
   std::map<std::int64_t, std::int64_t> component_sizes;
@@ -188,7 +180,7 @@ core::Result<std::string> ExportGraphMl(const ExportInput& in) {
   OLTSM_RETURN_IF_ERROR(CheckInput(in));
   const core::Graph& g = *in.graph;
   const core::MapSettings& settings = *in.settings;
-  auto placements = PlaceComponents(g);
+  auto placements = PlacementsOf(in);
   if (!placements.ok()) return placements.status();
   std::string x;
   x.reserve(256 * (g.node_count() + g.edge_count()) + 2048);
@@ -273,7 +265,7 @@ core::Result<std::string> ExportGeoJson(const ExportInput& in) {
     return core::FailedPrecondition("the geo_anchor node " + std::to_string(anchor.node.value) +
                                     " is not in map '" + settings.name + "' (yet): nothing can be georeferenced");
   }
-  auto placements = PlaceComponents(g);
+  auto placements = PlacementsOf(in);
   if (!placements.ok()) return placements.status();
   const Placement& ap = placements->at(anchor_id);
 

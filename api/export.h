@@ -20,6 +20,7 @@
 #include "core/graph.h"
 #include "core/graph_delta.h"
 #include "core/ids.h"
+#include "core/layout.h"
 #include "core/map_settings.h"
 #include "core/status.h"
 
@@ -47,15 +48,21 @@ struct Placement {
 using Placements = std::unordered_map<core::NodeId, Placement>;
 
 // Every live node's component (smallest live id reachable through edges) and
-// its position from SolveLayout with that node pinned at the origin.
+// its position from SolveLayout with that node pinned at the origin
+// (core/layout.h SolveComponentFrames), rounded to the nanometre as exported.
 // Deterministic for a given graph. Errors from the solver pass through.
 core::Result<Placements> PlaceComponents(const core::Graph& graph);
+// The same from frames already solved.
+Placements PlaceComponents(const core::ComponentFrames& frames);
 
 // What an export reads: one committed state of one map.
 struct ExportInput {
   const core::MapSettings* settings = nullptr;
   const core::Graph* graph = nullptr;
   std::int64_t revision = 0;
+  // The published component frames (api/layout_publisher.h): used when they
+  // are of `revision` (the same positions a solve would give), else solved.
+  const core::ComponentFrames* frames = nullptr;
 };
 
 // The JSON export (docs/API.md "Export"): {format, format_version, map,

@@ -219,13 +219,19 @@ void App::RunLocalization(MapRuntime& runtime, const std::string& map, const cor
                           double queued_at, const Respond& respond) {
   const double started = MonotonicSeconds();
   auto snap = runtime.snapshot();
-  core::Localizer localizer(snap->graph, *snap->index);
+  // Regions and answers come from the published component frames (they may
+  // trail the snapshot: what they do not hold is solved per region).
+  const std::shared_ptr<const core::ComponentFrames> frames = runtime.frames().Get(snap->revision);
+  core::Localizer localizer(snap->graph, *snap->index, frames.get());
   localizer.SetLanes(&localize_lanes_);
   auto result = localizer.Localize(query, options);
   if (!result.ok()) return respond(ProblemResponse(result.status()));
   const double done = MonotonicSeconds();
   json out = LocalizationToJson(*result, map, snap->graph);
   out["revision"] = snap->revision;
+  // The revision of the component frames the pose is in (0: none published
+  // yet; the anchor's component was solved at `revision`).
+  out["frames_revision"] = frames ? frames->revision : 0;
   out["query_nodes"] = query.size();
   // Where the answer's time went on the server: waiting for the localize
   // thread, then matching (the session resume below is not in it).

@@ -28,6 +28,7 @@
 #include "api/admission.h"
 #include "api/events.h"
 #include "api/index_maintainer.h"
+#include "api/layout_publisher.h"
 #include "api/place_worker.h"
 #include "core/frame.h"
 #include "core/graph.h"
@@ -110,6 +111,11 @@ struct MapRuntimeOptions {
   // the index is copied into a snapshot at most this often (DESIGN §4:
   // mapping cost per frame must not grow with the map). 0 = every snapshot.
   int index_refresh_ms = 500;
+  // The published component frames (api/layout_publisher.h) are solved at
+  // most this often (ms), and only when a reader asks for newer ones.
+  // 0 = none published: every query solves its regions and its anchor's
+  // component, every export its components (the side-by-side baseline).
+  int frames_refresh_ms = 1000;
   storage::MapStoreOptions store;
 };
 
@@ -130,6 +136,9 @@ class MapRuntime {
   storage::MapStore& store() { return *store_; }
   // Operator events of this map (published after each commit).
   EventHub& events() { return events_; }
+  // The published component frames that localization answers and exports
+  // are placed in (they may trail the snapshot). Thread-safe.
+  LayoutPublisher& frames() { return *frames_; }
 
   // Applies validated frames in order on the strand and answers once they
   // are committed (one WriteBatch, so one transaction). Unavailable at once
@@ -176,6 +185,8 @@ class MapRuntime {
   // The walk index, on a thread of its own; it publishes copies that readers
   // and the mapper's loop closure (when on) share.
   std::unique_ptr<IndexMaintainer> maintainer_;
+  // The component frames, solved on a thread of their own from snapshots.
+  std::unique_ptr<LayoutPublisher> frames_;
   // With loop closure: the thread answering its queries (owned by mapper_).
   PlaceWorker* place_worker_ = nullptr;
   // When the maintainer wants the graph next though the strand is idle.

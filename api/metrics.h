@@ -59,6 +59,9 @@ class ServiceMetrics {
   // Sets the per-map gauges (called at each scrape from the snapshots).
   void SetMapGauges(const std::string& map, std::int64_t revision, std::int64_t nodes, std::int64_t edges,
                     std::int64_t robots);
+  // Sets the per-map gauges of the published component frames.
+  void SetFramesGauges(const std::string& map, std::int64_t revision, std::size_t solves,
+                       double last_solve_seconds);
   // The Prometheus text exposition (format 0.0.4) of everything above.
   std::string Text() const;
 

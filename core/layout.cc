@@ -305,4 +305,41 @@ Result<Positions> SolveLayout(const Graph& graph, const std::vector<NodeId>& nod
   return out;
 }
 
+Result<ComponentFrames> SolveComponentFrames(const Graph& graph, std::int64_t revision) {
+  ComponentFrames out;
+  out.revision = revision;
+  out.positions.reserve(graph.node_count());
+  out.component.reserve(graph.node_count());
+  // Components by BFS in id order: the first node reached of a component is
+  // its smallest id, which names it and is pinned at its origin.
+  std::vector<NodeId> members;
+  std::vector<NodeId> queue;
+  for (NodeId root : graph.NodeIds()) {
+    if (out.component.count(root)) continue;
+    const ComponentId c{root.value};
+    ++out.component_count;
+    members.clear();
+    queue.assign(1, root);
+    out.component.emplace(root, c);
+    for (std::size_t q = 0; q < queue.size(); ++q) {
+      const NodeId n = queue[q];
+      members.push_back(n);
+      for (NodeId k : graph.Neighbours(n))
+        if (out.component.emplace(k, c).second) queue.push_back(k);
+    }
+    if (members.size() == 1) {
+      out.positions.emplace(root, Eigen::Vector3d::Zero());
+      continue;
+    }
+    std::sort(members.begin(), members.end());
+    Result<Positions> solved = SolveLayout(graph, members, {LayoutAnchor{root, Eigen::Vector3d::Zero()}});
+    if (!solved.ok()) return solved.status();
+    for (NodeId n : members) {
+      auto it = solved->find(n);
+      out.positions.emplace(n, it == solved->end() ? Eigen::Vector3d::Zero() : it->second);
+    }
+  }
+  return out;
+}
+
 }  // namespace oltsm::core

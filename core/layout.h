@@ -10,6 +10,7 @@
 // normal equations; edges leaving the node set are ignored.
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <unordered_map>
 #include <vector>
 
@@ -39,5 +40,28 @@ Result<Positions> SolveLayout(const Graph& graph, const std::vector<NodeId>& nod
 // nor carry the search through them).
 std::vector<NodeId> NodesWithinHops(const Graph& graph, const std::vector<NodeId>& seeds, int hops,
                                     bool include_retired = false);
+
+// The component frames of one graph revision (DESIGN §1): every live node in
+// the frame of its connected component (through any edge, retired nodes
+// included), each component named by and pinned at its smallest id, solved
+// by SolveLayout. What the export shows and what localization answers are
+// placed in; the server solves it in the background and publishes it
+// (api/layout_publisher.h), so no query solves a component.
+struct ComponentFrames {
+  std::int64_t revision = 0;  // the graph revision it was solved from
+  Positions positions;
+  std::unordered_map<NodeId, ComponentId> component;
+  std::size_t component_count = 0;
+
+  ComponentId ComponentOf(NodeId id) const {
+    auto it = component.find(id);
+    return it == component.end() ? ComponentId{} : it->second;
+  }
+};
+
+// Solves every component of `graph`. Deterministic for a given graph; a
+// component's node left out by the solver sits at its origin. Errors from the
+// solver pass through.
+Result<ComponentFrames> SolveComponentFrames(const Graph& graph, std::int64_t revision = 0);
 
 }  // namespace oltsm::core

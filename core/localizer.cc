@@ -247,6 +247,14 @@ Localizer::Localizer(const Graph& graph, const WalkIndex& index, const Positions
                      LocalizerOptions options)
     : graph_(graph), index_(index), layout_(layout), options_(options) {}
 
+Localizer::Localizer(const Graph& graph, const WalkIndex& index, const ComponentFrames* frames,
+                     LocalizerOptions options)
+    : graph_(graph),
+      index_(index),
+      layout_(frames ? &frames->positions : nullptr),
+      layout_component_(frames ? &frames->component : nullptr),
+      options_(options) {}
+
 ParameterList Localizer::Parameters() const {
   auto num = [](double v) { return std::to_string(v); };
   const WalkIndexOptions& io = index_.options();
@@ -292,7 +300,8 @@ Result<LocalizationResult> MatchAgainstMap(const Graph& graph, const WalkIndex& 
                                            const std::unordered_set<NodeId>& excluded,
                                            const LocalizeOptions& options,
                                            const LocalizerOptions& localizer_options) {
-  return Localizer(graph, index, nullptr, localizer_options).MatchAgainstMap(stg, excluded, options);
+  return Localizer(graph, index, static_cast<const Positions*>(nullptr), localizer_options)
+      .MatchAgainstMap(stg, excluded, options);
 }
 
 namespace {
@@ -491,6 +500,23 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
   };
   const std::unordered_set<NodeId> excluded(options.excluded.begin(), options.excluded.end());
 
+  // The layout's frame of a node it holds (one frame unless it holds
+  // several components).
+  auto frame_of = [&](NodeId n) {
+    if (!layout_component_) return ComponentId{0};
+    auto it = layout_component_->find(n);
+    return it == layout_component_->end() ? ComponentId{-1} : it->second;
+  };
+  // Whether the layout holds every node of `nodes` in one frame (published
+  // frames trail the graph: a node newer than them, or a region across a
+  // merge made since, is not placed in them).
+  auto in_one_frame = [&](const std::vector<NodeId>& nodes) {
+    if (!layout_ || nodes.empty()) return false;
+    const ComponentId f = frame_of(nodes.front());
+    for (NodeId n : nodes)
+      if (!layout_->count(n) || frame_of(n) != f) return false;
+    return true;
+  };
   // Region around a seed, seed at the origin: the published layout
   // re-centred (no solve per query), else a local layout anchored at it.
   // Regions are kept per seed for the query: the elsewhere search (stage 5)
@@ -504,7 +530,7 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
     if (!inserted) return kept->second;
     auto region = std::make_shared<Region>();
     const std::vector<NodeId> nodes = NodesWithinHops(graph_, {seed}, options_.region_hops);
-    if (layout_ && layout_->count(seed)) {
+    if (layout_component_ ? in_one_frame(nodes) : layout_ && layout_->count(seed)) {
       const Eigen::Vector3d origin = layout_->at(seed);
       region->layout.reserve(nodes.size());
       for (NodeId n : nodes)
@@ -799,13 +825,38 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
     distinct.push_back(&p);
   }
 
-  // Component-frame positions: the published layout, or a layout of the
-  // anchor's component (oldest node at the origin).
+  // Component-frame positions: the published layout (through the anchor,
+  // or, for an anchor newer than published frames, through the region's
+  // nodes they hold in one frame: the mean of layout − region over them),
+  // else a layout of the anchor's component (oldest node at the origin).
+  struct Placed {
+    Eigen::Vector3d position;
+    ComponentId component;
+  };
   Positions component_layout;
   const Positions* frame = layout_;
-  auto component_position = [&](const Place& p) -> Eigen::Vector3d {
+  auto component_position = [&](const Place& p) -> Placed {
     const Eigen::Vector3d anchor_p_robot = p.robot - p.region->layout.at(p.anchor);
-    if (relative_to_anchor_) return anchor_p_robot;
+    if (relative_to_anchor_) return {anchor_p_robot, p.component};
+    if (layout_component_ && !layout_->count(p.anchor)) {
+      // The frame most of the region's placed nodes are in.
+      std::unordered_map<std::int64_t, std::pair<int, Eigen::Vector3d>> by_frame;
+      for (const auto& [n, q] : p.region->layout) {
+        auto at = layout_->find(n);
+        if (at == layout_->end()) continue;
+        auto& [count, sum] = by_frame.try_emplace(frame_of(n).value, 0, Eigen::Vector3d::Zero()).first->second;
+        ++count;
+        sum += at->second - q;
+      }
+      const std::pair<const std::int64_t, std::pair<int, Eigen::Vector3d>>* most = nullptr;
+      for (const auto& entry : by_frame)
+        if (!most || entry.second.first > most->second.first ||
+            (entry.second.first == most->second.first && entry.first < most->first))
+          most = &entry;
+      if (most) return {p.robot + most->second.second / most->second.first, ComponentId{most->first}};
+    } else if (layout_component_) {
+      return {layout_->at(p.anchor) + anchor_p_robot, frame_of(p.anchor)};
+    }
     if (!frame || !frame->count(p.anchor)) {
       const std::vector<NodeId> nodes = NodesWithinHops(graph_, {p.anchor}, INT_MAX, true);
       Result<Positions> solved = SolveLayout(graph_, nodes, {});
@@ -814,15 +865,16 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
         frame = &component_layout;
       }
     }
-    if (frame && frame->count(p.anchor)) return frame->at(p.anchor) + anchor_p_robot;
-    return anchor_p_robot;
+    if (frame && frame->count(p.anchor)) return {frame->at(p.anchor) + anchor_p_robot, p.component};
+    return {anchor_p_robot, p.component};
   };
   auto hypothesis = [&](const Place& p) {
     PlaceHypothesis h;
-    h.component = p.component;
+    const Placed placed = component_position(p);
+    h.component = placed.component;
     h.anchor = p.anchor;
     h.anchor_p_robot = p.robot - p.region->layout.at(p.anchor);
-    h.position = component_position(p);
+    h.position = placed.position;
     h.yaw_correction_deg = WrapDeg(-p.fit.yaw_rad / kDeg);
     h.score = p.score;
     h.inliers = static_cast<int>(p.fit.inliers.size());
@@ -831,10 +883,11 @@ Result<LocalizationResult> Localizer::Localize(const QueryGraph& query,
 
   result.score = best.score;
   result.contradictions = best.contradictions;
-  result.component = best.component;
+  const Placed best_placed = component_position(best);
+  result.component = best_placed.component;
   result.anchor = best.anchor;
   result.anchor_p_robot = best.robot - best.region->layout.at(best.anchor);
-  result.position = component_position(best);
+  result.position = best_placed.position;
   result.yaw_enu_rad = options.query_yaw_enu_rad + best.fit.yaw_rad;
   result.yaw_correction_deg = WrapDeg(-best.fit.yaw_rad / kDeg);
   result.covariance = Eigen::Matrix<double, 6, 6>::Zero();

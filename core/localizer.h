@@ -89,6 +89,13 @@ class Localizer : public PlaceRecognizer {
  public:
   Localizer(const Graph& graph, const WalkIndex& index, const Positions* layout = nullptr,
             LocalizerOptions options = {});
+  // Over published component frames (core/layout.h ComponentFrames), which
+  // may trail `graph`: a region is cut from them when every node of it is in
+  // them and in its seed's component, else solved around its seed; an answer
+  // is placed in the frame of its anchor's component, through the region's
+  // nodes the frames hold when the anchor is newer than them. `frames` may
+  // be null (then as with no layout).
+  Localizer(const Graph& graph, const WalkIndex& index, const ComponentFrames* frames, LocalizerOptions options = {});
 
   std::string Name() const override { return "oltsm"; }
   ParameterList Parameters() const override;
@@ -134,6 +141,9 @@ class Localizer : public PlaceRecognizer {
   const Graph& graph_;
   const WalkIndex& index_;
   const Positions* layout_;
+  // The component of each node of layout_, when it holds several frames
+  // (null: layout_ is one frame).
+  const std::unordered_map<NodeId, ComponentId>* layout_component_ = nullptr;
   LocalizerOptions options_;
   bool relative_to_anchor_ = false;
   Lanes* lanes_ = nullptr;

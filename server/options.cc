@@ -44,6 +44,12 @@ CommandLine ParseCommandLine(int argc, char** argv) {
                  "most milliseconds the localization index trails the map (0: every snapshot)")
       ->capture_default_str()
       ->check(CLI::Range(0, 60000));
+  app.add_option("--frames-refresh-ms", options.frames_refresh_ms,
+                 "most often (ms) the component frames that localization answers and exports are placed in "
+                 "are re-solved, in the background and only when asked for (0: none published, every query "
+                 "solves its regions and its anchor's component)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 600000));
   app.add_option("--max-queue-delay-ms", options.max_queue_delay_ms,
                  "refuse a frame (503, Retry-After) when the frames queued ahead on its map would take "
                  "longer than this to map (0: off)")

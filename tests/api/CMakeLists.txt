@@ -5,6 +5,7 @@ add_executable(oltsm_api_tests
   auth_test.cc
   exchange_test.cc
   index_maintainer_test.cc
+  layout_publisher_test.cc
   place_worker_test.cc
   compute_queue_test.cc
   helper_lanes_test.cc

@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <random>
 
+#include "tests/core/test_worlds.h"
+
 namespace oltsm::core {
 namespace {
 
@@ -117,6 +119,39 @@ TEST(LayoutTest, SparseSolveMatchesDenseNormalEquations) {
     ASSERT_NE(it, p->end()) << "node " << k + 1;
     EXPECT_LE((it->second - want).norm(), 1e-9 * std::max(1.0, want.norm())) << "node " << k + 1;
   }
+}
+
+// Component frames: every node in its component's frame, named by and
+// pinned at its smallest id; exact edges give the world's layout back; a
+// node without edges is a component of its own at its origin.
+TEST(LayoutTest, ComponentFramesPlaceEveryNodeInItsComponent) {
+  testing::World w = testing::RandomWorld(400, 5, 0.05);
+  Node lone;
+  lone.class_id = ClassId{1};
+  const NodeId alone = w.graph.AddNode(lone);
+  Result<ComponentFrames> frames = SolveComponentFrames(w.graph, 42);
+  ASSERT_TRUE(frames.ok());
+  EXPECT_EQ(frames->revision, 42);
+  EXPECT_EQ(frames->positions.size(), w.graph.node_count());
+  EXPECT_EQ(frames->component.size(), w.graph.node_count());
+  std::unordered_map<std::int64_t, NodeId> smallest;
+  for (const auto& [n, c] : frames->component) {
+    auto [it, inserted] = smallest.emplace(c.value, n);
+    if (!inserted) it->second = std::min(it->second, n);
+  }
+  EXPECT_EQ(smallest.size(), frames->component_count);
+  EXPECT_GE(frames->component_count, 2u);
+  for (const auto& [c, n] : smallest) {
+    EXPECT_EQ(c, n.value) << "a component is named by its smallest id";
+    EXPECT_LT(frames->positions.at(n).norm(), 1e-9);
+  }
+  for (const auto& [n, p] : w.layout) {
+    EXPECT_LT((frames->positions.at(n) - p).norm(), 1e-6) << "node " << n.value;
+    for (NodeId k : w.graph.Neighbours(n)) EXPECT_EQ(frames->ComponentOf(k), frames->ComponentOf(n));
+  }
+  EXPECT_EQ(frames->ComponentOf(alone), ComponentId{alone.value});
+  EXPECT_LT(frames->positions.at(alone).norm(), 1e-12);
+  EXPECT_EQ(frames->ComponentOf(NodeId{999999}), ComponentId{});
 }
 
 }  // namespace

@@ -96,6 +96,78 @@ TEST(LocalizerTest, TrueNodeInTopTenOnTenThousandNodeMap) {
   EXPECT_GE(found, queries * 99 / 100);
 }
 
+// Published component frames (core/layout.h ComponentFrames), as the server
+// hands them over. Solved from the graph, they place answers where the
+// world's layout does, each in its anchor's component.
+TEST(LocalizerTest, ComponentFramesPlaceAnswersInTheirComponent) {
+  const Fixture& f = RandomFixture();
+  Result<ComponentFrames> frames = SolveComponentFrames(f.world.graph, 7);
+  ASSERT_TRUE(frames.ok());
+  EXPECT_EQ(frames->revision, 7);
+  const Localizer loc(f.world.graph, f.index, &*frames);
+  std::mt19937_64 rng(11);
+  for (int k = 0; k < 10; ++k) {
+    const QuerySample s = MakeQuery(f.world, rng, QueryNoise{});
+    Result<LocalizationResult> r = loc.Localize(s.query, LocalizeOptions{});
+    ASSERT_TRUE(r.ok());
+    ASSERT_EQ(r->status, LocalizationStatus::kLocalized);
+    EXPECT_LT(PositionError(f, s, *r), 0.01);
+    EXPECT_EQ(r->component, frames->ComponentOf(r->anchor));
+  }
+}
+
+// Frames trail the graph: an anchor newer than them is placed through the
+// nodes of its region they hold.
+TEST(LocalizerTest, AnchorNewerThanTheFramesIsPlacedThroughItsRegion) {
+  const Fixture& f = RandomFixture();
+  Result<ComponentFrames> frames = SolveComponentFrames(f.world.graph);
+  ASSERT_TRUE(frames.ok());
+  std::mt19937_64 rng(12);
+  for (int k = 0; k < 8; ++k) {
+    const QuerySample s = MakeQuery(f.world, rng, QueryNoise{});
+    Result<LocalizationResult> full = Localizer(f.world.graph, f.index, &*frames).Localize(s.query, {});
+    ASSERT_TRUE(full.ok());
+    ASSERT_EQ(full->status, LocalizationStatus::kLocalized);
+    ComponentFrames stale = *frames;
+    stale.positions.erase(full->anchor);
+    stale.component.erase(full->anchor);
+    Result<LocalizationResult> r = Localizer(f.world.graph, f.index, &stale).Localize(s.query, {});
+    ASSERT_TRUE(r.ok());
+    ASSERT_EQ(r->status, LocalizationStatus::kLocalized);
+    EXPECT_LT(PositionError(f, s, *r), 0.01);
+    EXPECT_EQ(r->component, frames->ComponentOf(r->anchor));
+  }
+}
+
+// A region across two frames (a merge made after the frames were solved) is
+// not cut from them: here every odd node sits in another frame 100 m away,
+// so a region cut from the frames would be torn apart. Answers are still
+// placed right, in the frame of their anchor.
+TEST(LocalizerTest, RegionAcrossTwoFramesIsSolvedNotCut) {
+  const Fixture& f = RandomFixture();
+  Result<ComponentFrames> frames = SolveComponentFrames(f.world.graph);
+  ASSERT_TRUE(frames.ok());
+  const Eigen::Vector3d shift(100, 0, 0);
+  const ComponentId other{1000000};
+  for (auto& [n, p] : frames->positions) {
+    if (n.value % 2 == 0) continue;
+    p += shift;
+    frames->component[n] = other;
+  }
+  const Localizer loc(f.world.graph, f.index, &*frames);
+  std::mt19937_64 rng(13);
+  for (int k = 0; k < 10; ++k) {
+    const QuerySample s = MakeQuery(f.world, rng, QueryNoise{});
+    Result<LocalizationResult> r = loc.Localize(s.query, LocalizeOptions{});
+    ASSERT_TRUE(r.ok());
+    ASSERT_EQ(r->status, LocalizationStatus::kLocalized);
+    const bool odd = r->anchor.value % 2 != 0;
+    const Eigen::Vector3d truth = testing::TruthInLayout(f.world, s, r->anchor) + (odd ? shift : Eigen::Vector3d::Zero());
+    EXPECT_LT((r->position - truth).norm(), 0.01);
+    EXPECT_EQ(r->component, odd ? other : frames->ComponentOf(r->anchor));
+  }
+}
+
 struct Tally {
   int localized_right = 0, localized_wrong = 0, ambiguous = 0, not_localized = 0, total = 0;
   int ambiguous_truth_listed = 0;  // AMBIGUOUS with the true place among best + alternatives

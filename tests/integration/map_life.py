@@ -154,6 +154,34 @@ for end in range(60, len(q_frames), 120):
 ok(f"localize LH1 windows: {good} localized within 2 m, {wrong} wrong, of {tried}")
 if good == 0:
     fail("no window localized near the true place")
+# Answers are placed in the component frames the export shows: after an
+# export of this revision, an answer is in its frames, and its position is
+# the exported position of its anchor plus anchor_p_robot.
+_, exported = call("GET", "/v1/maps/hall/export", expect=200)
+placed = {n["id"]: n["position"] for n in exported["nodes"]}
+checked = 0
+for end in range(60, len(q_frames), 120):
+    window = fit(q_frames[end - 45:end:3])
+    for f in window:
+        f["robot_id"] = "probe"
+    _, res = call("POST", "/v1/maps/hall/localize",
+                  {"frames": window, "compass_heading_deg": window[-1]["compass_heading_deg"]}, expect=200)
+    if res["frames_revision"] != exported["revision"] or res["revision"] != exported["revision"]:
+        fail(f"answer at revision {res['revision']} in frames {res['frames_revision']}, export {exported['revision']}")
+    if res["status"] != "localized":
+        continue
+    at = placed[res["anchor"]["node"]]
+    if res["pose"]["header"]["frame_id"] != at["frame_id"]:
+        fail(f"answer in {res['pose']['header']['frame_id']}, its anchor exported in {at['frame_id']}")
+    pos = res["pose"]["pose"]["pose"]["position"]
+    for k in "xyz":
+        if abs(pos[k] - (at[k] + res["anchor"]["anchor_p_robot"][k])) > 1e-6:
+            fail(f"answer {pos} is not anchor {at} + {res['anchor']['anchor_p_robot']}")
+    checked += 1
+if checked == 0:
+    fail("no localized window to check against the export")
+ok(f"{checked} answers placed in the exported frames (frames_revision = export revision)")
+
 _, info3 = call("GET", "/v1/maps/hall", expect=200)
 if info3["revision"] != info["revision"]:
     fail("localize without resume_session wrote to the map")

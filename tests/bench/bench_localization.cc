@@ -106,10 +106,25 @@ void BM_OursHeading(benchmark::State& state) {
   Localizer loc(m.world.graph, m.index, &m.world.layout);
   Run(state, loc, m, LocalizeOptions{});
 }
-// As the server runs it: no published layout, so every candidate region is
-// solved around its seed and an answer solves its anchor's whole
-// component to place the robot in that component's frame — O(component) per
-// answer (RandomWorld is one component).
+// As the server runs it with its published component frames current
+// (api/layout_publisher.h): regions cut from them, answers placed in them.
+void BM_OursFrames(benchmark::State& state) {
+  Map& m = MapOf(static_cast<int>(state.range(0)));
+  static std::map<long, ComponentFrames> cache;
+  auto it = cache.find(state.range(0));
+  if (it == cache.end()) {
+    Result<ComponentFrames> solved = SolveComponentFrames(m.world.graph);
+    if (!solved.ok()) return state.SkipWithError("frames not solved");
+    it = cache.emplace(state.range(0), std::move(*solved)).first;
+  }
+  Localizer loc(m.world.graph, m.index, &it->second);
+  Run(state, loc, m, LocalizeOptions{});
+}
+// As the server runs it before any frames are published (or with
+// --frames-refresh-ms 0, and before the tenth session always): every
+// candidate region is solved around its seed and an answer solves its
+// anchor's whole component to place the robot in that component's frame —
+// O(component) per answer (RandomWorld is one component).
 void BM_OursNoLayout(benchmark::State& state) {
   Map& m = MapOf(static_cast<int>(state.range(0)));
   Localizer loc(m.world.graph, m.index);
@@ -226,6 +241,7 @@ BENCHMARK(BM_OursFixedWithheld)->Apply(FixedQueries);
 BENCHMARK(BM_OursHeading)->Apply(Sizes);
 // 1k and 10k only: past that each answer's component solve is the whole run.
 BENCHMARK(BM_OursNoLayout)->Arg(1000)->Arg(10000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OursFrames)->Arg(1000)->Arg(10000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OursHeadingWithheld)->Apply(Sizes);
 BENCHMARK(BM_XView)->Apply(Sizes);
 BENCHMARK(BM_SemanticHistogram)->Apply(Sizes);

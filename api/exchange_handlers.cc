@@ -77,7 +77,7 @@ void App::Export(RequestContext ctx, Respond respond) {
   auto snap = (*runtime)->snapshot();
   // The published frames when they are of this revision; else solved here
   // and offered, so answers that follow are placed in the frames exported.
-  LayoutPublisher& publisher = (*runtime)->frames();
+  LayoutPublisher& publisher = (*runtime)->layout();
   std::shared_ptr<const core::ComponentFrames> frames = publisher.Current();
   if (!frames || frames->revision != snap->revision) {
     auto solved = core::SolveComponentFrames(snap->graph, snap->revision);
@@ -261,9 +261,9 @@ void App::Metrics(RequestContext, Respond respond) {
     metrics->SetMapGauges(name, snap->revision, static_cast<std::int64_t>(snap->graph.node_count()),
                           static_cast<std::int64_t>(snap->graph.edge_count()),
                           static_cast<std::int64_t>(snap->robots.size()));
-    LayoutPublisher& frames = runtime->frames();
+    LayoutPublisher& frames = runtime->layout();
     const auto current = frames.Current();
-    metrics->SetFramesGauges(name, current ? current->revision : 0, frames.solves(), frames.last_solve_seconds());
+    metrics->SetLayoutGauges(name, current ? current->revision : 0, frames.solves(), frames.last_solve_seconds());
   }
   respond(TextResponse(200, MetricsContentType(), metrics->Text()));
 }

@@ -47,7 +47,7 @@ MapRuntimeOptions App::RuntimeOptions() const {
   o.loop_closure = options_.loop_closure;
   o.async_relocalization = options_.async_relocalization;
   o.index_refresh_ms = options_.index_refresh_ms;
-  o.frames_refresh_ms = options_.frames_refresh_ms;
+  o.layout_refresh_ms = options_.layout_refresh_ms;
   o.max_queue_delay_ms = options_.max_queue_delay_ms;
   o.admission.target_ms = options_.admission_target_ms;
   return o;

@@ -63,7 +63,7 @@ double LayoutPublisher::last_solve_seconds() const {
 void LayoutPublisher::Run() {
   // Below mapping and answering: a solve is worth having soon, never at the
   // cost of a frame's latency.
-  storage::SetThreadRole("oltsm-frames", storage::ThreadRole::kBackground);
+  storage::SetThreadRole("oltsm-layout", storage::ThreadRole::kBackground);
   std::unique_lock lock(mutex_);
   for (;;) {
     cv_.wait(lock, [&] { return stop_ || wanted_ > std::max(tried_, frames_ ? frames_->revision : 0); });

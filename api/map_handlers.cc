@@ -221,7 +221,7 @@ void App::RunLocalization(MapRuntime& runtime, const std::string& map, const cor
   auto snap = runtime.snapshot();
   // Regions and answers come from the published component frames (they may
   // trail the snapshot: what they do not hold is solved per region).
-  const std::shared_ptr<const core::ComponentFrames> frames = runtime.frames().Get(snap->revision);
+  const std::shared_ptr<const core::ComponentFrames> frames = runtime.layout().Get(snap->revision);
   core::Localizer localizer(snap->graph, *snap->index, frames.get());
   localizer.SetLanes(&localize_lanes_);
   auto result = localizer.Localize(query, options);
@@ -231,7 +231,7 @@ void App::RunLocalization(MapRuntime& runtime, const std::string& map, const cor
   out["revision"] = snap->revision;
   // The revision of the component frames the pose is in (0: none published
   // yet; the anchor's component was solved at `revision`).
-  out["frames_revision"] = frames ? frames->revision : 0;
+  out["layout_revision"] = frames ? frames->revision : 0;
   out["query_nodes"] = query.size();
   // Where the answer's time went on the server: waiting for the localize
   // thread, then matching (the session resume below is not in it).

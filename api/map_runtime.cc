@@ -66,13 +66,13 @@ core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRec
   snap->robots = rt->RobotViews();
   rt->published_revision_ = loaded->revision;
   rt->Publish(std::move(snap));
-  rt->frames_ = std::make_unique<LayoutPublisher>(
+  rt->layout_ = std::make_unique<LayoutPublisher>(
       [raw = rt.get()] {
         auto s = raw->snapshot();
         const std::int64_t revision = s->revision;
         return std::make_pair(std::shared_ptr<const core::Graph>(s, &s->graph), revision);
       },
-      std::chrono::milliseconds(std::max(options.frames_refresh_ms, 0)));
+      std::chrono::milliseconds(std::max(options.layout_refresh_ms, 0)));
   rt->strand_ = std::thread([raw = rt.get()] { raw->RunStrand(); });
   return rt;
 }
@@ -180,7 +180,7 @@ void MapRuntime::EditGraph(GraphEdit edit, std::function<void(core::Result<std::
       if (!st.ok()) return (*shared_done)(st);
       snap->revision = revision;
       Publish(snap);
-      frames_->Invalidate(revision);
+      layout_->Invalidate(revision);
       events_.PublishRaw("graph_edited", revision);
       (*shared_done)(revision);
     });
@@ -431,7 +431,7 @@ void MapRuntime::Close() {
   if (strand_.joinable()) strand_.join();
   if (place_worker_) place_worker_->Stop();  // before publish_mutex_ goes: it reads the index
   if (maintainer_) maintainer_->Stop();
-  if (frames_) frames_->Stop();
+  if (layout_) layout_->Stop();
   if (store_) store_->Close();
 }
 

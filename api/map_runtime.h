@@ -115,7 +115,7 @@ struct MapRuntimeOptions {
   // most this often (ms), and only when a reader asks for newer ones.
   // 0 = none published: every query solves its regions and its anchor's
   // component, every export its components (the side-by-side baseline).
-  int frames_refresh_ms = 1000;
+  int layout_refresh_ms = 1000;
   storage::MapStoreOptions store;
 };
 
@@ -138,7 +138,7 @@ class MapRuntime {
   EventHub& events() { return events_; }
   // The published component frames that localization answers and exports
   // are placed in (they may trail the snapshot). Thread-safe.
-  LayoutPublisher& frames() { return *frames_; }
+  LayoutPublisher& layout() { return *layout_; }
 
   // Applies validated frames in order on the strand and answers once they
   // are committed (one WriteBatch, so one transaction). Unavailable at once
@@ -186,7 +186,7 @@ class MapRuntime {
   // and the mapper's loop closure (when on) share.
   std::unique_ptr<IndexMaintainer> maintainer_;
   // The component frames, solved on a thread of their own from snapshots.
-  std::unique_ptr<LayoutPublisher> frames_;
+  std::unique_ptr<LayoutPublisher> layout_;
   // With loop closure: the thread answering its queries (owned by mapper_).
   PlaceWorker* place_worker_ = nullptr;
   // When the maintainer wants the graph next though the strand is idle.

@@ -58,19 +58,19 @@ struct ServiceMetrics::Impl {
       prometheus::BuildGauge().Name("oltsm_map_edges").Help("Live edges of the map").Register(registry);
   prometheus::Family<prometheus::Gauge>& robots =
       prometheus::BuildGauge().Name("oltsm_map_robots").Help("Robots known to the map").Register(registry);
-  prometheus::Family<prometheus::Gauge>& frames_revision =
+  prometheus::Family<prometheus::Gauge>& layout_revision =
       prometheus::BuildGauge()
-          .Name("oltsm_map_frames_revision")
+          .Name("oltsm_map_layout_revision")
           .Help("Revision of the published component frames answers are placed in (0: none yet)")
           .Register(registry);
-  prometheus::Family<prometheus::Gauge>& frames_solves =
+  prometheus::Family<prometheus::Gauge>& layout_solves =
       prometheus::BuildGauge()
-          .Name("oltsm_map_frames_solves")
+          .Name("oltsm_map_layout_solves")
           .Help("Background solves of the component frames since the map was opened")
           .Register(registry);
-  prometheus::Family<prometheus::Gauge>& frames_solve_seconds =
+  prometheus::Family<prometheus::Gauge>& layout_solve_seconds =
       prometheus::BuildGauge()
-          .Name("oltsm_map_frames_solve_seconds")
+          .Name("oltsm_map_layout_solve_seconds")
           .Help("Time the last background solve of the component frames took")
           .Register(registry);
 
@@ -142,12 +142,12 @@ void ServiceMetrics::SetMapGauges(const std::string& map, std::int64_t revision,
   impl_->robots.Add(labels).Set(static_cast<double>(robots));
 }
 
-void ServiceMetrics::SetFramesGauges(const std::string& map, std::int64_t revision, std::size_t solves,
+void ServiceMetrics::SetLayoutGauges(const std::string& map, std::int64_t revision, std::size_t solves,
                                      double last_solve_seconds) {
   const prometheus::Labels labels{{"map", impl_->MapLabel(map)}};
-  impl_->frames_revision.Add(labels).Set(static_cast<double>(revision));
-  impl_->frames_solves.Add(labels).Set(static_cast<double>(solves));
-  impl_->frames_solve_seconds.Add(labels).Set(last_solve_seconds);
+  impl_->layout_revision.Add(labels).Set(static_cast<double>(revision));
+  impl_->layout_solves.Add(labels).Set(static_cast<double>(solves));
+  impl_->layout_solve_seconds.Add(labels).Set(last_solve_seconds);
 }
 
 std::string ServiceMetrics::Text() const {

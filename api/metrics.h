@@ -60,7 +60,7 @@ class ServiceMetrics {
   void SetMapGauges(const std::string& map, std::int64_t revision, std::int64_t nodes, std::int64_t edges,
                     std::int64_t robots);
   // Sets the per-map gauges of the published component frames.
-  void SetFramesGauges(const std::string& map, std::int64_t revision, std::size_t solves,
+  void SetLayoutGauges(const std::string& map, std::int64_t revision, std::size_t solves,
                        double last_solve_seconds);
   // The Prometheus text exposition (format 0.0.4) of everything above.
   std::string Text() const;

@@ -25,7 +25,7 @@ struct ServiceOptions {
   bool loop_closure = false;   // MapRuntimeOptions::loop_closure for every map
   bool async_relocalization = false;  // MapRuntimeOptions::async_relocalization for every map
   int index_refresh_ms = 500;  // MapRuntimeOptions::index_refresh_ms for every map
-  int frames_refresh_ms = 1000;  // MapRuntimeOptions::frames_refresh_ms for every map
+  int layout_refresh_ms = 1000;  // MapRuntimeOptions::layout_refresh_ms for every map
   int max_queue_delay_ms = 40; // MapRuntimeOptions::max_queue_delay_ms for every map
   double admission_target_ms = 0.0;  // MapRuntimeOptions::admission.target_ms for every map (0: off)
   int localize_lanes = 1;      // threads of one POST /localize (api/helper_lanes.h; 1: its own alone)

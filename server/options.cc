@@ -44,7 +44,7 @@ CommandLine ParseCommandLine(int argc, char** argv) {
                  "most milliseconds the localization index trails the map (0: every snapshot)")
       ->capture_default_str()
       ->check(CLI::Range(0, 60000));
-  app.add_option("--frames-refresh-ms", options.frames_refresh_ms,
+  app.add_option("--layout-refresh-ms", options.layout_refresh_ms,
                  "most often (ms) the component frames that localization answers and exports are placed in "
                  "are re-solved, in the background and only when asked for (0: none published, every query "
                  "solves its regions and its anchor's component)")

@@ -20,7 +20,7 @@ struct ServerOptions {
   bool loop_closure = true;               // --loop-closure / --no-loop-closure
   bool async_relocalization = true;       // --async-relocalization / --no-async-relocalization
   int index_refresh_ms = 500;             // --index-refresh-ms
-  int frames_refresh_ms = 1000;           // --frames-refresh-ms
+  int layout_refresh_ms = 1000;           // --layout-refresh-ms
   int max_queue_delay_ms = 40;            // --max-queue-delay-ms
   double admission_target_ms = 0.0;       // --admission-target-ms (0: off)
   int localize_lanes = 2;                 // --localize-lanes

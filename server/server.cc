@@ -61,7 +61,7 @@ int RunServer(const ServerOptions& options) {
   service_options.loop_closure = options.loop_closure;
   service_options.async_relocalization = options.async_relocalization;
   service_options.index_refresh_ms = options.index_refresh_ms;
-  service_options.frames_refresh_ms = options.frames_refresh_ms;
+  service_options.layout_refresh_ms = options.layout_refresh_ms;
   service_options.max_queue_delay_ms = options.max_queue_delay_ms;
   service_options.admission_target_ms = options.admission_target_ms;
   service_options.localize_lanes = options.localize_lanes;

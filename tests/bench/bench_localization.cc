@@ -121,7 +121,7 @@ void BM_OursFrames(benchmark::State& state) {
   Run(state, loc, m, LocalizeOptions{});
 }
 // As the server runs it before any frames are published (or with
-// --frames-refresh-ms 0, and before the tenth session always): every
+// --layout-refresh-ms 0, and before the tenth session always): every
 // candidate region is solved around its seed and an answer solves its
 // anchor's whole component to place the robot in that component's frame —
 // O(component) per answer (RandomWorld is one component).

@@ -166,8 +166,8 @@ for end in range(60, len(q_frames), 120):
         f["robot_id"] = "probe"
     _, res = call("POST", "/v1/maps/hall/localize",
                   {"frames": window, "compass_heading_deg": window[-1]["compass_heading_deg"]}, expect=200)
-    if res["frames_revision"] != exported["revision"] or res["revision"] != exported["revision"]:
-        fail(f"answer at revision {res['revision']} in frames {res['frames_revision']}, export {exported['revision']}")
+    if res["layout_revision"] != exported["revision"] or res["revision"] != exported["revision"]:
+        fail(f"answer at revision {res['revision']} in frames {res['layout_revision']}, export {exported['revision']}")
     if res["status"] != "localized":
         continue
     at = placed[res["anchor"]["node"]]
@@ -180,7 +180,7 @@ for end in range(60, len(q_frames), 120):
     checked += 1
 if checked == 0:
     fail("no localized window to check against the export")
-ok(f"{checked} answers placed in the exported frames (frames_revision = export revision)")
+ok(f"{checked} answers placed in the exported frames (layout_revision = export revision)")
 
 _, info3 = call("GET", "/v1/maps/hall", expect=200)
 if info3["revision"] != info["revision"]:

@@ -12,6 +12,12 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(OLTSM_WERROR "Treat warnings in our code as errors" OFF)
 option(OLTSM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# The server's allocator: jemalloc (Debian's libjemalloc-dev). Under the
+# 32 × 30 fleet load it cut the server's CPU by ~5 % and its ingest p99 in
+# most pairs against glibc's malloc (docs/PERFORMANCE.md, tenth session):
+# snapshots are freed on other threads than the strand that allocated them.
+# Off with the sanitizers (they bring their own allocator).
+option(OLTSM_JEMALLOC "Link oltsm-server with jemalloc" ON)
 
 # Third-party packages (Debian 12; list in .ci/packages.txt). Imported targets
 # carry their include directories as SYSTEM, so -Werror covers our code only.
@@ -26,6 +32,11 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(prometheus-cpp CONFIG REQUIRED)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
+set(OLTSM_SERVER_MALLOC "")
+if(OLTSM_JEMALLOC AND NOT OLTSM_SANITIZE)
+  find_library(OLTSM_JEMALLOC_LIBRARY jemalloc REQUIRED)
+  set(OLTSM_SERVER_MALLOC ${OLTSM_JEMALLOC_LIBRARY})
+endif()
 
 # Warnings for our targets only, in one INTERFACE target.
 add_library(oltsm_warnings INTERFACE)

@@ -19,3 +19,6 @@ target_link_libraries(oltsm_server
 
 add_executable(oltsm-server main.cc)
 target_link_libraries(oltsm-server PRIVATE oltsm::server oltsm_warnings)
+if(OLTSM_SERVER_MALLOC)
+  target_link_libraries(oltsm-server PRIVATE ${OLTSM_SERVER_MALLOC})
+endif()

@@ -257,8 +257,9 @@ void App::ListRobots(RequestContext ctx, Respond respond) {
   auto runtime = GetMap(ctx.params["map"]);
   if (!runtime.ok()) return respond(ProblemResponse(runtime.status()));
   auto snap = (*runtime)->snapshot();
+  const auto frames = (*runtime)->layout().Get(snap->revision);
   json list = json::array();
-  for (const auto& [_, robot] : snap->robots) list.push_back(RobotViewToJson(robot, ctx.params["map"]));
+  for (const auto& [_, robot] : snap->robots) list.push_back(RobotViewToJson(robot, ctx.params["map"], frames.get()));
   respond(JsonResponse(200, {{"robots", list}, {"revision", snap->revision}}));
 }
 
@@ -268,7 +269,7 @@ void App::GetRobot(RequestContext ctx, Respond respond) {
   auto snap = (*runtime)->snapshot();
   auto it = snap->robots.find(ctx.params["robot"]);
   if (it == snap->robots.end()) return respond(ProblemResponse(core::NotFound("robot not found on this map")));
-  json out = RobotViewToJson(it->second, ctx.params["map"]);
+  json out = RobotViewToJson(it->second, ctx.params["map"], (*runtime)->layout().Get(snap->revision).get());
   out["revision"] = snap->revision;
   respond(JsonResponse(200, out));
 }

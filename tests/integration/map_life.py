@@ -204,6 +204,24 @@ if res["status"] == "localized":
     if not res.get("resumed"):
         fail(f"resume_session did not resume: {res}")
     ok("a LOCALIZED answer resumed robot r2's session")
+    # Tracking again, its pose as read is in the published frames: after an
+    # export, the exported position of its anchor plus anchor_p_robot.
+    call("POST", "/v1/maps/hall/frames", {"frames": window[2:10]}, expect=200)
+    _, exported = call("GET", "/v1/maps/hall/export", expect=200)
+    placed = {n["id"]: n["position"] for n in exported["nodes"]}
+    _, robot = call("GET", "/v1/maps/hall/robots/r2", expect=200)
+    pose = robot.get("pose")
+    if not pose:
+        fail(f"a tracking robot without a pose: {robot}")
+    if pose.get("layout_revision") != exported["revision"]:
+        fail(f"robot pose in frames {pose.get('layout_revision')}, export {exported['revision']}")
+    at = placed[pose["anchor"]["node"]]
+    if pose["header"]["frame_id"] != at["frame_id"]:
+        fail(f"robot pose in {pose['header']['frame_id']}, its anchor exported in {at['frame_id']}")
+    for k in "xyz":
+        if abs(pose["pose"]["position"][k] - (at[k] + pose["anchor"]["anchor_p_robot"][k])) > 1e-6:
+            fail(f"robot pose {pose} is not its anchor {at} + anchor_p_robot")
+    ok("robot r2's pose is read in the exported frames")
 else:
     ok(f"resume check skipped: window answered {res['status']}")
 

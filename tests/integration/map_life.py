@@ -124,15 +124,23 @@ def true_position(node):
 # Localize windows of the viewpoint session (reverse direction, other lane).
 q_frames = load("LH1.frames.jsonl")
 q_truth = load("LH1.truth.jsonl")
-good = wrong = tried = 0
-for end in range(60, len(q_frames), 120):
-    # Every 3rd frame of the last ~4.5 s: a window that fits in 64 KB.
+
+
+def localize_window(end):
+    """Localizes the LH1 window ending at frame `end`: every 3rd frame of the
+    last ~4.5 s (it fits in 64 KB), sent as a fresh robot that localization
+    writes nothing for."""
     window = fit(q_frames[end - 45:end:3])
-    # The window's robot is a fresh robot: localization writes nothing.
     for f in window:
         f["robot_id"] = "probe"
     _, res = call("POST", "/v1/maps/hall/localize",
                   {"frames": window, "compass_heading_deg": window[-1]["compass_heading_deg"]}, expect=200)
+    return res
+
+
+good = wrong = tried = 0
+for end in range(60, len(q_frames), 120):
+    res = localize_window(end)
     tried += 1
     t = res.get("timing", {})
     if not (isinstance(t.get("queued_ms"), (int, float)) and isinstance(t.get("compute_ms"), (int, float))
@@ -161,11 +169,7 @@ _, exported = call("GET", "/v1/maps/hall/export", expect=200)
 placed = {n["id"]: n["position"] for n in exported["nodes"]}
 checked = 0
 for end in range(60, len(q_frames), 120):
-    window = fit(q_frames[end - 45:end:3])
-    for f in window:
-        f["robot_id"] = "probe"
-    _, res = call("POST", "/v1/maps/hall/localize",
-                  {"frames": window, "compass_heading_deg": window[-1]["compass_heading_deg"]}, expect=200)
+    res = localize_window(end)
     if res["layout_revision"] != exported["revision"] or res["revision"] != exported["revision"]:
         fail(f"answer at revision {res['revision']} in frames {res['layout_revision']}, export {exported['revision']}")
     if res["status"] != "localized":

@@ -259,7 +259,9 @@ void App::ListRobots(RequestContext ctx, Respond respond) {
   auto snap = (*runtime)->snapshot();
   const auto frames = (*runtime)->layout().Get(snap->revision);
   json list = json::array();
-  for (const auto& [_, robot] : snap->robots) list.push_back(RobotViewToJson(robot, ctx.params["map"], frames.get()));
+  for (const auto& [_, robot] : snap->robots) {
+    list.push_back(RobotViewToJson(robot, ctx.params["map"], &snap->graph, frames.get()));
+  }
   respond(JsonResponse(200, {{"robots", list}, {"revision", snap->revision}}));
 }
 
@@ -269,7 +271,8 @@ void App::GetRobot(RequestContext ctx, Respond respond) {
   auto snap = (*runtime)->snapshot();
   auto it = snap->robots.find(ctx.params["robot"]);
   if (it == snap->robots.end()) return respond(ProblemResponse(core::NotFound("robot not found on this map")));
-  json out = RobotViewToJson(it->second, ctx.params["map"], (*runtime)->layout().Get(snap->revision).get());
+  json out =
+      RobotViewToJson(it->second, ctx.params["map"], &snap->graph, (*runtime)->layout().Get(snap->revision).get());
   out["revision"] = snap->revision;
   respond(JsonResponse(200, out));
 }

@@ -140,17 +140,18 @@ json EdgeToJson(const core::Edge& e) {
           {"rejected", e.rejected}};
 }
 
-json RobotViewToJson(const RobotView& r, const std::string& map, const core::ComponentFrames* frames) {
+json RobotViewToJson(const RobotView& r, const std::string& map, const core::Graph* graph,
+                     const core::ComponentFrames* frames) {
   json out = {{"robot_id", r.robot_id},
               {"boot_id", r.boot_id},
               {"last_committed_seq", r.last_seq},
               {"state", core::SessionStateName(r.state)}};
   if (!r.pose) return out;
   out["pose"] = RobotPoseToJson(*r.pose, map);
-  if (frames) {
-    if (auto at = frames->positions.find(r.pose->anchor); at != frames->positions.end()) {
-      out["pose"]["header"]["frame_id"] = ComponentFrameId(map, frames->ComponentOf(r.pose->anchor));
-      out["pose"]["pose"]["position"] = Vec3(at->second + r.pose->anchor_p_robot);
+  if (graph && frames) {
+    if (auto at = core::PlaceInFrames(*graph, *frames, r.pose->anchor)) {
+      out["pose"]["header"]["frame_id"] = ComponentFrameId(map, at->component);
+      out["pose"]["pose"]["position"] = Vec3(at->position + r.pose->anchor_p_robot);
       out["pose"]["layout_revision"] = frames->revision;
     }
   }

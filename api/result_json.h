@@ -23,10 +23,11 @@ nlohmann::json LocalizationToJson(const core::LocalizationResult& result, const 
                                   const core::Graph& graph);
 nlohmann::json NodeToJson(const core::Node& node, const core::MapSettings& settings, const core::Graph& graph);
 nlohmann::json EdgeToJson(const core::Edge& edge);
-// With `frames` holding the pose's anchor, the pose is placed in them (the
-// anchor's position there plus anchor_p_robot, "layout_revision" says
+// With `frames` placing the pose's anchor (core/layout.h PlaceInFrames: its
+// own position, or through its edges to nodes they hold), the pose is placed
+// in them (the anchor's position plus anchor_p_robot; "layout_revision" says
 // which); otherwise it is the mapper's incremental layout (layout_version).
 nlohmann::json RobotViewToJson(const RobotView& robot, const std::string& map,
-                               const core::ComponentFrames* frames = nullptr);
+                               const core::Graph* graph = nullptr, const core::ComponentFrames* frames = nullptr);
 
 }  // namespace oltsm::api

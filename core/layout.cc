@@ -305,6 +305,34 @@ Result<Positions> SolveLayout(const Graph& graph, const std::vector<NodeId>& nod
   return out;
 }
 
+std::optional<FramePlacement> PlaceInFrames(const Graph& graph, const ComponentFrames& frames, NodeId node) {
+  node = graph.Resolve(node);
+  if (auto at = frames.positions.find(node); at != frames.positions.end()) {
+    return FramePlacement{at->second, frames.ComponentOf(node)};
+  }
+  // Per frame: how many placed neighbours, and the sum of their predictions.
+  std::unordered_map<std::int64_t, std::pair<int, Eigen::Vector3d>> by_frame;
+  graph.ForEachIncidentEdge(node, [&](const Edge& e) {
+    const NodeId k = e.i == node ? e.j : e.i;
+    auto at = frames.positions.find(k);
+    if (at == frames.positions.end()) return;
+    auto& [count, sum] =
+        by_frame.try_emplace(frames.ComponentOf(k).value, 0, Eigen::Vector3d::Zero()).first->second;
+    ++count;
+    sum += at->second + OrientedVector(e, k);
+  });
+  std::optional<FramePlacement> best;
+  int best_count = 0;
+  for (const auto& [frame, entry] : by_frame) {
+    const auto& [count, sum] = entry;
+    if (count > best_count || (count == best_count && frame < best->component.value)) {
+      best = FramePlacement{sum / count, ComponentId{frame}};
+      best_count = count;
+    }
+  }
+  return best;
+}
+
 Result<ComponentFrames> SolveComponentFrames(const Graph& graph, std::int64_t revision) {
   ComponentFrames out;
   out.revision = revision;

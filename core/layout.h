@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <optional>
 #include <unordered_map>
 #include <vector>
 
@@ -58,6 +59,16 @@ struct ComponentFrames {
     return it == component.end() ? ComponentId{} : it->second;
   }
 };
+
+// Where `node` (alias resolved) sits in `frames`: its own position if they
+// hold it; else, for a node newer than them, through its edges to nodes they
+// hold (the mean of p_k + d_k→node over those in the frame most of them are
+// in). Nullopt when neither: a node with no placed neighbour.
+struct FramePlacement {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  ComponentId component;
+};
+std::optional<FramePlacement> PlaceInFrames(const Graph& graph, const ComponentFrames& frames, NodeId node);
 
 // Solves every component of `graph`. Deterministic for a given graph; a
 // component's node left out by the solver sits at its origin. Errors from the

@@ -154,5 +154,38 @@ TEST(LayoutTest, ComponentFramesPlaceEveryNodeInItsComponent) {
   EXPECT_EQ(frames->ComponentOf(NodeId{999999}), ComponentId{});
 }
 
+// A node the frames hold is where they put it; a node newer than them is
+// placed through its edges to nodes they hold; a new node with no placed
+// neighbour is not placed.
+TEST(LayoutTest, PlaceInFramesThroughPlacedNeighbours) {
+  testing::World w = testing::RandomWorld(300, 8);
+  Result<ComponentFrames> frames = SolveComponentFrames(w.graph, 3);
+  ASSERT_TRUE(frames.ok());
+  const NodeId old = w.ids[10];
+  auto at = PlaceInFrames(w.graph, *frames, old);
+  ASSERT_TRUE(at.has_value());
+  EXPECT_EQ(at->position, frames->positions.at(old));
+  EXPECT_EQ(at->component, frames->ComponentOf(old));
+  // A new node 1 m east of objects 10 and 11's midpoint, joined to both by
+  // exact edges after the frames were solved.
+  const Eigen::Vector3d truth = 0.5 * (w.layout.at(w.ids[10]) + w.layout.at(w.ids[11])) + Eigen::Vector3d(1, 0, 0);
+  Node n;
+  n.class_id = ClassId{2};
+  const NodeId fresh = w.graph.AddNode(n);
+  for (int k : {10, 11}) {
+    Edge e;
+    e.i = w.ids[static_cast<std::size_t>(k)];
+    e.j = fresh;
+    e.d = truth - w.layout.at(e.i);
+    ASSERT_TRUE(w.graph.SetEdge(e).ok());
+  }
+  at = PlaceInFrames(w.graph, *frames, fresh);
+  ASSERT_TRUE(at.has_value());
+  EXPECT_LT((at->position - truth).norm(), 1e-6);
+  EXPECT_EQ(at->component, frames->ComponentOf(w.ids[10]));
+  const NodeId lone = w.graph.AddNode(n);
+  EXPECT_FALSE(PlaceInFrames(w.graph, *frames, lone).has_value());
+}
+
 }  // namespace
 }  // namespace oltsm::core

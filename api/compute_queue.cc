@@ -1,12 +1,19 @@
 #include "api/compute_queue.h"
 
+#include <future>
 #include <utility>
 
 namespace oltsm::api {
 
 ComputeQueue::ComputeQueue(std::string thread_name, std::size_t max_queued, storage::ThreadRole role)
     : name_(std::move(thread_name)), max_queued_(max_queued), role_(role) {
-  thread_ = std::thread([this] { Run(); });
+  std::promise<bool> applied;
+  std::future<bool> started = applied.get_future();
+  thread_ = std::thread([this, &applied] {
+    applied.set_value(storage::SetThreadRole(name_.c_str(), role_));
+    Run();
+  });
+  priority_applied_ = started.get();
 }
 
 ComputeQueue::~ComputeQueue() { Stop(); }
@@ -32,7 +39,6 @@ void ComputeQueue::Stop() {
 }
 
 void ComputeQueue::Run() {
-  storage::SetThreadRole(name_.c_str(), role_);
   for (;;) {
     Task task;
     {

@@ -4,9 +4,10 @@
 // global localization costs tens of milliseconds on a 10k-node map, and on
 // an I/O thread every other connection that thread serves (robots' frames
 // among them) would wait that long. A ComputeQueue is one thread of its own
-// (at the default priority: an answer waits for it) running the posted
+// running the posted
 // tasks in order; the task answers its request itself (Respond may be
-// called from any thread).
+// called from any thread). A queue whose client waits on it runs at
+// ThreadRole::kInteractive (storage/thread_role.h).
 //
 // Bounded: past `max_queued` waiting tasks Post refuses, and the caller
 // answers 503 with Retry-After at once, so a burst of expensive requests
@@ -32,7 +33,8 @@ class ComputeQueue {
   using Task = std::function<void(bool run)>;
 
   // Starts the thread, named `thread_name` (≤ 15 characters are kept), with
-  // `role`'s priority (storage/thread_role.h).
+  // `role`'s priority (storage/thread_role.h); returns once the thread has
+  // applied it.
   ComputeQueue(std::string thread_name, std::size_t max_queued,
                storage::ThreadRole role = storage::ThreadRole::kRequest);
   ~ComputeQueue();  // Stop()s
@@ -46,12 +48,17 @@ class ComputeQueue {
   // joins the thread. Idempotent.
   void Stop();
 
+  // Whether the thread runs at its role's priority (false: a priority above
+  // the default was not permitted; it runs at the default).
+  bool priority_applied() const { return priority_applied_; }
+
  private:
   void Run();
 
   const std::string name_;
   const std::size_t max_queued_;
   const storage::ThreadRole role_;
+  bool priority_applied_ = false;  // written by the thread before the constructor returns
   std::mutex mutex_;
   std::condition_variable cv_;
   std::deque<Task> queue_;  // guarded by mutex_

@@ -38,7 +38,15 @@ App::App(ServiceOptions options, std::unique_ptr<storage::Catalog> catalog, std:
     : options_(std::move(options)),
       catalog_(std::move(catalog)),
       auth_(std::move(auth)),
-      localize_lanes_("oltsm-loc-lane", std::max(options_.localize_lanes, 1) - 1) {}
+      localize_lanes_("oltsm-loc-lane", std::max(options_.localize_lanes, 1) - 1, storage::ThreadRole::kInteractive) {
+  metrics_.SetLocalizeNice(localize_nice());
+}
+
+int App::localize_nice() const {
+  return localize_queue_.priority_applied() && localize_lanes_.priority_applied()
+             ? storage::NiceOf(storage::ThreadRole::kInteractive)
+             : 0;
+}
 
 App::~App() { CloseAll(); }
 

@@ -87,6 +87,9 @@ class App {
   bool ready() const { return ready_.load(); }
   void set_ready(bool ready) { ready_.store(ready); }
   bool shutting_down() const { return shutting_down_.load(); }
+  // The nice value the localize thread and its helpers run at: −10
+  // (ThreadRole::kInteractive) when the process may raise priorities, else 0.
+  int localize_nice() const;
   void set_shutting_down() { shutting_down_.store(true); }
 
  private:
@@ -112,8 +115,9 @@ class App {
   // after it.
   HelperLanes localize_lanes_;
   // POST /localize runs here, off the I/O threads (api/compute_queue.h);
-  // stopped first by CloseAll.
-  ComputeQueue localize_queue_{"oltsm-localize", kMaxQueuedLocalizations};
+  // stopped first by CloseAll. Both at kInteractive: a client waits on them
+  // while the fleet's ingest keeps the cores busy.
+  ComputeQueue localize_queue_{"oltsm-localize", kMaxQueuedLocalizations, storage::ThreadRole::kInteractive};
 };
 
 // Adds every route of the service to `router` (the route table).

@@ -12,6 +12,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
+#include <future>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -25,7 +26,7 @@ namespace oltsm::api {
 class HelperLanes final : public core::Lanes {
  public:
   // Starts `helpers` threads named `thread_name` (≤ 15 characters kept) with
-  // `role`'s priority.
+  // `role`'s priority; returns once every helper has applied it.
   HelperLanes(std::string thread_name, int helpers, storage::ThreadRole role = storage::ThreadRole::kRequest);
   ~HelperLanes() override;  // joins the helpers
   HelperLanes(const HelperLanes&) = delete;
@@ -34,12 +35,17 @@ class HelperLanes final : public core::Lanes {
   int count() const override { return 1 + static_cast<int>(threads_.size()); }
   void Run(std::size_t tasks, const std::function<void(int lane, std::size_t task)>& fn) override;
 
+  // Whether every helper runs at its role's priority (false: a priority
+  // above the default was not permitted).
+  bool priority_applied() const { return priority_applied_; }
+
  private:
-  void Helper(int lane);
+  void Helper(int lane, bool* applied, std::promise<void>* started);
   void Drain(int lane);
 
   const std::string name_;
   const storage::ThreadRole role_;
+  bool priority_applied_ = true;  // set before the constructor returns
   std::mutex run_mutex_;  // one Run at a time
   std::mutex mutex_;
   std::condition_variable start_cv_, done_cv_;

@@ -73,6 +73,12 @@ struct ServiceMetrics::Impl {
           .Name("oltsm_map_layout_solve_seconds")
           .Help("Time the last background solve of the component frames took")
           .Register(registry);
+  prometheus::Gauge& localize_nice = prometheus::BuildGauge()
+                                         .Name("oltsm_localize_thread_nice")
+                                         .Help("Nice value the localize threads run at (-10, or 0 when raising "
+                                               "priorities is not permitted)")
+                                         .Register(registry)
+                                         .Add({});
 
   std::mutex maps_mutex;  // guards maps (the bounded set of map label values)
   std::set<std::string> maps;
@@ -149,6 +155,8 @@ void ServiceMetrics::SetLayoutGauges(const std::string& map, std::int64_t revisi
   impl_->layout_solves.Add(labels).Set(static_cast<double>(solves));
   impl_->layout_solve_seconds.Add(labels).Set(last_solve_seconds);
 }
+
+void ServiceMetrics::SetLocalizeNice(int nice) { impl_->localize_nice.Set(nice); }
 
 std::string ServiceMetrics::Text() const {
   prometheus::TextSerializer serializer;

@@ -17,6 +17,8 @@
 //   oltsm_http_request_duration_seconds{route,method,map,code}   histogram (code: 2xx, 4xx, 5xx)
 //   oltsm_map_revision{map}, oltsm_map_nodes{map}, oltsm_map_edges{map}, oltsm_map_robots{map}
 //                                                    gauges, set from the snapshots at each scrape
+//   oltsm_localize_thread_nice                       nice value of the localize threads (−10, or 0
+//                                                    when raising priorities is not permitted)
 //
 // Label values are bounded: at most kMaxMapLabels distinct maps, later ones
 // count under map="_other"; routes are the route table's patterns.
@@ -62,6 +64,8 @@ class ServiceMetrics {
   // Sets the per-map gauges of the published component frames.
   void SetLayoutGauges(const std::string& map, std::int64_t revision, std::size_t solves,
                        double last_solve_seconds);
+  // Sets the nice value the localize threads run at (App::localize_nice).
+  void SetLocalizeNice(int nice);
   // The Prometheus text exposition (format 0.0.4) of everything above.
   std::string Text() const;
 

@@ -60,6 +60,9 @@ class Service {
 
   // True once the catalog is open and every map is loaded.
   bool Ready() const;
+  // The nice value the localize threads run at (−10, or 0 when the process
+  // may not raise priorities: storage/thread_role.h).
+  int LocalizeNice() const;
   // Stops taking writes, commits everything accepted, closes the maps. Every
   // pending Respond has been called when it returns; none is called after.
   // After it began, requests are answered 503 with Retry-After. Idempotent.

@@ -109,7 +109,13 @@ int RunServer(const ServerOptions& options) {
         .Int("max_connections", static_cast<std::int64_t>(options.limits.max_connections))
         .Str("access", options.tokens_file.empty() ? "off (no --tokens)" : "bearer tokens")
         .Str("routes", kRouteSummary)
+        .Int("localize_nice", service->LocalizeNice())
         .Info();
+    if (service->LocalizeNice() == 0) {
+      LogLine("localizations run at the default priority: raising it needs CAP_SYS_NICE or RLIMIT_NICE >= 30 "
+              "(systemd LimitNICE=-10); under a fleet's ingest they take longer")
+          .Warn();
+    }
 
     const int signal_number = signalled.get_future().get();
     const auto stop_start = Clock::now();

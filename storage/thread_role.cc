@@ -8,16 +8,25 @@
 
 namespace oltsm::storage {
 
-void SetThreadRole(const char* name, ThreadRole role) {
+int NiceOf(ThreadRole role) {
+  switch (role) {
+    case ThreadRole::kInteractive: return -10;
+    case ThreadRole::kRequest: return 0;
+    case ThreadRole::kBackground: return 10;
+  }
+  return 0;
+}
+
+bool SetThreadRole(const char* name, ThreadRole role) {
   char short_name[16];
   std::strncpy(short_name, name, sizeof short_name - 1);
   short_name[sizeof short_name - 1] = '\0';
   (void)pthread_setname_np(pthread_self(), short_name);
-  if (role == ThreadRole::kBackground) {
-    // PRIO_PROCESS with a thread id sets that thread's nice value only
-    // (Linux); raising it needs no privilege.
-    (void)setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 10);
-  }
+  const int nice = NiceOf(role);
+  if (nice == 0) return true;
+  // PRIO_PROCESS with a thread id sets that thread's nice value only
+  // (Linux); raising it needs no privilege, lowering it below 0 does.
+  return setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), nice) == 0;
 }
 
 }  // namespace oltsm::storage

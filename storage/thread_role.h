@@ -1,23 +1,44 @@
 #pragma once
 // What a thread of the service is, for the OS: its name (ps -L, top -H, perf
-// and gdb show it) and, for background work, a lower scheduling priority.
-// Lives in storage/, the lowest layer that talks to the OS, so that storage,
-// api and server threads all use it.
+// and gdb show it) and its scheduling priority. Lives in storage/, the lowest
+// layer that talks to the OS, so that storage, api and server threads all
+// use it.
+//
+// Three levels, because the two cores are shared by three kinds of work:
+//
+//   kInteractive  nice −10   a global localization a client waits on: tens
+//                            of milliseconds of CPU that, at the default
+//                            priority, the fleet's ingest threads would
+//                            stretch 2× (docs/PERFORMANCE.md "Eleventh
+//                            session"); it is a few percent of the CPU, so
+//                            ingest loses little to it
+//   kRequest      nice 0     the path of a frame's answer (I/O, the map's
+//                            strand, the writer, the WAL sync)
+//   kBackground   nice +10   work nothing waits for (index rounds, place
+//                            queries, layout solves, checkpoints): it trails
+//                            the map by design and falls behind a little
+//                            more under contention
+//
+// A negative nice value needs privilege (CAP_SYS_NICE, or RLIMIT_NICE ≥ 30,
+// e.g. systemd's LimitNICE=-10): without it an interactive thread keeps
+// nice 0 and the service runs as before, only its localizations under load
+// are slower.
 
 namespace oltsm::storage {
 
 enum class ThreadRole {
-  // On the path of an answer (I/O, the map's strand, the writer, the WAL
-  // sync): default priority.
+  kInteractive,
   kRequest,
-  // Work nothing waits for (the walk index rounds, checkpoints): nice +10,
-  // so that under CPU contention answers come first and this work falls
-  // behind a little more — it trails the map by design.
   kBackground,
 };
 
+// The nice value `role` asks for.
+int NiceOf(ThreadRole role);
+
 // Names the calling thread (at most 15 characters are kept) and applies
-// `role`. Best effort: a failure of either call is ignored.
-void SetThreadRole(const char* name, ThreadRole role);
+// `role`'s priority. Best effort: the name or the priority may fail to be
+// set (a priority above the default without privilege); returns whether the
+// priority was applied.
+bool SetThreadRole(const char* name, ThreadRole role);
 
 }  // namespace oltsm::storage

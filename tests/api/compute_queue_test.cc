@@ -1,6 +1,10 @@
 #include "api/compute_queue.h"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <future>
 
 #include <chrono>
 #include <condition_variable>
@@ -97,6 +101,32 @@ TEST(ComputeQueueTest, StopAnswersWaitingTasksAndRefusesNewOnes) {
   std::lock_guard lock(log.mutex);
   EXPECT_EQ(log.ran, (std::vector<int>{1}));
   EXPECT_EQ(log.dropped, (std::vector<int>{2, 3}));
+}
+
+// The nice value the calling thread runs at.
+int ThreadNice() { return getpriority(PRIO_PROCESS, static_cast<id_t>(gettid())); }
+
+// A queue's tasks run at its role's nice value: +10 for background work
+// (always permitted), −10 for interactive work when the process may raise
+// priorities (priority_applied() says whether it could; if not, the thread
+// keeps the default).
+TEST(ComputeQueueTest, TasksRunAtTheQueuesPriority) {
+  struct Case {
+    storage::ThreadRole role;
+    int nice;
+  };
+  for (const Case c : {Case{storage::ThreadRole::kBackground, 10}, Case{storage::ThreadRole::kInteractive, -10},
+                       Case{storage::ThreadRole::kRequest, 0}}) {
+    ComputeQueue queue("test-compute", 2, c.role);
+    std::promise<int> seen;
+    ASSERT_TRUE(queue.Post([&seen](bool run) { seen.set_value(run ? ThreadNice() : 99); }));
+    const int nice = seen.get_future().get();
+    if (c.role != storage::ThreadRole::kInteractive) {
+      EXPECT_TRUE(queue.priority_applied());
+    }
+    EXPECT_EQ(nice, queue.priority_applied() ? c.nice : 0) << "nice " << c.nice;
+  }
+  EXPECT_EQ(ThreadNice(), 0);  // the caller's own priority is left alone
 }
 
 }  // namespace

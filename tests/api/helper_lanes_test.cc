@@ -1,6 +1,8 @@
 #include "api/helper_lanes.h"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
@@ -65,6 +67,27 @@ TEST(HelperLanesTest, TwoLanesRunAtOnce) {
     if (cv.wait_for(lock, std::chrono::seconds(10), [&] { return started == 2; })) met.fetch_add(1);
   });
   EXPECT_EQ(met.load(), 2);
+}
+
+// Helpers run at their role's nice value (−10 for kInteractive when the
+// process may raise priorities, else the default); the caller keeps its own.
+TEST(HelperLanesTest, HelpersRunAtTheirRolesPriority) {
+  HelperLanes lanes("test-lane", 1, storage::ThreadRole::kInteractive);
+  std::mutex m;
+  std::condition_variable cv;
+  int started = 0;
+  std::vector<std::pair<int, int>> nice_of_lane;
+  lanes.Run(2, [&](int lane, std::size_t) {
+    std::unique_lock lock(m);
+    ++started;
+    nice_of_lane.emplace_back(lane, getpriority(PRIO_PROCESS, static_cast<id_t>(gettid())));
+    cv.notify_all();
+    cv.wait_for(lock, std::chrono::seconds(10), [&] { return started == 2; });
+  });
+  ASSERT_EQ(nice_of_lane.size(), 2u);
+  for (const auto& [lane, nice] : nice_of_lane) {
+    EXPECT_EQ(nice, lane == 0 ? 0 : (lanes.priority_applied() ? -10 : 0)) << "lane " << lane;
+  }
 }
 
 // Without helpers everything runs on the caller, in order.

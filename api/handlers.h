@@ -96,11 +96,21 @@ class App {
   // The checks of POST /v1/maps/{map}/import that the header decides.
   core::Result<std::shared_ptr<MapRuntime>> ImportTarget(const RequestContext& ctx);
   MapRuntimeOptions RuntimeOptions() const;
-  // The validated query of POST /localize, answered (on the localize thread);
-  // `queued_at`: MonotonicSeconds() when it was queued.
-  void RunLocalization(MapRuntime& runtime, const std::string& map, const core::QueryGraph& query,
-                       const core::LocalizeOptions& options, bool resume, const std::string& robot_id,
-                       double queued_at, const Respond& respond);
+  // POST /localize's body, validated: the query and how to answer it.
+  struct LocalizeRequest {
+    core::QueryGraph query;
+    core::LocalizeOptions options;
+    bool resume = false;
+    std::string robot_id;
+  };
+  // Reads and checks the body (and charges the caller's token), on the
+  // localize thread.
+  core::Result<LocalizeRequest> ParseLocalization(const RequestContext& ctx, const MapRuntime& runtime);
+  // The validated query, answered (on the localize thread); `queued_at`:
+  // MonotonicSeconds() when it was queued, `parse_started` when its body
+  // began to be read.
+  void RunLocalization(MapRuntime& runtime, const std::string& map, const LocalizeRequest& request,
+                       double queued_at, double parse_started, const Respond& respond);
 
   const ServiceOptions options_;
   std::unique_ptr<storage::Catalog> catalog_;

@@ -99,12 +99,10 @@ void App::PostFrames(RequestContext ctx, Respond respond) {
   });
 }
 
-void App::Localize(RequestContext ctx, Respond respond) {
-  auto runtime = GetMap(ctx.params["map"]);
-  if (!runtime.ok()) return respond(ProblemResponse(runtime.status()));
+core::Result<App::LocalizeRequest> App::ParseLocalization(const RequestContext& ctx, const MapRuntime& runtime) {
   auto body = JsonBody(ctx);
-  if (!body.ok()) return respond(ProblemResponse(body.status()));
-  const core::MapSettings& settings = (*runtime)->settings();
+  if (!body.ok()) return body.status();
+  const core::MapSettings& settings = runtime.settings();
 
   ObjectReader r(*body, "");
   core::LocalizeOptions options;
@@ -180,33 +178,45 @@ void App::Localize(RequestContext ctx, Respond respond) {
       else query = std::move(*built);
     }
   }
-  if (core::Status st = r.Finish(); !st.ok()) return respond(ProblemResponse(st));
+  if (core::Status st = r.Finish(); !st.ok()) return st;
   if (resume && robot_id.empty()) {
-    return respond(ProblemResponse(core::InvalidArgument("resume_session needs a robot_id", "/robot_id")));
+    return core::InvalidArgument("resume_session needs a robot_id", "/robot_id");
   }
   if (ctx.principal.role == Role::kRobot && !robot_id.empty() && robot_id != ctx.principal.robot_id) {
-    return respond(ProblemResponse(core::Status(core::StatusCode::kPermissionDenied,
-                                                "this token may only localize as robot " + ctx.principal.robot_id,
-                                                "/robot_id")));
+    return core::Status(core::StatusCode::kPermissionDenied,
+                        "this token may only localize as robot " + ctx.principal.robot_id, "/robot_id");
   }
-  if (core::Status st = auth().Admit(ctx.principal, MonotonicSeconds()); !st.ok()) {
-    return respond(ProblemResponse(st));
-  }
+  if (core::Status st = auth().Admit(ctx.principal, MonotonicSeconds()); !st.ok()) return st;
   if (options.heading_known) {
     if (!heading) {
-      return respond(ProblemResponse(core::InvalidArgument(
-          "compass_heading_deg is required unless heading_known is false", "/compass_heading_deg")));
+      return core::InvalidArgument("compass_heading_deg is required unless heading_known is false",
+                                   "/compass_heading_deg");
     }
     options.query_yaw_enu_rad = core::YawEnuFromCompassDeg(*heading);
   }
+  return LocalizeRequest{std::move(query), options, resume, std::move(robot_id)};
+}
 
-  // The query itself runs on the localize thread (api/compute_queue.h): tens
-  // of milliseconds on a large map, which on this I/O thread every other
+void App::Localize(RequestContext ctx, Respond respond) {
+  auto runtime = GetMap(ctx.params["map"]);
+  if (!runtime.ok()) return respond(ProblemResponse(runtime.status()));
+  // A token out of requests is refused here, before its body is parsed (it
+  // is charged once the body is valid: ParseLocalization).
+  if (core::Status st = auth().WouldAdmit(ctx.principal, MonotonicSeconds()); !st.ok()) {
+    return respond(ProblemResponse(st));
+  }
+  // The body is parsed, and the query built from its frames, on the localize
+  // thread too (api/compute_queue.h; milliseconds for a window of frames):
+  // it runs at ThreadRole::kInteractive, the I/O threads share the cores
+  // with the fleet's ingest at the default priority. The query itself costs
+  // tens of milliseconds on a large map, which on this I/O thread every other
   // connection it serves would wait for.
-  auto task = [this, rt = *runtime, map = ctx.params["map"], query = std::move(query), options, resume, robot_id,
-               respond, queued_at = MonotonicSeconds()](bool run) {
+  auto task = [this, rt = *runtime, ctx = std::move(ctx), respond, queued_at = MonotonicSeconds()](bool run) {
     if (!run) return respond(ProblemResponse(core::Unavailable("the service is shutting down")));
-    RunLocalization(*rt, map, query, options, resume, robot_id, queued_at, respond);
+    const double parse_started = MonotonicSeconds();
+    auto request = ParseLocalization(ctx, *rt);
+    if (!request.ok()) return respond(ProblemResponse(request.status()));
+    RunLocalization(*rt, ctx.params.at("map"), *request, queued_at, parse_started, respond);
   };
   if (!localize_queue_.Post(std::move(task))) {
     respond(ProblemResponse(core::Unavailable(
@@ -214,9 +224,12 @@ void App::Localize(RequestContext ctx, Respond respond) {
   }
 }
 
-void App::RunLocalization(MapRuntime& runtime, const std::string& map, const core::QueryGraph& query,
-                          const core::LocalizeOptions& options, bool resume, const std::string& robot_id,
-                          double queued_at, const Respond& respond) {
+void App::RunLocalization(MapRuntime& runtime, const std::string& map, const LocalizeRequest& request,
+                          double queued_at, double parse_started, const Respond& respond) {
+  const core::QueryGraph& query = request.query;
+  const core::LocalizeOptions& options = request.options;
+  const bool resume = request.resume;
+  const std::string& robot_id = request.robot_id;
   const double started = MonotonicSeconds();
   auto snap = runtime.snapshot();
   // Regions and answers come from the published component frames (they may
@@ -234,8 +247,10 @@ void App::RunLocalization(MapRuntime& runtime, const std::string& map, const cor
   out["layout_revision"] = frames ? frames->revision : 0;
   out["query_nodes"] = query.size();
   // Where the answer's time went on the server: waiting for the localize
-  // thread, then matching (the session resume below is not in it).
-  out["timing"] = {{"queued_ms", std::round((started - queued_at) * 1e5) / 100},
+  // thread, reading the body and building the query, then matching (the
+  // session resume below is not in it).
+  out["timing"] = {{"queued_ms", std::round((parse_started - queued_at) * 1e5) / 100},
+                   {"parse_ms", std::round((started - parse_started) * 1e5) / 100},
                    {"compute_ms", std::round((done - started) * 1e5) / 100}};
   if (resume && result->status == core::LocalizationStatus::kLocalized) {
     const core::NodeId anchor = result->anchor;
@@ -249,7 +264,7 @@ void App::RunLocalization(MapRuntime& runtime, const std::string& map, const cor
     out["resumed"] = st.ok();
     if (!st.ok()) out["resume_error"] = st.message();
   }
-  RecordLocalization(metrics_, map, result->status, started - queued_at, done - started);
+  RecordLocalization(metrics_, map, result->status, parse_started - queued_at, done - started);
   respond(JsonResponse(200, out));
 }
 

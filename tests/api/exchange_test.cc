@@ -5,6 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include <thread>
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <cmath>
 #include <filesystem>
 #include <numbers>
@@ -370,6 +374,13 @@ TEST(ExchangeTest, MetricsCountAndServeText) {
   EXPECT_EQ(r.content_type.rfind("text/plain", 0), 0u);
   EXPECT_NE(r.body.find("oltsm_map_nodes{map=\"hall\"} 6"), std::string::npos) << r.body;
   EXPECT_NE(r.body.find("oltsm_map_revision{map=\"hall\"} 1"), std::string::npos);
+  // The localize threads' nice value, as they run (−10 or, unprivileged, 0).
+  const bool raised = r.body.find("oltsm_localize_thread_nice -10") != std::string::npos;
+  EXPECT_TRUE(raised || r.body.find("oltsm_localize_thread_nice 0") != std::string::npos) << r.body;
+  bool may_raise = false;  // whether this process may take nice −10: a thread of its own tries
+  std::thread probe([&] { may_raise = setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), -10) == 0; });
+  probe.join();
+  EXPECT_EQ(raised, may_raise);
 }
 
 // /openapi.json is the embedded document and names every route of the table.

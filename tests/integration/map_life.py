@@ -143,8 +143,8 @@ for end in range(60, len(q_frames), 120):
     res = localize_window(end)
     tried += 1
     t = res.get("timing", {})
-    if not (isinstance(t.get("queued_ms"), (int, float)) and isinstance(t.get("compute_ms"), (int, float))
-            and t["queued_ms"] >= 0 and t["compute_ms"] > 0):
+    if not (all(isinstance(t.get(k), (int, float)) for k in ("queued_ms", "parse_ms", "compute_ms"))
+            and t["queued_ms"] >= 0 and t["parse_ms"] > 0 and t["compute_ms"] > 0):
         fail(f"localize answer without its server timing: {t}")
     if res["status"] != "localized":
         continue

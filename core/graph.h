@@ -150,8 +150,12 @@ class Graph {
   const Slot* SlotOf(NodeId id) const;
   std::optional<std::uint32_t> EdgeIndex(NodeId a, NodeId b) const;
 
-  ChunkedVector<Slot> slots_;       // slot k holds node id k + 1
-  ChunkedVector<EdgeSlot> edges_;
+  // Chunks of 16: a frame's first write to a node or an edge after a
+  // snapshot copies its chunk, and a Slot copies its edge list, so small
+  // chunks keep a frame's copying small (BM_MappingFrameSnapshot; pages of 64
+  // chunks keep the snapshot itself small: BM_GraphSnapshot).
+  ChunkedVector<Slot, 16> slots_;  // slot k holds node id k + 1
+  ChunkedVector<EdgeSlot, 16> edges_;
   std::vector<std::uint32_t> free_edges_;
   std::size_t live_nodes_ = 0;
   std::size_t live_edges_ = 0;

@@ -193,6 +193,44 @@ void BM_MappingFrame(benchmark::State& state) {
 }
 BENCHMARK(BM_MappingFrame)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(benchmark::kMicrosecond);
 
+// A frame as the server's strand pays for it with one frame per request:
+// the frame mapped, then the snapshot of the graph published (a copy-on-write
+// copy, api/map_runtime.h) and the one before it released. The copy's cost
+// grows with the map; the rest must not (DESIGN §4).
+void BM_MappingFrameSnapshot(benchmark::State& state) {
+  Fixture& f = Get(static_cast<int>(state.range(0)));
+  std::shared_ptr<const Graph> published = std::make_shared<const Graph>(f.mapper->graph());
+  for (auto _ : state) {
+    Result<MappingResult> r = f.mapper->ProcessFrame(Render(f));
+    if (!r.ok()) {
+      state.SkipWithError("frame failed");
+      break;
+    }
+    published = std::make_shared<const Graph>(f.mapper->graph());
+    benchmark::DoNotOptimize(published.get());
+  }
+  state.counters["map_nodes"] = static_cast<double>(f.mapper->graph().node_count());
+  state.counters["map_edges"] = static_cast<double>(f.mapper->graph().edge_count());
+}
+BENCHMARK(BM_MappingFrameSnapshot)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(benchmark::kMicrosecond);
+
+// The snapshot alone: a copy of the graph made and released, as above,
+// after one node and one edge are written (a frame's smallest change).
+void BM_GraphSnapshot(benchmark::State& state) {
+  Fixture& f = Get(static_cast<int>(state.range(0)));
+  Graph g = f.mapper->graph();
+  std::shared_ptr<const Graph> published = std::make_shared<const Graph>(g);
+  const NodeId node{1};
+  for (auto _ : state) {
+    if (Node* n = g.MutableNode(node)) n->observations += 1;
+    published = std::make_shared<const Graph>(g);
+    benchmark::DoNotOptimize(published.get());
+  }
+  state.counters["map_nodes"] = static_cast<double>(g.node_count());
+  state.counters["map_edges"] = static_cast<double>(g.edge_count());
+}
+BENCHMARK(BM_GraphSnapshot)->Arg(1000)->Arg(10000)->Arg(100000)->Unit(benchmark::kMicrosecond);
+
 // The same frames with the map's walk index following the graph, as the
 // server keeps it (api/map_runtime): each frame's delta is noted, and the
 // index recomputes the touched regions every range(1) frames (1 = after every

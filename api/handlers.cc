@@ -21,14 +21,17 @@ std::int64_t NowUnixMs() {
       .count();
 }
 
-json MapRecordToJson(const storage::MapRecord& record, const MapSnapshot* snap) {
+// `runtime`: the map's, when it is open (null: the record alone).
+json MapRecordToJson(const storage::MapRecord& record, const MapRuntime* runtime) {
   json out = MapSettingsToJson(record.settings);
   out["created_unix_ms"] = record.created_unix_ms;
-  if (snap) {
+  if (!runtime) return out;
+  if (auto snap = runtime->snapshot()) {
     out["revision"] = snap->revision;
     out["nodes"] = snap->graph.node_count();
     out["edges"] = snap->graph.edge_count();
   }
+  out["index_current"] = runtime->index_current();
   return out;
 }
 
@@ -119,7 +122,7 @@ void App::CreateMap(RequestContext ctx, Respond respond) {
   if (!runtime.ok()) return respond(ProblemResponse(runtime.status()));
   std::shared_ptr<MapRuntime> shared(std::move(*runtime));
   maps_[record->settings.name] = shared;
-  HttpResponse r = JsonResponse(201, MapRecordToJson(*record, shared->snapshot().get()));
+  HttpResponse r = JsonResponse(201, MapRecordToJson(*record, shared.get()));
   r.headers.emplace_back("Location", "/v1/maps/" + record->settings.name);
   respond(std::move(r));
 }
@@ -131,7 +134,7 @@ void App::ListMaps(RequestContext ctx, Respond respond) {
   for (const storage::MapRecord& record : *maps) {
     if (!ctx.principal.MayUseMap(record.settings.name)) continue;  // only granted maps are listed
     auto runtime = GetMap(record.settings.name);
-    items.push_back(MapRecordToJson(record, runtime.ok() ? (*runtime)->snapshot().get() : nullptr));
+    items.push_back(MapRecordToJson(record, runtime.ok() ? runtime->get() : nullptr));
   }
   respond(JsonResponse(200, {{"maps", items}}));
 }
@@ -139,7 +142,7 @@ void App::ListMaps(RequestContext ctx, Respond respond) {
 void App::GetMapInfo(RequestContext ctx, Respond respond) {
   auto runtime = GetMap(ctx.params["map"]);
   if (!runtime.ok()) return respond(ProblemResponse(runtime.status()));
-  respond(JsonResponse(200, MapRecordToJson((*runtime)->record(), (*runtime)->snapshot().get())));
+  respond(JsonResponse(200, MapRecordToJson((*runtime)->record(), runtime->get())));
 }
 
 void App::DeleteMap(RequestContext ctx, Respond respond) {

@@ -103,6 +103,11 @@ void IndexMaintainer::Stop() {
   if (thread_.joinable()) thread_.join();
 }
 
+bool IndexMaintainer::current() const {
+  std::lock_guard lock(mutex_);
+  return noted_.empty() && !handed_.has_value() && !busy_;
+}
+
 std::size_t IndexMaintainer::rounds() const {
   std::lock_guard lock(mutex_);
   return rounds_;

@@ -69,6 +69,11 @@ class IndexMaintainer {
   // dropped (the index is in memory only). Idempotent.
   void Stop();
 
+  // Whether the published index holds every change noted so far: nothing
+  // noted since the last hand-over, nothing handed over and waiting, no round
+  // running (a round publishes before it ends).
+  bool current() const;
+
   // Rounds run so far, and nodes they recomputed (observability, tests).
   std::size_t rounds() const;
   std::size_t recomputed_nodes() const;

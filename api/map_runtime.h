@@ -139,6 +139,10 @@ class MapRuntime {
   // The published component frames that localization answers and exports
   // are placed in (they may trail the snapshot). Thread-safe.
   LayoutPublisher& layout() { return *layout_; }
+  // Whether the walk index readers localize against holds every change of
+  // the frames mapped so far (it trails them by up to index_refresh_ms, more
+  // on a busy machine: its thread runs at nice +10). Thread-safe.
+  bool index_current() const { return maintainer_->current(); }
 
   // Applies validated frames in order on the strand and answers once they
   // are committed (one WriteBatch, so one transaction). Unavailable at once

@@ -14,6 +14,7 @@ import math
 import re
 import subprocess
 import sys
+import time
 import urllib.error
 import urllib.request
 
@@ -216,6 +217,26 @@ def fit(window):
     return window
 
 
+# Both maps answer from their published component frames: the original's
+# were published by its export above; the copy's are dropped by the import
+# and solved in the background (nice +10: on a busy machine that can take a
+# while, and until then its regions are solved per query, which may pick
+# another anchor among equals). Its export solves and publishes them now.
+call("GET", "/v1/maps/copy/export", expect=200)
+# And both match against walk indexes holding every mapped frame: the copy's
+# was built by the import; the original's follows its frames on a thread of
+# its own (nice +10), which on a busy machine trails them for a while.
+for name in ("copy", "hall"):
+    deadline = time.monotonic() + 120
+    while True:
+        _, state = call("GET", f"/v1/maps/{name}", expect=200)
+        if not isinstance(state.get("index_current"), bool):
+            fail(f"GET /v1/maps/{name} without index_current: {state}")
+        if state["index_current"]:
+            break
+        if time.monotonic() > deadline:
+            fail(f"the walk index of '{name}' still trails its frames after 120 s")
+        time.sleep(0.05)
 q_frames = load("LH1.frames.jsonl")
 compared = localized = 0
 for end in range(60, len(q_frames), 120):

@@ -101,10 +101,15 @@ TEST(IndexMaintainerTest, RoundFoldsNotedChangesAndPublishes) {
   Connect(g, ids[5], fresh, Eigen::Vector3d(0, 2, 0), &delta);
   Connect(g, ids[4], fresh, Eigen::Vector3d(2, 2, 0), &delta);
   EXPECT_FALSE(Posts(*(*m)->initial(), g, fresh));
+  EXPECT_TRUE((*m)->current());  // nothing noted yet
 
   (*m)->Note(delta);
+  EXPECT_FALSE((*m)->current());  // noted, not folded
   EXPECT_FALSE((*m)->Offer(g).has_value());  // due at once: handed over
   ASSERT_TRUE(published.WaitFor(1));
+  // Current once the round that published has ended.
+  for (int k = 0; k < 500 && !(*m)->current(); ++k) std::this_thread::sleep_for(10ms);
+  EXPECT_TRUE((*m)->current());
   std::shared_ptr<const core::WalkIndex> index;
   {
     std::lock_guard lock(published.mutex);
@@ -149,6 +154,7 @@ TEST(IndexMaintainerTest, OfferBeforeTheRoundIsDueWaits) {
   std::this_thread::sleep_for(100ms);
   EXPECT_EQ(published.count(), 1u);
   EXPECT_EQ((*m)->rounds(), 1u);
+  EXPECT_FALSE((*m)->current());  // the second change waits for its round
 }
 
 // Intent: an offer with nothing noted hands nothing over.

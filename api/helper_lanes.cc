@@ -1,23 +1,17 @@
 #include "api/helper_lanes.h"
 
 #include <algorithm>
-#include <memory>
 #include <utility>
 
 namespace oltsm::api {
 
 HelperLanes::HelperLanes(std::string thread_name, int helpers, storage::ThreadRole role)
     : name_(std::move(thread_name)), role_(role) {
-  const auto n = static_cast<std::size_t>(std::max(helpers, 0));
-  auto applied = std::make_unique<bool[]>(n);
-  std::vector<std::promise<void>> started(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    threads_.emplace_back([this, k, a = &applied[k], s = &started[k]] { Helper(static_cast<int>(k) + 1, a, s); });
+  std::vector<std::promise<bool>> applied(static_cast<std::size_t>(std::max(helpers, 0)));
+  for (std::size_t k = 0; k < applied.size(); ++k) {
+    threads_.emplace_back([this, k, a = &applied[k]] { Helper(static_cast<int>(k) + 1, a); });
   }
-  for (std::size_t k = 0; k < n; ++k) {
-    started[k].get_future().wait();
-    priority_applied_ = priority_applied_ && applied[k];
-  }
+  for (std::promise<bool>& a : applied) priority_applied_ = a.get_future().get() && priority_applied_;
 }
 
 HelperLanes::~HelperLanes() {
@@ -64,9 +58,8 @@ void HelperLanes::Run(std::size_t tasks, const std::function<void(int lane, std:
   fn_ = nullptr;
 }
 
-void HelperLanes::Helper(int lane, bool* applied, std::promise<void>* started) {
-  *applied = storage::SetThreadRole(name_.c_str(), role_);
-  started->set_value();  // `applied` and `started` are the constructor's: not touched after this
+void HelperLanes::Helper(int lane, std::promise<bool>* applied) {
+  applied->set_value(storage::SetThreadRole(name_.c_str(), role_));  // the constructor's: not touched after
   std::uint64_t seen = 0;
   for (;;) {
     {

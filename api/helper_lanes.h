@@ -40,7 +40,7 @@ class HelperLanes final : public core::Lanes {
   bool priority_applied() const { return priority_applied_; }
 
  private:
-  void Helper(int lane, bool* applied, std::promise<void>* started);
+  void Helper(int lane, std::promise<bool>* applied);
   void Drain(int lane);
 
   const std::string name_;

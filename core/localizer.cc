@@ -70,12 +70,20 @@ Eigen::Vector3d RotateZ(double yaw, const Eigen::Vector3d& v) {
 
 }  // namespace
 
-// eq. 6 for (query node, map node) pairs of one query: the query's walks once,
-// each map node's walks enumerated on first use and kept for the query. With
-// lanes (core/lanes.h), ScoreAll spreads the map nodes of a batch over them,
-// each lane walking its own lazy WalkGraph of the map; a pair's score is a
-// function of the query, the graph and the pair alone, so the answer does not
-// depend on the lanes.
+// eq. 6 for (query node, map node) pairs of one query: the query's walks
+// once; per pair, the map node's walks whose codes the query node's walks
+// have (a trie per query node: a node of a repeated class walks only what
+// this query node can match, not what any query node of its class can), so
+// no map walks are kept between pairs — a pair is scored once (the
+// localizer keeps its score) and a map node is rarely paired with two query
+// nodes. With lanes (core/lanes.h), ScoreAll spreads the pairs of a batch
+// over them, each lane walking its own lazy WalkGraph of the map; a pair's
+// score is a function of the query, the graph and the pair alone, so the
+// answer does not depend on the lanes. (Until the twelfth session the walks
+// were per map node, over the codes of every query node of its class: 7 %
+// more CPU on the load client's campus windows; scores differ only where
+// that union overflowed the cap at the node's descriptor bound, which cut
+// walks of the pair's own codes — docs/PERFORMANCE.md "Twelfth session".)
 class PairScorer {
  public:
   // A map node's walks per length (those sharing a code with the query's
@@ -112,85 +120,56 @@ class PairScorer {
     } else {
       for (std::size_t i = 0; i < qn; ++i) walk_node(0, i);
     }
+    // Node i's codes per length, as a trie: a map node paired with i walks
+    // only the paths i's walks could match.
+    tries_.resize(qn);
+    classes_.resize(qn);
+    std::vector<std::uint64_t> codes;
     for (std::size_t i = 0; i < qn; ++i) {
-      auto& codes = codes_[query.nodes()[i].class_id.value];
-      codes.resize(lengths_.size());
-      for (std::size_t l = 0; l < lengths_.size(); ++l)
-        for (const Walk& w : walks_[i][l]) codes[l].push_back(w.code.value);
-    }
-    for (auto& [cls, per_length] : codes_) {
-      auto& tries = tries_[cls];
-      for (std::size_t l = 0; l < lengths_.size(); ++l)
-        tries.push_back(CodeTrie::Build(per_length[l], lengths_[l].length, lengths_[l].radix));
+      classes_[i] = query.nodes()[i].class_id;
+      for (std::size_t l = 0; l < lengths_.size(); ++l) {
+        codes.clear();
+        for (const Walk& w : walks_[i][l]) codes.push_back(w.code.value);
+        tries_[i].push_back(CodeTrie::Build(codes, lengths_[l].length, lengths_[l].radix));
+      }
     }
   }
   // walks[l]: node i's walks of the l-th length (bottom-k order).
   const std::vector<std::vector<Walk>>& QueryWalks(int i) const { return walks_[static_cast<std::size_t>(i)]; }
 
-  NodeSimilarity Score(int i, NodeId node) {
-    auto it = map_walks_.find(node);
-    if (it == map_walks_.end()) it = map_walks_.emplace(node, MapWalks(map_graph_, node)).first;
-    return Combine(i, it->second);
-  }
+  NodeSimilarity Score(int i, NodeId node) { return Combine(i, MapWalks(map_graph_, node, i)); }
 
   // The scores of `pairs` (query index, map node), in their order: on the
-  // lanes when there are more than one and the batch has two new map nodes,
-  // else as Score one by one.
+  // lanes when there are more than one and the batch has two pairs, else as
+  // Score one by one. Each pair is one task: the map node's walks matching
+  // the query node's codes, then eq. 6.
   std::vector<NodeSimilarity> ScoreAll(const std::vector<std::pair<int, NodeId>>& pairs) {
     std::vector<NodeSimilarity> out(pairs.size());
-    // The batch by map node, nodes in first-appearance order.
-    std::vector<NodeId> nodes;
-    std::vector<std::vector<std::size_t>> of_node;
-    std::unordered_map<NodeId, std::size_t> slot;
-    std::size_t fresh = 0;
-    for (std::size_t k = 0; k < pairs.size(); ++k) {
-      auto [at, inserted] = slot.emplace(pairs[k].second, nodes.size());
-      if (inserted) {
-        nodes.push_back(pairs[k].second);
-        of_node.emplace_back();
-        if (!map_walks_.count(pairs[k].second)) ++fresh;
-      }
-      of_node[at->second].push_back(k);
-    }
-    if (!lanes_ || fresh < 2) {
-      for (std::size_t k = 0; k < pairs.size(); ++k) out[k] = Score(pairs[k].first, pairs[k].second);
+    if (!lanes_ || pairs.size() < 2) {
+      for (std::size_t k = 0; k < pairs.size(); ++k) out[k] = Combine(pairs[k].first, MapWalks(map_graph_, pairs[k].second, pairs[k].first));
       return out;
     }
     while (lane_graphs_.size() + 1 < static_cast<std::size_t>(lanes_->count()))
       lane_graphs_.push_back(WalkGraph::OverMap(graph_));
-    // Each task is one map node: its walks (from the kept ones, or walked
-    // now into its own slot: map_walks_ is only read while the lanes run)
-    // and the scores of its pairs.
-    std::vector<std::optional<MapNodeWalks>> walked(nodes.size());
-    lanes_->Run(nodes.size(), [&](int lane, std::size_t n) {
-      const MapNodeWalks* walks = nullptr;
-      if (auto it = map_walks_.find(nodes[n]); it != map_walks_.end()) {
-        walks = &it->second;
-      } else {
-        WalkGraph& g = lane == 0 ? map_graph_ : lane_graphs_[static_cast<std::size_t>(lane - 1)];
-        walked[n] = MapWalks(g, nodes[n]);
-        walks = &*walked[n];
-      }
-      for (std::size_t k : of_node[n]) out[k] = Combine(pairs[k].first, *walks);
+    lanes_->Run(pairs.size(), [&](int lane, std::size_t k) {
+      WalkGraph& g = lane == 0 ? map_graph_ : lane_graphs_[static_cast<std::size_t>(lane - 1)];
+      out[k] = Combine(pairs[k].first, MapWalks(g, pairs[k].second, pairs[k].first));
     });
-    for (std::size_t n = 0; n < nodes.size(); ++n)
-      if (walked[n]) map_walks_.emplace(nodes[n], std::move(*walked[n]));
     return out;
   }
 
  private:
-  // Only the map walks whose class code some query walk of a node of this
-  // class has (a candidate always shares its query node's class).
-  MapNodeWalks MapWalks(WalkGraph& g, NodeId node) const {
+  // Only the map walks whose class code one of query node i's walks has (a
+  // candidate shares its query node's class; another class has none).
+  MapNodeWalks MapWalks(WalkGraph& g, NodeId node, int i) const {
     MapNodeWalks all;
     all.walks.resize(lengths_.size());
     all.bounds.assign(lengths_.size(), ~std::uint64_t{0});
     const int v = g.VertexOf(node);
-    auto tries = v < 0 ? tries_.end() : tries_.find(g.ClassOf(v).value);
-    if (tries != tries_.end()) {
+    if (v >= 0 && g.ClassOf(v) == classes_[static_cast<std::size_t>(i)]) {
       for (std::size_t l = 0; l < lengths_.size(); ++l) {
         all.bounds[l] = index_.DescriptorBound(g.NodeOf(v), l);
-        all.walks[l] = EnumerateMatchingWalkRefs(g, v, lengths_[l], tries->second[l], all.bounds[l]);
+        all.walks[l] = EnumerateMatchingWalkRefs(g, v, lengths_[l], tries_[static_cast<std::size_t>(i)][l], all.bounds[l]);
       }
     }
     return all;
@@ -224,11 +203,9 @@ class PairScorer {
   WalkGraph map_graph_;                // lane 0's
   std::deque<WalkGraph> lane_graphs_;  // lanes 1.., built on first use
   std::vector<std::vector<std::vector<Walk>>> walks_;
-  std::unordered_map<NodeId, MapNodeWalks> map_walks_;
-  // Per query class, per length: the class codes of that class's query
-  // walks, and the same as a trie.
-  std::unordered_map<std::int64_t, std::vector<std::vector<std::uint64_t>>> codes_;
-  std::unordered_map<std::int64_t, std::vector<CodeTrie>> tries_;
+  // Per query node, per length: its walks' class codes as a trie; its class.
+  std::vector<std::vector<CodeTrie>> tries_;
+  std::vector<ClassId> classes_;
 };
 
 const char* LocalizationStatusName(LocalizationStatus status) {

@@ -48,10 +48,18 @@ core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRec
     // frame that asks acts on the answer — unless async_relocalization, and
     // then the worker answers it too. Loop-closure checks go to the worker
     // thread and are applied at a later frame of their session.
+    // Both cut candidate regions from the published component frames (the
+    // publisher is made below, before the strand that asks runs), and ask
+    // for newer ones as a localization does: the publisher solves at most
+    // once per layout_refresh_ms (one ~50 ms solve a second on a 10k-node
+    // map), each saving the places thread a solve per candidate region.
+    auto frames = [raw = rt.get()]() -> std::shared_ptr<const core::ComponentFrames> {
+      return raw->layout_ ? raw->layout_->Get(raw->snapshot()->revision) : nullptr;
+    };
     if (!options.async_relocalization) {
-      rt->mapper_->SetPlaceMatcher(std::make_unique<core::LocalizerPlaceMatcher>(published));
+      rt->mapper_->SetPlaceMatcher(std::make_unique<core::LocalizerPlaceMatcher>(published, frames));
     }
-    auto worker = std::make_unique<PlaceWorker>(published);
+    auto worker = std::make_unique<PlaceWorker>(published, frames);
     rt->place_worker_ = worker.get();
     rt->mapper_->SetAsyncPlaceMatcher(std::move(worker));
   }

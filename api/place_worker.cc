@@ -2,9 +2,10 @@
 
 namespace oltsm::api {
 
-PlaceWorker::PlaceWorker(core::LocalizerPlaceMatcher::IndexSource source, core::LocalizerOptions options,
+PlaceWorker::PlaceWorker(core::LocalizerPlaceMatcher::IndexSource source,
+                         core::LocalizerPlaceMatcher::FramesSource frames, core::LocalizerOptions options,
                          std::size_t max_queued)
-    : matcher_(std::move(source), options), queue_("oltsm-places", max_queued, storage::ThreadRole::kBackground) {}
+    : matcher_(std::move(source), std::move(frames), options), queue_("oltsm-places", max_queued, storage::ThreadRole::kBackground) {}
 
 PlaceWorker::~PlaceWorker() { Stop(); }
 

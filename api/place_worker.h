@@ -30,10 +30,11 @@ namespace oltsm::api {
 
 class PlaceWorker : public core::AsyncPlaceMatcher {
  public:
-  // Starts the thread. `source` gives the published index (called on the
-  // worker thread; it must stay callable until Stop()).
-  PlaceWorker(core::LocalizerPlaceMatcher::IndexSource source, core::LocalizerOptions options = {},
-              std::size_t max_queued = 32);
+  // Starts the thread. `source` gives the published index, `frames` the
+  // published component frames (may be empty: every region solved); both
+  // are called on the worker thread and must stay callable until Stop().
+  PlaceWorker(core::LocalizerPlaceMatcher::IndexSource source, core::LocalizerPlaceMatcher::FramesSource frames = {},
+              core::LocalizerOptions options = {}, std::size_t max_queued = 32);
   ~PlaceWorker() override;  // Stop()s
   PlaceWorker(const PlaceWorker&) = delete;
   PlaceWorker& operator=(const PlaceWorker&) = delete;

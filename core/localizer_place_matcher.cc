@@ -41,7 +41,8 @@ Result<PlaceMatch> LocalizerPlaceMatcher::MatchUnframed(const Graph& graph, cons
   const std::unordered_set<NodeId> excluded(query.excluded.begin(), query.excluded.end());
   LocalizeOptions lo;
   lo.query_yaw_enu_rad = query.robot_yaw_enu_rad;
-  Localizer localizer(graph, *index, static_cast<const Positions*>(nullptr), options_);
+  const std::shared_ptr<const ComponentFrames> frames = frames_ ? frames_() : nullptr;
+  Localizer localizer(graph, *index, frames.get(), options_);
   localizer.SetAnswersRelativeToAnchor();  // placed later by FrameMatch
   Result<LocalizationResult> r = localizer.MatchAgainstMap(*q, excluded, lo);
   if (!r.ok()) return r.status();

@@ -29,6 +29,9 @@ class LocalizerPlaceMatcher : public PlaceMatcher {
   // The index a map's readers share, as published by a maintainer off the
   // writer (api/index_maintainer.h); null when none is published yet.
   using IndexSource = std::function<std::shared_ptr<const WalkIndex>()>;
+  // The component frames a map's readers share (api/layout_publisher.h);
+  // null when none is published yet.
+  using FramesSource = std::function<std::shared_ptr<const ComponentFrames>()>;
 
   // Keeps its own index, updated on the caller's thread before each match.
   explicit LocalizerPlaceMatcher(LocalizerOptions options = {}, WalkIndexOptions index_options = {})
@@ -40,6 +43,14 @@ class LocalizerPlaceMatcher : public PlaceMatcher {
   // is checked again every few frames, and must be confirmed anyway).
   explicit LocalizerPlaceMatcher(IndexSource source, LocalizerOptions options = {})
       : options_(options), source_(std::move(source)) {}
+  // The same, with candidate regions cut from the published component frames
+  // where they hold the region (as POST /localize does) instead of solved
+  // per region: a query verifies up to 16 regions, and their solves were
+  // half of what this thread spent relocalizing a fleet on a 10k-node map
+  // (docs/PERFORMANCE.md "Twelfth session"). The frames may trail the graph:
+  // a region they do not hold in one frame is solved as before.
+  LocalizerPlaceMatcher(IndexSource source, FramesSource frames, LocalizerOptions options = {})
+      : options_(options), source_(std::move(source)), frames_(std::move(frames)) {}
 
   // Matches the query (items in the session frame W) against the map,
   // excluding query.excluded; maps its answer to a PlaceMatch in the frames
@@ -76,6 +87,7 @@ class LocalizerPlaceMatcher : public PlaceMatcher {
   LocalizerOptions options_;
   WalkIndexOptions index_options_;
   IndexSource source_;  // set: the published index, never index_
+  FramesSource frames_;  // set: regions from the published frames
   std::optional<WalkIndex> index_;
   std::vector<NodeId> deferred_;  // touched since the last flush (may repeat)
 };

@@ -64,7 +64,7 @@ std::vector<std::pair<std::uint64_t, core::Result<core::PlaceMatch>>> WaitForAns
 
 TEST(PlaceWorkerTest, AnswersEachAcceptedQueryOnceAndRefusesPastTheBound) {
   Gate gate;
-  PlaceWorker worker(gate.Source(), core::LocalizerOptions{}, /*max_queued=*/2);
+  PlaceWorker worker(gate.Source(), {}, core::LocalizerOptions{}, /*max_queued=*/2);
   const core::Graph graph;
   ASSERT_TRUE(worker.Submit(1, graph, Query()));
   ASSERT_TRUE(gate.WaitForCalls(1));  // ticket 1 is being answered, held at the gate
@@ -91,7 +91,7 @@ TEST(PlaceWorkerTest, AnswersEachAcceptedQueryOnceAndRefusesPastTheBound) {
 
 TEST(PlaceWorkerTest, StopDropsQueuedQueriesAndRefusesNewOnes) {
   Gate gate;
-  PlaceWorker worker(gate.Source(), core::LocalizerOptions{}, 8);
+  PlaceWorker worker(gate.Source(), {}, core::LocalizerOptions{}, 8);
   const core::Graph graph;
   ASSERT_TRUE(worker.Submit(1, graph, Query()));
   ASSERT_TRUE(gate.WaitForCalls(1));

@@ -347,6 +347,68 @@ class ThreadedPlaceMatcher : public AsyncPlaceMatcher {
   std::thread thread_;
 };
 
+// The server's place worker cuts candidate regions from the published
+// component frames instead of solving each (LocalizerPlaceMatcher with a
+// FramesSource). Over frames solved from the same graph the answers are the
+// ones solved regions give; over the same frames turned by 90° about z the
+// regions no longer fit a query the heading places (±20°), so the frames are
+// what the matcher reads.
+TEST(MapperTest, PlaceMatcherCutsRegionsFromPublishedFrames) {
+  World world = LoopWorld();
+  Renderer r(world, sim::RealisticSensor(), 12);
+  auto mapper = NewMapper(false);
+  for (const SimFrame& f : RenderRun(r, sim::Polyline({{0, 0}, {30, 0}, {30, 20}, {0, 20}, {0, 0}}, 1.0, 10.0), "r1", "b1", 0)) {
+    ASSERT_TRUE(mapper->ProcessFrame(f.frame).ok());
+  }
+  const Graph& graph = mapper->graph();
+  auto built = WalkIndex::Build(graph);
+  ASSERT_TRUE(built.ok());
+  auto index = std::make_shared<const WalkIndex>(std::move(*built));
+  auto solved_frames = SolveComponentFrames(graph);
+  ASSERT_TRUE(solved_frames.ok());
+  auto frames = std::make_shared<const ComponentFrames>(*solved_frames);
+  auto turned = std::make_shared<ComponentFrames>(*solved_frames);
+  for (auto& [node, p] : turned->positions) p = Eigen::Vector3d(-p.y(), p.x(), p.z());
+  int frame_reads = 0;
+  LocalizerPlaceMatcher solving([index] { return index; });
+  LocalizerPlaceMatcher framed([index] { return index; }, [&] {
+    ++frame_reads;
+    return frames;
+  });
+  LocalizerPlaceMatcher turned_framed([index] { return index; }, [turned] { return turned; });
+  const MapSettings settings = sim::TestSettings();
+  int localized = 0, same = 0, turned_localized = 0, queries = 0;
+  // A query every 5 m along the walls: the objects within 7 m, in world
+  // coordinates (ENU, as a session's frame W is).
+  for (const Eigen::Vector2d& at : {Eigen::Vector2d(5, 0), Eigen::Vector2d(15, 0), Eigen::Vector2d(25, 0),
+                                    Eigen::Vector2d(30, 10), Eigen::Vector2d(20, 20), Eigen::Vector2d(10, 20),
+                                    Eigen::Vector2d(0, 10)}) {
+    PlaceQuery q;
+    q.robot_p = Eigen::Vector3d(at.x(), at.y(), 0);
+    for (const sim::SimObject& o : world.objects) {
+      if ((o.p.head<2>() - at).norm() > 7.0) continue;
+      q.items.push_back(PlaceQueryItem{settings.Classify(o.cls), "", o.p, NodeId{}});
+    }
+    ++queries;
+    auto a = solving.MatchUnframed(graph, q);
+    auto b = framed.MatchUnframed(graph, q);
+    auto c = turned_framed.MatchUnframed(graph, q);
+    ASSERT_TRUE(a.ok() && b.ok() && c.ok());
+    if (a->outcome == PlaceOutcome::kLocalized) ++localized;
+    if (a->outcome == b->outcome && a->anchor == b->anchor &&
+        (a->anchor_p_robot - b->anchor_p_robot).norm() < 0.3) {
+      ++same;
+    }
+    if (c->outcome == PlaceOutcome::kLocalized) ++turned_localized;
+  }
+  std::printf("framed regions: %d/%d localized solving, %d/%d the same answer framed, %d localized turned\n",
+              localized, queries, same, queries, turned_localized);
+  EXPECT_GE(localized, queries - 2);
+  EXPECT_GE(same, queries - 1);
+  EXPECT_EQ(frame_reads, queries);
+  EXPECT_LE(turned_localized, 1);
+}
+
 TEST(MapperTest, LoopClosesWithQueriesAnsweredOffTheMappersThread) {
   World world = LoopWorld();
   Renderer r(world, sim::RealisticSensor(), 12);

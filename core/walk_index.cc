@@ -260,24 +260,49 @@ Status WalkIndex::Update(const Graph& graph, const std::vector<NodeId>& changed)
     if (info.indexed) --indexed_nodes_;
     info.indexed = false;
   };
+  // The region to recompute. A walk of R nodes that reads a change (an edge
+  // added, removed or turned into another sector, a node retired, restored
+  // or merged away) first meets it at a node n: its R − 1 edges are taken in
+  // order, the ones before unchanged, so n is at most R − 2 hops from the
+  // root — and n's signature holds what changed (its edge set and sectors,
+  // and each neighbour's activity; a node's class is fixed when it is made).
+  // So the nodes within R − 2 hops of every
+  // node whose signature changed are all the roots whose walks changed.
+  // Such an n is noted by the caller or found here: a noted edge's ends are
+  // noted (AppendTouchedNodes); a node that changed activity (or is new)
+  // changed its neighbours' signatures, which are added with it; a node
+  // merged away moved its edges onto the survivor, whose neighbours are
+  // added with it. (Until the twelfth session the region was R − 1 hops:
+  // 2–3× the nodes on the campus for the same index.)
   std::vector<NodeId> dirty;
+  auto with_neighbours = [&](NodeId id) {
+    dirty.push_back(id);
+    for (NodeId k : graph.Neighbours(id)) dirty.push_back(k);
+  };
   for (NodeId raw : changed) {
     if (!raw.valid()) continue;
     const NodeId live = graph.Resolve(raw);
     if (live != raw) {  // merged away or unknown: its postings go
       drop(raw);
       Info(raw).signature = 0;
-      if (live.valid()) dirty.push_back(live);
+      if (live.valid()) with_neighbours(live);
       continue;
     }
     for (NodeId k : graph.Neighbours(live)) Union(live.value, k.value);
     const NodeInfo* info = FindInfo(live);
-    if (!info || TopologySignature(graph, live) != info->signature) dirty.push_back(live);
+    const Node* n = graph.FindNode(live);
+    const bool active = n && n->state == NodeState::kActive;
+    if (!info || info->signature == 0 || info->indexed != active) {
+      with_neighbours(live);  // new, or retired / restored
+    } else if (TopologySignature(graph, live) != info->signature) {
+      dirty.push_back(live);
+    }
   }
   if (dirty.empty()) return Status::Ok();
-  // Walks of R nodes reach R − 1 hops: recompute every node that close.
+  std::sort(dirty.begin(), dirty.end());
+  dirty.erase(std::unique(dirty.begin(), dirty.end()), dirty.end());
   const std::vector<NodeId> region =
-      NodesWithinHops(graph, dirty, options_.walks.length - 1, /*include_retired=*/true);
+      NodesWithinHops(graph, dirty, std::max(options_.walks.length - 2, 0), /*include_retired=*/true);
   WalkGraph walk_graph = WalkGraph::OverMap(graph);
   Postings postings;
   for (NodeId id : region) {

@@ -6,6 +6,7 @@
 #include <optional>
 #include <random>
 
+#include "core/localizer_place_matcher.h"
 #include "tests/core/test_worlds.h"
 
 namespace oltsm::core {
@@ -71,6 +72,93 @@ TEST(WalkIndexTest, IncrementalUpdateMatchesRebuild) {
   for (const auto& p : PostingsOf(*index, g, w.ids[20]))
     EXPECT_FALSE(std::binary_search(p.begin(), p.end(), w.ids[21]));
   EXPECT_EQ(index->ComponentOf(added), index->ComponentOf(w.ids[5]));
+}
+
+// A random sequence of the changes mapping makes — nodes added and joined,
+// edges added, removed and turned into other sectors, nodes retired and
+// restored, merges — each followed by an Update with the ids the server
+// notes (AppendTouchedNodes: upserted nodes, both ends of upserted and
+// removed edges, both sides of aliases): after every step the index answers
+// exactly like one rebuilt from scratch. Checks the update's region (R − 2
+// hops around what changed, plus the neighbours of a node that changed
+// activity or was merged into): a region one hop short of what is needed
+// leaves stale postings this finds.
+TEST(WalkIndexTest, RandomChangesMatchRebuildAfterEveryStep) {
+  testing::World w = testing::RandomWorld(300, 21);
+  Result<WalkIndex> index = WalkIndex::Build(w.graph);
+  ASSERT_TRUE(index.ok());
+  Graph& g = w.graph;
+  std::mt19937 rng(5);
+  auto pick = [&]() {
+    const std::vector<NodeId> ids = g.NodeIds();
+    return ids[rng() % ids.size()];
+  };
+  auto vec = [&]() {
+    std::uniform_real_distribution<double> u(-4.0, 4.0);
+    return Eigen::Vector3d(u(rng), u(rng), 0.0);
+  };
+  std::size_t recomputed = 0;
+  for (int step = 0; step < 60; ++step) {
+    GraphDelta delta;
+    const int kind = static_cast<int>(rng() % 6);
+    if (kind == 0) {  // a new node joined to two others
+      Node n;
+      n.class_id = ClassId{static_cast<std::int32_t>(rng() % 10)};
+      const NodeId added = g.AddNode(n);
+      delta.upserted_nodes.push_back(*g.FindNode(added));
+      for (int k = 0; k < 2; ++k) {
+        const NodeId other = pick();
+        if (other == added || g.Resolve(other) != other) continue;
+        Edge e{other, added, vec(), Eigen::Matrix3d::Identity() * 0.01, 1, 0};
+        if (g.SetEdge(e).ok()) delta.upserted_edges.push_back(e);
+      }
+    } else if (kind == 1 || kind == 2) {  // an edge added, or an existing one turned
+      const NodeId a = pick(), b = pick();
+      if (a == b || g.Resolve(a) != a || g.Resolve(b) != b) continue;
+      Edge e{a, b, vec(), Eigen::Matrix3d::Identity() * 0.01, 1, 0};
+      if (!g.SetEdge(e).ok()) continue;
+      delta.upserted_edges.push_back(e);
+    } else if (kind == 3) {  // an edge removed
+      const NodeId a = pick();
+      const std::vector<NodeId> nbrs = g.Neighbours(a);
+      if (nbrs.empty()) continue;
+      const NodeId b = nbrs[rng() % nbrs.size()];
+      if (!g.RemoveEdge(a, b).ok()) continue;
+      delta.removed_edges.emplace_back(a, b);
+    } else if (kind == 4) {  // retired, or restored
+      const NodeId a = pick();
+      Node* n = g.MutableNode(a);
+      if (!n) continue;
+      n->state = n->state == NodeState::kActive ? NodeState::kRetired : NodeState::kActive;
+      delta.upserted_nodes.push_back(*n);
+    } else {  // two nodes of one class merged
+      const NodeId a = pick();
+      const Node* na = g.FindNode(a);
+      NodeId b;
+      for (NodeId c : g.NodeIds())
+        if (c != a && g.FindNode(c)->class_id == na->class_id && rng() % 8 == 0) b = c;
+      if (!b.valid()) continue;
+      const std::vector<NodeId> moved = g.Neighbours(b);
+      if (!g.MergeNodes(a, b).ok()) continue;
+      delta.aliases.emplace_back(b, a);
+      for (NodeId k : moved) {  // b's edges, now a's
+        delta.removed_edges.emplace_back(b, k);
+        if (k != a) delta.upserted_edges.push_back(Edge{a, k, Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero(), 1, 0});
+      }
+    }
+    std::vector<NodeId> touched;
+    AppendTouchedNodes(delta, &touched);
+    ASSERT_TRUE(index->Update(g, touched).ok());
+    recomputed += index->last_update_recomputed();
+    Result<WalkIndex> rebuilt = WalkIndex::Build(g);
+    ASSERT_TRUE(rebuilt.ok());
+    ASSERT_EQ(index->indexed_nodes(), rebuilt->indexed_nodes()) << "step " << step;
+    for (NodeId id : g.NodeIds()) {
+      ASSERT_EQ(PostingsOf(*index, g, id), PostingsOf(*rebuilt, g, id)) << "step " << step << " node " << id.value;
+      for (int l = 0; l < 2; ++l) ASSERT_EQ(index->DescriptorBound(id, l), rebuilt->DescriptorBound(id, l));
+    }
+  }
+  EXPECT_GT(recomputed, 0u);
 }
 
 // A node's descriptor bound is the sampling hash of its cap-th walk when it

@@ -4,7 +4,7 @@
 // the graph incrementally).
 //
 // Recomputing the walks around a new node costs far more than mapping the
-// frame that made it (every node within R − 1 hops enumerates its walks), so
+// frame that made it (every node within R − 2 hops enumerates its walks), so
 // the strand only notes which nodes each frame touched. A thread of its own
 // folds the noted changes into the index in rounds, at most one round per
 // `refresh` interval, against a copy-on-write copy of the graph the strand

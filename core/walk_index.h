@@ -86,7 +86,9 @@ class WalkIndex {
   // topology signature (class, state, neighbours, bearing sectors of their
   // edges) is unchanged are skipped — a refinement touches the index only
   // when a bearing sector changes; otherwise the walks of every node within
-  // R − 1 hops are recomputed. Merged-away, retired and unknown ids lose
+  // R − 2 hops of it are recomputed (within R − 2 hops of its neighbours too
+  // when it changed activity or is new, or was merged into: walk_index.cc).
+  // For an edge, pass both ends. Merged-away, retired and unknown ids lose
   // their postings.
   Status Update(const Graph& graph, const std::vector<NodeId>& changed);
 

@@ -86,8 +86,8 @@ Eigen::Vector3d RotateZ(double yaw, const Eigen::Vector3d& v) {
 // walks of the pair's own codes — docs/PERFORMANCE.md "Twelfth session".)
 class PairScorer {
  public:
-  // A map node's walks per length (those sharing a code with the query's
-  // walks of its class) and its descriptor bound per length.
+  // A map node's walks per length (those sharing a code with one query
+  // node's walks) and its descriptor bound per length.
   struct MapNodeWalks {
     std::vector<std::vector<WalkRef>> walks;
     std::vector<std::uint64_t> bounds;
@@ -146,7 +146,7 @@ class PairScorer {
   std::vector<NodeSimilarity> ScoreAll(const std::vector<std::pair<int, NodeId>>& pairs) {
     std::vector<NodeSimilarity> out(pairs.size());
     if (!lanes_ || pairs.size() < 2) {
-      for (std::size_t k = 0; k < pairs.size(); ++k) out[k] = Combine(pairs[k].first, MapWalks(map_graph_, pairs[k].second, pairs[k].first));
+      for (std::size_t k = 0; k < pairs.size(); ++k) out[k] = Score(pairs[k].first, pairs[k].second);
       return out;
     }
     while (lane_graphs_.size() + 1 < static_cast<std::size_t>(lanes_->count()))

@@ -266,14 +266,15 @@ Status WalkIndex::Update(const Graph& graph, const std::vector<NodeId>& changed)
   // order, the ones before unchanged, so n is at most R − 2 hops from the
   // root — and n's signature holds what changed (its edge set and sectors,
   // and each neighbour's activity; a node's class is fixed when it is made).
-  // So the nodes within R − 2 hops of every
-  // node whose signature changed are all the roots whose walks changed.
+  // So the nodes within R − 2 hops of every node whose signature changed
+  // are all the roots whose walks changed.
   // Such an n is noted by the caller or found here: a noted edge's ends are
   // noted (AppendTouchedNodes); a node that changed activity (or is new)
   // changed its neighbours' signatures, which are added with it; a node
   // merged away moved its edges onto the survivor, whose neighbours are
-  // added with it. (Until the twelfth session the region was R − 1 hops:
-  // 2–3× the nodes on the campus for the same index.)
+  // added with it. (Until the twelfth session the region was R − 1 hops;
+  // one hop less cut the index thread's CPU by 11 % under a fleet's ingest
+  // on the campus: docs/PERFORMANCE.md "Twelfth session".)
   std::vector<NodeId> dirty;
   auto with_neighbours = [&](NodeId id) {
     dirty.push_back(id);

@@ -5,6 +5,7 @@ add_executable(oltsm-load
   load_run.cc
   main.cc
   recorder.cc
+  schedule.cc
   server_metrics.cc
   workload.cc
 )

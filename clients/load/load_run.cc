@@ -7,6 +7,7 @@
 #include <optional>
 #include <memory>
 
+#include "clients/load/schedule.h"
 #include "clients/load/server_metrics.h"
 
 namespace oltsm::load {
@@ -77,8 +78,8 @@ class Runner {
     client_cpu0_ = ProcessCpuSeconds("self");
     running_ = n + (localizer_ ? 1 : 0);
     for (std::size_t k = 0; k < n; ++k) {
-      // Robots staggered evenly over one period, so sends do not come in bursts.
-      const Clock::time_point first = start_ + period * k / n;
+      // Evenly over one period, whole periods apart by k mod 4 (schedule.h).
+      const Clock::time_point first = start_ + FirstSendOffset(k, n, period);
       robots_[k]->RunPhase(first, period, count, deadline, &frames_, [this] { OnConnectionDone(); });
     }
     if (localizer_) {

@@ -32,14 +32,15 @@ SERVER_PID=""
 cleanup() { [[ -n "$SERVER_PID" ]] && kill -KILL "$SERVER_PID" 2>/dev/null || true; }
 trap cleanup EXIT
 
-# Tokens: robot k has an unlimited token (load-free-token-k) and one limited
-# to 30 frames/s, burst 30 (load-rate30-token-k); plus an operator/admin.
+# Tokens: robot k has an unlimited token (load-free-token-k: rate_per_s 0; a
+# robot token without one is limited to 40/s, burst 80) and one limited to 30
+# frames/s, burst 30 (load-rate30-token-k); plus an operator/admin.
 make_tokens() {
   $PY - "$1" <<'PYEOF'
 import json, sys
 toks = [{"token": "load-admin-token-0000", "role": "admin"}]
 for k in range(128):
-    toks.append({"token": f"load-free-token-{k}", "role": "robot", "robot_id": f"load-{k}"})
+    toks.append({"token": f"load-free-token-{k}", "role": "robot", "robot_id": f"load-{k}", "rate_per_s": 0})
     toks.append({"token": f"load-rate30-token-{k}", "role": "robot", "robot_id": f"load-{k}",
                  "rate_per_s": 30, "burst": 30})
 json.dump({"tokens": toks}, open(sys.argv[1], "w"))
@@ -110,7 +111,16 @@ steps=${BENCH_LOAD_STEPS:-5,10,20,30,40,60}
 # sends: the phase "localize-under-ingest-30hz" below.
 "$DATASET" generate --world campus --seed 1 --out "$WORK/campus30" --sessions C2 --rate-hz 30 \
   --max-duration 3600 >/dev/null
-# The ~800 MB just written would otherwise be written back during the first
+# Overload phases: the same route at 10 and 20 frames/s, so that 60 and 120
+# frames/s (2× and 4× a 30/s token limit) are the 1× robots sending more often,
+# not moving faster: the frames a limit admits carry as much new ground each
+# as at 1× (with the 5/s session the admitted frames would be 0.4 s / 0.8 s of
+# travel apart, not 0.2 s). 1920 s each: 32 robots × 60 s of route.
+"$DATASET" generate --world campus --seed 1 --out "$WORK/campus10" --sessions C2 --rate-hz 10 \
+  --max-duration 1920 >/dev/null
+"$DATASET" generate --world campus --seed 1 --out "$WORK/campus20" --sessions C2 --rate-hz 20 \
+  --max-duration 1920 >/dev/null
+# The ~1.6 GB just written would otherwise be written back during the first
 # phase, behind the server's fsyncs (a 195 ms p99 in the first 60 s run).
 sync
 C=$WORK/campus
@@ -120,8 +130,10 @@ load main-http --map load --frames "$C/C0.frames.jsonl" --robots 32 --rates 30 -
 load main-ws --map load --frames "$C/C2.frames.jsonl" --robots 32 --rates 30 --duration "$dur" --token-prefix load-free-token- --transport ws
 load step-http --map load --frames "$C/C0.frames.jsonl" --robots 32 --rates "$steps" --duration 10 --gap 3 --token-prefix load-free-token-
 # Overload against the per-robot token limit (30/s): 2× and 4× the allowed rate.
-load over2x-429 --map load --frames "$C/C2.frames.jsonl" --robots 32 --rates 60 --duration 10 --token-prefix load-rate30-token-
-load over4x-429 --map load --frames "$C/C2.frames.jsonl" --robots 32 --rates 120 --duration 10 --token-prefix load-rate30-token-
+load over2x-429 --map load --frames "$WORK/campus10/C2.frames.jsonl" --robots 32 --rates 60 --duration 10 \
+  --token-prefix load-rate30-token-
+load over4x-429 --map load --frames "$WORK/campus20/C2.frames.jsonl" --robots 32 --rates 120 --duration 10 \
+  --token-prefix load-rate30-token-
 # 64 connections at 2× the target aggregate (1920 frames/s), no token limit: the writer queue (503).
 load over2x-64conn --map load --frames "$C/C0.frames.jsonl" --robots 64 --rates 30 --duration 10 --token-prefix load-free-token-
 stop

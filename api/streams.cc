@@ -43,6 +43,15 @@ class OrderedAnswers {
     slots_.emplace_back();
     return next_++;
   }
+  // Sends `text` now, ahead of answers still being computed (the stream's
+  // slow_down=immediate); the same overflow rule as Fill.
+  void SendNow(std::string text) {
+    std::lock_guard lock(mutex_);
+    if (!overflowed_ && !sink_->Send(std::move(text))) {
+      overflowed_ = true;
+      sink_->Close(1008, "answers not read: outgoing queue full");
+    }
+  }
   void Fill(std::uint64_t ticket, std::string text) {
     std::lock_guard lock(mutex_);
     slots_[ticket - first_] = std::move(text);
@@ -68,13 +77,14 @@ class OrderedAnswers {
 class RobotStream : public StreamHandler {
  public:
   RobotStream(App& app, std::shared_ptr<MapRuntime> map, Principal principal, std::string robot,
-              std::shared_ptr<StreamSink> sink)
+              std::shared_ptr<StreamSink> sink, bool immediate_slow_down)
       : app_(app),
         map_(std::move(map)),
         principal_(std::move(principal)),
         robot_(std::move(robot)),
         sink_(sink),
-        answers_(std::make_shared<OrderedAnswers>(sink)) {}
+        answers_(std::make_shared<OrderedAnswers>(sink)),
+        immediate_slow_down_(immediate_slow_down) {}
 
   void OnMessage(std::string text) override {
     auto parsed = ParseJsonBody(text);
@@ -82,28 +92,32 @@ class RobotStream : public StreamHandler {
       sink_->Close(1007, "message is not a JSON object");
       return;
     }
-    const std::uint64_t ticket = answers_->Reserve();
-    auto problem = [&](const core::Status& st) {
-      json p = json::parse(ProblemResponse(st).body);
-      p["type_of_answer"] = "problem";
-      if (parsed->contains("seq") && (*parsed)["seq"].is_number_integer()) p["seq"] = (*parsed)["seq"];
-      answers_->Fill(ticket, p.dump());
-    };
     if (parsed->contains("robot_id") && (*parsed)["robot_id"].is_string() &&
         (*parsed)["robot_id"].get<std::string>() != robot_) {
-      answers_->Fill(ticket, json{{"type", "error"}, {"detail", "frame of another robot"}}.dump());
+      answers_->Fill(answers_->Reserve(), json{{"type", "error"}, {"detail", "frame of another robot"}}.dump());
       sink_->Close(1008, "frame of another robot than the stream's");
       return;
     }
     auto frame = FrameFromJson(*parsed, "", map_->settings());
-    if (!frame.ok()) return problem(frame.status());
-    if (core::Status st = app_.auth().Admit(principal_, MonotonicSeconds()); !st.ok()) {
-      answers_->Fill(ticket, json{{"type", "slow_down"},
-                                  {"seq", frame->seq},
-                                  {"retry_after_ms", st.retry_after_ms()}}
-                                 .dump());
+    if (!frame.ok()) {
+      json p = json::parse(ProblemResponse(frame.status()).body);
+      p["type_of_answer"] = "problem";
+      if (parsed->contains("seq") && (*parsed)["seq"].is_number_integer()) p["seq"] = (*parsed)["seq"];
+      answers_->Fill(answers_->Reserve(), p.dump());
       return;
     }
+    if (core::Status st = app_.auth().Admit(principal_, MonotonicSeconds()); !st.ok()) {
+      std::string slow_down =
+          json{{"type", "slow_down"}, {"seq", frame->seq}, {"retry_after_ms", st.retry_after_ms()}}.dump();
+      // slow_down=immediate: out at once, ahead of earlier frames' answers
+      // still waiting for their commit (the robot matches it by seq).
+      if (immediate_slow_down_) return answers_->SendNow(std::move(slow_down));
+      answers_->Fill(answers_->Reserve(), std::move(slow_down));
+      return;
+    }
+    // Tickets follow message order whichever messages take one: messages
+    // arrive one at a time.
+    const std::uint64_t ticket = answers_->Reserve();
     std::vector<core::Frame> frames;
     frames.push_back(std::move(*frame));
     const std::string map_name = map_->settings().name;
@@ -129,6 +143,7 @@ class RobotStream : public StreamHandler {
   std::string robot_;
   std::shared_ptr<StreamSink> sink_;
   std::shared_ptr<OrderedAnswers> answers_;
+  const bool immediate_slow_down_;
 };
 
 class EventStream : public StreamHandler {
@@ -169,8 +184,19 @@ core::Result<std::unique_ptr<StreamHandler>> App::OpenStream(const HttpRequest& 
     return core::Status(core::StatusCode::kPermissionDenied,
                         "this token may only stream as robot " + ctx.principal.robot_id, "robot");
   }
+  // slow_down=in_order (the default): every answer, slow_down included, in
+  // message order; slow_down=immediate: a slow_down leaves as soon as its
+  // frame is refused, ahead of earlier frames' answers.
+  bool immediate_slow_down = false;
+  if (auto mode = ctx.query.find("slow_down"); mode != ctx.query.end()) {
+    if (mode->second == "immediate") {
+      immediate_slow_down = true;
+    } else if (mode->second != "in_order") {
+      return core::InvalidArgument("slow_down must be in_order or immediate", "slow_down");
+    }
+  }
   return std::unique_ptr<StreamHandler>(
-      new RobotStream(*this, *map, ctx.principal, robot->second, std::move(sink)));
+      new RobotStream(*this, *map, ctx.principal, robot->second, std::move(sink), immediate_slow_down));
 }
 
 }  // namespace oltsm::api

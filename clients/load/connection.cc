@@ -1,5 +1,6 @@
 #include "clients/load/connection.h"
 
+#include <algorithm>
 #include <boost/asio/connect.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/write.hpp>
@@ -28,12 +29,20 @@ int WebSocketStatus(const std::string& text, bool* retry_after) {
   return std::atoi(text.c_str() + at + 9);
 }
 
+// The integer after the first `"seq":` of a JSON text; -1 if none.
+std::int64_t SeqOf(const std::string& text) {
+  const std::size_t at = text.find("\"seq\":");
+  if (at == std::string::npos) return -1;
+  return std::atoll(text.c_str() + at + 6);
+}
+
 }  // namespace
 
 Connection::Connection(asio::io_context& io, Transport transport, Endpoint endpoint, std::vector<std::string> bodies)
     : io_(io), transport_(transport), endpoint_(std::move(endpoint)), send_timer_(io), drain_timer_(io) {
   if (transport_ == Transport::kWebSocket) {
     wire_ = std::move(bodies);
+    for (const std::string& body : wire_) seqs_.push_back(SeqOf(body));
     return;
   }
   // Whole HTTP requests built once, so that sending is one write.
@@ -117,7 +126,7 @@ void Connection::Send() {
   const Clock::time_point now = Clock::now();
   while (sent_ < count_ && first_ + sent_ * period_ <= now) {
     const Clock::time_point scheduled = first_ + sent_ * period_;
-    in_flight_.push_back(scheduled);
+    in_flight_.push_back({scheduled, seqs_.empty() ? 0 : seqs_[cursor_]});
     to_write_.push_back(cursor_);
     cursor_ = (cursor_ + 1) % wire_.size();
     ++sent_;
@@ -171,15 +180,21 @@ void Connection::Read() {
     self->buffer_.consume(self->buffer_.size());
     bool retry_after = false;
     const int status = WebSocketStatus(text, &retry_after);
-    self->OnAnswer(status, retry_after);
+    self->OnAnswer(status, retry_after, nullptr, status == 429 ? SeqOf(text) : -1);
     self->Read();
   });
 }
 
-void Connection::OnAnswer(int status, bool retry_after, const std::string* body) {
+void Connection::OnAnswer(int status, bool retry_after, const std::string* body, std::int64_t seq) {
   if (in_flight_.empty()) return;  // an answer to a request of a phase already given up
-  const Clock::time_point scheduled = in_flight_.front();
-  in_flight_.pop_front();
+  auto it = in_flight_.begin();
+  if (seq >= 0) {
+    // A slow_down: its own frame, which need not be the oldest unanswered.
+    it = std::find_if(in_flight_.begin(), in_flight_.end(), [seq](const InFlight& f) { return f.seq == seq; });
+    if (it == in_flight_.end()) it = in_flight_.begin();
+  }
+  const Clock::time_point scheduled = it->scheduled;
+  in_flight_.erase(it);
   if (recorder_ == nullptr) return MaybeFinish();
   recorder_->Record(status, Micros(Clock::now() - scheduled), retry_after, scheduled);
   // A localization's answer says where its server time went; frame answers
@@ -207,7 +222,7 @@ void Connection::Fail() {
   // Whatever was owed is lost with the connection; so is the rest of the phase.
   const Clock::time_point now = Clock::now();
   if (recorder_ != nullptr) {
-    for (Clock::time_point scheduled : in_flight_) recorder_->Record(kNoAnswer, Micros(now - scheduled), false, scheduled);
+    for (const InFlight& f : in_flight_) recorder_->Record(kNoAnswer, Micros(now - f.scheduled), false, f.scheduled);
     for (std::size_t i = sent_; i < count_; ++i) recorder_->Record(kNoAnswer, 0, false, first_ + i * period_);
   }
   in_flight_.clear();

@@ -3,8 +3,10 @@
 // one frame per POST, or a WebSocket robot stream with one frame per text
 // message. Requests leave at their scheduled times whatever the answers do
 // (open loop: HTTP requests are pipelined when an answer is late), answers
-// are matched in order, and each latency is measured from the scheduled
-// time. All handlers run on the run's single I/O thread.
+// are matched in order (a stream's slow_down by its seq: with
+// slow_down=immediate it may overtake earlier frames' answers), and each
+// latency is measured from the scheduled time. All handlers run on the run's
+// single I/O thread.
 
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/steady_timer.hpp>
@@ -60,7 +62,8 @@ class Connection : public std::enable_shared_from_this<Connection> {
   void WriteNext();
   void Read();
   // `body`: the HTTP answer's body (null for a WebSocket answer).
-  void OnAnswer(int status, bool retry_after, const std::string* body = nullptr);
+  // `seq`: a stream slow_down's frame seq (matched by it), else -1 (the oldest).
+  void OnAnswer(int status, bool retry_after, const std::string* body = nullptr, std::int64_t seq = -1);
   void Fail();
   void MaybeFinish();
 
@@ -68,6 +71,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
   const Transport transport_;
   const Endpoint endpoint_;
   std::vector<std::string> wire_;  // HTTP: whole requests; WebSocket: message texts
+  std::vector<std::int64_t> seqs_;  // WebSocket: each message's frame seq
 
   std::optional<boost::beast::tcp_stream> http_;
   std::optional<boost::beast::websocket::stream<boost::beast::tcp_stream>> ws_;
@@ -85,7 +89,11 @@ class Connection : public std::enable_shared_from_this<Connection> {
   std::size_t cursor_ = 0;  // next index into wire_
   Recorder* recorder_ = nullptr;
   std::function<void()> done_;
-  std::deque<Clock::time_point> in_flight_;  // scheduled times of unanswered requests
+  struct InFlight {
+    Clock::time_point scheduled;
+    std::int64_t seq = 0;  // WebSocket only
+  };
+  std::deque<InFlight> in_flight_;  // unanswered requests, in send order
   std::deque<std::size_t> to_write_;
   bool writing_ = false;
   bool reading_ = false;

@@ -170,7 +170,8 @@ core::Result<json> Run(const RunOptions& options, std::vector<RobotWork> robots,
                 options.token_prefix.empty() ? "" : options.token_prefix + std::to_string(k)};
     ep.target = options.transport == Transport::kHttp
                     ? "/v1/maps/" + options.map + "/frames"
-                    : "/v1/maps/" + options.map + "/stream?robot=" + robots[k].robot_id;
+                    : "/v1/maps/" + options.map + "/stream?robot=" + robots[k].robot_id +
+                          "&slow_down=" + options.ws_slow_down;
     conns.push_back(std::make_shared<Connection>(io, options.transport, ep, std::move(robots[k].bodies)));
   }
   std::shared_ptr<Connection> localizer;

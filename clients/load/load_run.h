@@ -27,6 +27,7 @@ struct RunOptions {
   std::string map = "load";
   Transport transport = Transport::kHttp;
   std::string token_prefix;   // robot k's bearer token = token_prefix + k; empty = none
+  std::string ws_slow_down = "in_order";  // the robot stream's slow_down parameter (in_order | immediate)
   std::vector<Phase> phases;
   double drain_s = 10;        // after a phase's last send, how long its answers may take
   double gap_s = 1;           // pause between phases

@@ -45,6 +45,9 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration, "seconds per phase")->check(CLI::PositiveNumber);
   app.add_option("--transport", transport, "http (one frame per POST) or ws (one frame per message)")
       ->check(CLI::IsMember({"http", "ws"}));
+  app.add_option("--ws-slow-down", run.ws_slow_down,
+                 "robot stream: in_order (a slow_down in message order) or immediate (at once, matched by seq)")
+      ->check(CLI::IsMember({"in_order", "immediate"}));
   app.add_option("--token-prefix", run.token_prefix, "robot k's bearer token is PREFIX + k");
   app.add_option("--robot-prefix", work.robot_prefix, "robot k's id is PREFIX + k");
   app.add_option("--boot-suffix", work.boot_suffix, "boot id = robot id + '-' + SUFFIX (default: the clock)");

@@ -4,7 +4,8 @@
 #   smoke: 4 robots × 10 frames/s for 5 s, HTTP then WebSocket (a hallway).
 #   full:  32 robots × 30 frames/s for 60 s on one map (HTTP, then WebSocket);
 #          a rate step for the highest rate with p99 ≤ 20 ms; 2× and 4×
-#          overload against per-robot token limits (429) and 64 robots at 2×
+#          overload against per-robot token limits (429; over HTTP and over
+#          the robot stream with immediate slow_downs) and 64 robots at 2×
 #          without limits (queue, 503); localization p99 on a campus map while
 #          ingest runs (campus frames as generated, 5/s, and the same route
 #          at 30/s), then 64 robots at 2× on that map (its RSS). Every
@@ -134,6 +135,12 @@ load over2x-429 --map load --frames "$WORK/campus10/C2.frames.jsonl" --robots 32
   --token-prefix load-rate30-token-
 load over4x-429 --map load --frames "$WORK/campus20/C2.frames.jsonl" --robots 32 --rates 120 --duration 10 \
   --token-prefix load-rate30-token-
+# The same over the robot stream, its slow_downs sent at once (slow_down=immediate):
+# an HTTP/1.1 refusal leaves only after the answers ahead of it on its connection.
+load over2x-429-ws --map load --frames "$WORK/campus10/C2.frames.jsonl" --robots 32 --rates 60 --duration 10 \
+  --token-prefix load-rate30-token- --transport ws --ws-slow-down immediate
+load over4x-429-ws --map load --frames "$WORK/campus20/C2.frames.jsonl" --robots 32 --rates 120 --duration 10 \
+  --token-prefix load-rate30-token- --transport ws --ws-slow-down immediate
 # 64 connections at 2× the target aggregate (1920 frames/s), no token limit: the writer queue (503).
 load over2x-64conn --map load --frames "$C/C0.frames.jsonl" --robots 64 --rates 30 --duration 10 --token-prefix load-free-token-
 stop

@@ -23,4 +23,13 @@ start_server "$WORK/data-resync" --ws-queue-messages "$QUEUE" --idle-timeout 120
 $PY "$(dirname "$0")/streams_resync.py" "127.0.0.1:$PORT" "$WORK/hallway" "$SERVER_PID" "$QUEUE" ||
   fail "streams (a subscriber that stops reading)"
 stop_server
+# The robot stream's slow_down modes, against a token limited to 5 frames/s.
+cat >"$WORK/tokens.json" <<'JSON'
+{"tokens": [{"token": "stream-slow-down-admin-token", "role": "admin"},
+            {"token": "stream-slow-down-robot-token", "role": "robot", "robot_id": "slow-robot",
+             "rate_per_s": 5, "burst": 3}]}
+JSON
+start_server "$WORK/data-slow-down" --tokens "$WORK/tokens.json"
+$PY "$(dirname "$0")/stream_slow_down.py" "127.0.0.1:$PORT" "$WORK/hallway" || fail "streams (slow_down modes)"
+stop_server
 pass "streams"

@@ -54,11 +54,10 @@ async def stream_all(url, frames):
 
 
 session = [json.loads(l) for l in open(f"{DATA}/LH0.frames.jsonl") if l.strip()]
-# The session six times, as six robots: ~360 events, ~47 KB, twice what the
-# queue and the kernel's buffers can hold for the lazy subscriber (~160–200
-# events measured: the server's send buffer takes ~16 KB whatever the 4 KB
-# receive buffer; with three robots' 182 events they held everything in 2 of 3
-# runs and the test failed).
+# The session six times, as six robots: ~360 events, ~47 KB, about twice what
+# the queue and the two sockets held for the lazy subscriber in measured runs
+# (160–200 events, the small events plus a ~10 KB edges_refined); with three
+# robots' 182 events they held everything in 2 of 3 runs and the test failed.
 ROBOTS = ["r-a", "r-b", "r-c", "r-d", "r-e", "r-f"]
 world = json.load(open(f"{DATA}/world.json"))
 call(BASE, "POST", "/v1/maps", {"name": "hall", "landmark_classes": world["landmark_classes"],

@@ -29,6 +29,13 @@ double MonotonicSeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+// A problem as a stream message: the problem+json body, marked as such.
+json ProblemMessage(const core::Status& status) {
+  json p = json::parse(ProblemResponse(status).body);
+  p["type_of_answer"] = "problem";
+  return p;
+}
+
 // Answers leave in message order even when commits answer out of order
 // (a duplicate or an error is known before an earlier frame commits). A
 // robot that stops reading its answers fills the connection's queue: the
@@ -100,8 +107,7 @@ class RobotStream : public StreamHandler {
     }
     auto frame = FrameFromJson(*parsed, "", map_->settings());
     if (!frame.ok()) {
-      json p = json::parse(ProblemResponse(frame.status()).body);
-      p["type_of_answer"] = "problem";
+      json p = ProblemMessage(frame.status());
       if (parsed->contains("seq") && (*parsed)["seq"].is_number_integer()) p["seq"] = (*parsed)["seq"];
       answers_->Fill(answers_->Reserve(), p.dump());
       return;
@@ -125,12 +131,7 @@ class RobotStream : public StreamHandler {
     ServiceMetrics* metrics = &app_.metrics();  // the App outlives every stream
     map_->SubmitFrames(std::move(frames), [answers, ticket, map_name, metrics](core::Result<std::vector<FrameOutcome>> r) {
       if (r.ok()) RecordFrames(*metrics, map_name, *r);
-      if (!r.ok()) {
-        json p = json::parse(ProblemResponse(r.status()).body);
-        p["type_of_answer"] = "problem";
-        answers->Fill(ticket, p.dump());
-        return;
-      }
+      if (!r.ok()) return answers->Fill(ticket, ProblemMessage(r.status()).dump());
       answers->Fill(ticket, FrameOutcomeToJson(r->front(), map_name).dump());
     });
   }

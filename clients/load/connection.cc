@@ -29,7 +29,8 @@ int WebSocketStatus(const std::string& text, bool* retry_after) {
   return std::atoi(text.c_str() + at + 9);
 }
 
-// The integer after the first `"seq":` of a JSON text; -1 if none.
+// The integer after the first `"seq":` of an answer; -1 if none. For a
+// slow_down (flat: retry_after_ms, seq, type), that is its frame's seq.
 std::int64_t SeqOf(const std::string& text) {
   const std::size_t at = text.find("\"seq\":");
   if (at == std::string::npos) return -1;
@@ -42,7 +43,10 @@ Connection::Connection(asio::io_context& io, Transport transport, Endpoint endpo
     : io_(io), transport_(transport), endpoint_(std::move(endpoint)), send_timer_(io), drain_timer_(io) {
   if (transport_ == Transport::kWebSocket) {
     wire_ = std::move(bodies);
-    for (const std::string& body : wire_) seqs_.push_back(SeqOf(body));
+    for (const std::string& body : wire_) {
+      const nlohmann::json frame = nlohmann::json::parse(body, nullptr, false);
+      seqs_.push_back(frame.is_object() ? frame.value("seq", std::int64_t{-1}) : -1);
+    }
     return;
   }
   // Whole HTTP requests built once, so that sending is one write.

@@ -12,13 +12,22 @@ void SojournAdmission::Roll(Clock::time_point now) {
     return;
   }
   while (now - interval_start_ >= interval) {
-    // p ← min(p_max, p + Δ) if d_min > target, else max(0, p − Δ/2)
-    if (min_sojourn_ms_ > options_.target_ms) {
+    bool slow = false;
+    if (static_cast<int>(sojourns_ms_.size()) >= std::max(1, options_.min_commits)) {
+      // d_med = median sojourn of the interval's commits
+      auto mid = sojourns_ms_.begin() + static_cast<std::ptrdiff_t>(sojourns_ms_.size() / 2);
+      std::nth_element(sojourns_ms_.begin(), mid, sojourns_ms_.end());
+      slow = *mid > options_.target_ms;
+    }
+    // Refusing starts after k slow intervals in a row; then per interval
+    // p ← min(p_max, p + Δ) if d_med > target, else max(0, p − Δ/2).
+    slow_run_ = slow ? slow_run_ + 1 : 0;
+    if (slow && (p_ > 0.0 || slow_run_ >= std::max(1, options_.enter_after))) {
       p_ = std::min(options_.max_refuse, p_ + options_.step);
-    } else {
+    } else if (!slow) {
       p_ = std::max(0.0, p_ - 0.5 * options_.step);
     }
-    min_sojourn_ms_ = -1.0;
+    sojourns_ms_.clear();
     interval_start_ += std::chrono::duration_cast<Clock::duration>(interval);
     if (p_ == 0.0 && now - interval_start_ >= interval) {
       interval_start_ = now;  // idle: nothing more to decay
@@ -30,8 +39,7 @@ void SojournAdmission::Roll(Clock::time_point now) {
 void SojournAdmission::Observe(Clock::time_point admitted, Clock::time_point now) {
   std::lock_guard lock(mutex_);
   Roll(now);
-  const double ms = std::chrono::duration<double, std::milli>(now - admitted).count();
-  if (min_sojourn_ms_ < 0.0 || ms < min_sojourn_ms_) min_sojourn_ms_ = ms;
+  sojourns_ms_.push_back(static_cast<float>(std::chrono::duration<double, std::milli>(now - admitted).count()));
 }
 
 bool SojournAdmission::Admit(Clock::time_point now) {

@@ -8,27 +8,42 @@
 // and every admitted frame makes the others wait. So the controller watches
 // what admitted frames actually experience — the sojourn from admission to
 // durable commit — in the manner of CoDel (Nichols & Jacobson, "Controlling
-// Queue Delay", 2012): the minimum sojourn over an interval is the standing
-// delay a burst cannot explain. Per interval I:
+// Queue Delay", 2012), with the interval's median in place of its minimum:
+// CPU contention does not leave a standing queue (the fastest frame of an
+// interval still commits in a millisecond or two) but it moves the whole
+// distribution — on the load run's map, 32 robots × 40 frames/s have an
+// interval median of 1.9 ms, 64 × 30 one of 4.9 ms. Per interval I with at
+// least n_min commits:
 //
-//   d_min  = min sojourn of the batches committed in I
-//   p     ← min(p_max, p + Δ)   if d_min > target      (standing delay: refuse more)
-//   p     ← max(0, p − Δ / 2)   otherwise (or no commit) (recovering)
+//   d_med = median sojourn of the frames committed in I
+//   p    ← min(p_max, p + Δ)   if d_med > target      (standing delay: refuse more)
+//   p    ← max(0, p − Δ / 2)   otherwise, or fewer than n_min commits (recovering)
+//
+// except that while p = 0 refusing starts only after k slow intervals in a
+// row (CoDel likewise enters its dropping state only when the delay has
+// stayed above target for an interval): a checkpoint or a slow fsync makes
+// one interval slow at nominal load, a rate past capacity makes them all.
 //
 // and a fraction p of the frames offered is refused, spread evenly (an
 // accumulator, not a coin: deterministic and fair across robots sending in
-// turn). Below capacity d_min stays a few milliseconds and p stays 0.
+// turn). The floor n_min keeps a trickle of frames — a test, a robot
+// replaying a short backlog — from ever being refused: overload is a rate.
+// The offer is decided before the request's body is parsed (MapRuntime::
+// Offer), so a refusal costs a fraction of an admitted frame.
 
 #include <chrono>
 #include <mutex>
+#include <vector>
 
 namespace oltsm::api {
 
 struct SojournAdmissionOptions {
-  double target_ms = 5.0;     // standing delay tolerated
+  double target_ms = 5.0;     // median delay tolerated
   double interval_ms = 100.0; // I
   double step = 0.1;          // Δ
   double max_refuse = 0.95;   // p_max
+  int min_commits = 20;       // n_min per interval (200 frames/s at I = 100 ms)
+  int enter_after = 3;        // k: slow intervals in a row before the first refusal
 };
 
 // Thread-safe.
@@ -37,9 +52,9 @@ class SojournAdmission {
   using Clock = std::chrono::steady_clock;
   explicit SojournAdmission(SojournAdmissionOptions options = {}) : options_(options) {}
 
-  // A batch admitted at `admitted` was committed at `now`.
+  // A frame admitted at `admitted` was committed at `now`.
   void Observe(Clock::time_point admitted, Clock::time_point now);
-  // Whether a batch offered at `now` is admitted.
+  // Whether a frame offered at `now` is admitted.
   bool Admit(Clock::time_point now);
   // The current refusal fraction p.
   double refuse_fraction() const;
@@ -51,7 +66,8 @@ class SojournAdmission {
   mutable std::mutex mutex_;
   Clock::time_point interval_start_{};
   bool started_ = false;
-  double min_sojourn_ms_ = -1.0;  // < 0: no commit in this interval yet
+  std::vector<float> sojourns_ms_;  // commits of the current interval
+  int slow_run_ = 0;  // slow intervals in a row
   double p_ = 0.0;
   double credit_ = 0.0;
 };

@@ -69,6 +69,8 @@ void App::PostFrames(RequestContext ctx, Respond respond) {
   if (core::Status st = auth().WouldAdmit(ctx.principal, MonotonicSeconds()); !st.ok()) {
     return respond(ProblemResponse(st));
   }
+  // Past capacity (admission by sojourn), likewise before parsing.
+  if (core::Status st = (*runtime)->Offer(); !st.ok()) return respond(ProblemResponse(st));
   auto body = JsonBody(ctx);
   if (!body.ok()) return respond(ProblemResponse(body.status()));
   const bool batch = body->contains("frames");

@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "api/result_json.h"
@@ -196,6 +197,15 @@ void MapRuntime::EditGraph(GraphEdit edit, std::function<void(core::Result<std::
   if (!posted.ok()) (*shared_done)(posted);
 }
 
+core::Status MapRuntime::Offer() {
+  if (options_.admission.target_ms <= 0 || admission_.Admit(std::chrono::steady_clock::now())) return core::Status();
+  std::ostringstream target;
+  target << options_.admission.target_ms;
+  return core::Unavailable("map writer is over capacity: admitted frames wait more than " + target.str() +
+                               " ms for their commit (median)",
+                           static_cast<int>(options_.admission.interval_ms));
+}
+
 void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) {
   if (store_->read_only()) {
     return done(core::Unavailable("map is read-only after a failed commit; restart the server", 5000));
@@ -223,12 +233,6 @@ void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) 
           static_cast<int>(std::clamp(queued_us / 1000.0, 10.0, 1000.0))));
     }
     pending->admitted = std::chrono::steady_clock::now();
-    if (options_.admission.target_ms > 0 && !admission_.Admit(pending->admitted)) {
-      return pending->done(core::Unavailable(
-          "map writer is over capacity: admitted frames wait more than " +
-              std::to_string(static_cast<int>(options_.admission.target_ms)) + " ms for their commit",
-          static_cast<int>(options_.admission.interval_ms)));
-    }
     queued_frames_ += n;
     queue_.push_back([this, pending] { ProcessOnStrand(pending); });
   }

@@ -86,11 +86,12 @@ struct MapRuntimeOptions {
   // Fewer than 64 queued frames are always admitted (a burst is not a
   // backlog). 0 = only max_queued_frames bounds the queue.
   int max_queue_delay_ms = 40;
-  // Admission by sojourn (api/admission.h): a fraction of the frames offered
-  // is refused while admitted frames' minimum time from admission to commit
-  // over an interval exceeds admission.target_ms. target_ms 0 = off (the
-  // default: a robot replaying its backlog flat out on a busy machine is
-  // refused too, and frames after a refused one in its window commit first).
+  // Admission by sojourn (api/admission.h, Offer): a fraction of the frames
+  // offered is refused while admitted frames' median time from admission to
+  // commit over an interval exceeds admission.target_ms. target_ms 0 = off
+  // (the default: a robot replaying its backlog flat out on a busy machine
+  // is refused too, and frames after a refused one in its window commit
+  // first).
   SojournAdmissionOptions admission{0.0};
   // Loop closure and relocalization through the localizer (DESIGN §3.5–3.6),
   // against the index the maintainer publishes (it may trail the graph by a
@@ -143,6 +144,13 @@ class MapRuntime {
   // the frames mapped so far (it trails them by up to index_refresh_ms, more
   // on a busy machine: its thread runs at nice +10). Thread-safe.
   bool index_current() const { return maintainer_->current(); }
+
+  // Admission by sojourn for a request of frames about to be parsed
+  // (options.admission; ok when it is off): Unavailable with Retry-After
+  // for the share p of offers it refuses. Asked before the body is parsed,
+  // so a refusal past capacity costs little; SubmitFrames does not ask
+  // again. Thread-safe.
+  core::Status Offer();
 
   // Applies validated frames in order on the strand and answers once they
   // are committed (one WriteBatch, so one transaction). Unavailable at once

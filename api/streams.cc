@@ -112,9 +112,21 @@ class RobotStream : public StreamHandler {
       answers_->Fill(answers_->Reserve(), p.dump());
       return;
     }
-    if (core::Status st = app_.auth().Admit(principal_, MonotonicSeconds()); !st.ok()) {
-      std::string slow_down =
-          json{{"type", "slow_down"}, {"seq", frame->seq}, {"retry_after_ms", st.retry_after_ms()}}.dump();
+    // Over the token's rate, or past the map's capacity (admission by
+    // sojourn): nothing applied, the robot comes back after retry_after_ms.
+    const char* reason = nullptr;
+    core::Status refused = app_.auth().Admit(principal_, MonotonicSeconds());
+    if (!refused.ok()) {
+      reason = "rate";
+    } else if (refused = map_->Offer(); !refused.ok()) {
+      reason = "capacity";
+    }
+    if (reason) {
+      std::string slow_down = json{{"type", "slow_down"},
+                                   {"seq", frame->seq},
+                                   {"retry_after_ms", refused.retry_after_ms()},
+                                   {"reason", reason}}
+                                  .dump();
       // slow_down=immediate: out at once, ahead of earlier frames' answers
       // still waiting for their commit (the robot matches it by seq).
       if (immediate_slow_down_) return answers_->SendNow(std::move(slow_down));
@@ -129,9 +141,14 @@ class RobotStream : public StreamHandler {
     const std::string map_name = map_->settings().name;
     auto answers = answers_;
     ServiceMetrics* metrics = &app_.metrics();  // the App outlives every stream
-    map_->SubmitFrames(std::move(frames), [answers, ticket, map_name, metrics](core::Result<std::vector<FrameOutcome>> r) {
+    const std::int64_t seq = frames.front().seq;
+    map_->SubmitFrames(std::move(frames), [answers, ticket, map_name, metrics, seq](core::Result<std::vector<FrameOutcome>> r) {
       if (r.ok()) RecordFrames(*metrics, map_name, *r);
-      if (!r.ok()) return answers->Fill(ticket, ProblemMessage(r.status()).dump());
+      if (!r.ok()) {
+        json p = ProblemMessage(r.status());
+        p["seq"] = seq;  // the robot matches every answer to its frame
+        return answers->Fill(ticket, p.dump());
+      }
       answers->Fill(ticket, FrameOutcomeToJson(r->front(), map_name).dump());
     });
   }

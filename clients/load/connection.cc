@@ -19,10 +19,13 @@ namespace {
 std::int64_t Micros(Clock::duration d) { return std::chrono::duration_cast<std::chrono::microseconds>(d).count(); }
 
 // The answer status of a robot-stream message: a problem carries its HTTP
-// status, a slow_down is the stream's 429; anything else is a frame answer.
+// status, a slow_down is the stream's 429 (over the token's rate) or 503
+// (past the map's capacity); anything else is a frame answer.
 int WebSocketStatus(const std::string& text, bool* retry_after) {
   *retry_after = text.find("\"retry_after_ms\"") != std::string::npos;
-  if (text.find("\"type\":\"slow_down\"") != std::string::npos) return 429;
+  if (text.find("\"type\":\"slow_down\"") != std::string::npos) {
+    return text.find("\"reason\":\"capacity\"") != std::string::npos ? 503 : 429;
+  }
   if (text.find("\"type_of_answer\":\"problem\"") == std::string::npos) return 200;
   const std::size_t at = text.find("\"status\":");
   if (at == std::string::npos) return 500;
@@ -30,7 +33,7 @@ int WebSocketStatus(const std::string& text, bool* retry_after) {
 }
 
 // The integer after the first `"seq":` of an answer; -1 if none. For a
-// slow_down (flat: retry_after_ms, seq, type), that is its frame's seq.
+// slow_down (flat: reason, retry_after_ms, seq, type), that is its frame's seq.
 std::int64_t SeqOf(const std::string& text) {
   const std::size_t at = text.find("\"seq\":");
   if (at == std::string::npos) return -1;

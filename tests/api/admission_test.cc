@@ -2,23 +2,41 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
+
 namespace oltsm::api {
 namespace {
 
 using Clock = SojournAdmission::Clock;
 using std::chrono::milliseconds;
 
-// Offers `per_interval` batches per interval for `intervals` intervals; each
-// admitted batch commits `sojourn` later. Returns the share refused in the
+// A map's commits in time order: frames admitted at `admitted` commit at
+// the key time, and the controller hears of each commit once the clock has
+// passed it.
+struct Commits {
+  std::multimap<Clock::time_point, Clock::time_point> due;  // commit → admitted
+  void Until(SojournAdmission& a, Clock::time_point now) {
+    while (!due.empty() && due.begin()->first <= now) {
+      a.Observe(due.begin()->second, due.begin()->first);
+      due.erase(due.begin());
+    }
+  }
+};
+
+// Offers `per_interval` frames per interval for `intervals` intervals; each
+// admitted frame commits `sojourn` later. Returns the share refused in the
 // last interval.
 double Offer(SojournAdmission& a, Clock::time_point& t, int intervals, int per_interval, milliseconds sojourn) {
+  static std::map<const SojournAdmission*, Commits> commits;
+  Commits& c = commits[&a];
   int offered = 0, refused = 0;
   for (int i = 0; i < intervals; ++i) {
     offered = refused = 0;
     for (int k = 0; k < per_interval; ++k) {
-      t += milliseconds(100) / per_interval;
+      t += std::chrono::microseconds(100000) / per_interval;
+      c.Until(a, t);
       ++offered;
-      if (a.Admit(t)) a.Observe(t, t + sojourn);
+      if (a.Admit(t)) c.due.emplace(t + sojourn, t);
       else ++refused;
     }
   }
@@ -34,24 +52,70 @@ TEST(SojournAdmissionTest, ShortSojournsAdmitEverything) {
 }
 
 // A standing delay above the target raises the refused share interval by
-// interval, spread evenly over the offered batches; once commits are fast
+// interval, spread evenly over the offered frames; once commits are fast
 // again it falls back to 0.
 TEST(SojournAdmissionTest, StandingDelayRefusesAShareAndRecovers) {
   SojournAdmission a;
   Clock::time_point t{};
-  const double after3 = Offer(a, t, 3, 100, milliseconds(20));
-  const double after6 = Offer(a, t, 3, 100, milliseconds(20));
-  EXPECT_GT(after3, 0.05);
-  EXPECT_GT(after6, after3);
+  const double after5 = Offer(a, t, 5, 100, milliseconds(20));
+  const double after8 = Offer(a, t, 3, 100, milliseconds(20));
+  EXPECT_GT(after5, 0.05);
+  EXPECT_GT(after8, after5);
   EXPECT_LE(a.refuse_fraction(), 0.95);
-  // Evenly spread: after one slow interval with Δ = 0.5, p = 0.5, and of
-  // the next interval's 10 offers exactly 5 are refused.
-  SojournAdmission b(SojournAdmissionOptions{5.0, 100.0, 0.5, 0.95});
+  // Evenly spread: with k = 1 and Δ = 0.5, one slow interval makes p = 0.5,
+  // and of the next interval's 40 offers exactly 20 are refused.
+  SojournAdmission b(SojournAdmissionOptions{5.0, 100.0, 0.5, 0.95, 20, 1});
   Clock::time_point u{};
-  EXPECT_EQ(Offer(b, u, 1, 10, milliseconds(20)), 0.0);
-  EXPECT_DOUBLE_EQ(Offer(b, u, 1, 10, milliseconds(20)), 0.5);
+  EXPECT_EQ(Offer(b, u, 1, 40, milliseconds(20)), 0.0);
+  EXPECT_DOUBLE_EQ(Offer(b, u, 1, 40, milliseconds(20)), 0.5);
   EXPECT_EQ(Offer(a, t, 40, 100, milliseconds(1)), 0.0);
   EXPECT_EQ(a.refuse_fraction(), 0.0);
+}
+
+// Refusing starts only after k = 3 slow intervals in a row: one or two slow
+// intervals between fast ones (a checkpoint, one slow fsync) refuse nothing.
+TEST(SojournAdmissionTest, RefusesOnlyAfterSlowIntervalsInARow) {
+  SojournAdmission a;
+  Clock::time_point t{};
+  for (int round = 0; round < 10; ++round) {
+    EXPECT_EQ(Offer(a, t, 2, 100, milliseconds(20)), 0.0);
+    EXPECT_EQ(Offer(a, t, 1, 100, milliseconds(1)), 0.0);
+  }
+  EXPECT_EQ(a.refuse_fraction(), 0.0);
+  // Three in a row: the interval after the third refuses Δ = 0.1 (9 or 10
+  // of 100: the accumulator adds 0.1 in floating point).
+  Offer(a, t, 3, 100, milliseconds(20));
+  EXPECT_NEAR(Offer(a, t, 1, 100, milliseconds(20)), 0.1, 0.011);
+}
+
+// The median, not the minimum, decides: a majority of slow commits with a
+// few fast ones is a standing delay; a few slow ones among fast ones is not.
+TEST(SojournAdmissionTest, TheMedianDecides) {
+  SojournAdmission slow_majority;
+  SojournAdmission slow_minority;
+  Commits majority, minority;
+  Clock::time_point t{};
+  for (int i = 0; i < 1000; ++i) {
+    t += milliseconds(1);
+    majority.Until(slow_majority, t);
+    minority.Until(slow_minority, t);
+    if (slow_majority.Admit(t)) majority.due.emplace(t + milliseconds(i % 10 < 6 ? 20 : 1), t);
+    if (slow_minority.Admit(t)) minority.due.emplace(t + milliseconds(i % 10 < 4 ? 20 : 1), t);
+  }
+  EXPECT_GT(slow_majority.refuse_fraction(), 0.3);
+  EXPECT_EQ(slow_minority.refuse_fraction(), 0.0);
+}
+
+// Fewer than n_min commits per interval are never refused, however slow:
+// overload is a rate, and a trickle of frames is not one.
+TEST(SojournAdmissionTest, ATrickleIsNeverRefused) {
+  SojournAdmission a;
+  Clock::time_point t{};
+  EXPECT_EQ(Offer(a, t, 50, 19, milliseconds(80)), 0.0);
+  EXPECT_EQ(a.refuse_fraction(), 0.0);
+  // 25 per interval is a rate: refused down to about n_min commits.
+  Offer(a, t, 10, 25, milliseconds(80));
+  EXPECT_GT(a.refuse_fraction(), 0.0);
 }
 
 // An idle map (no offers, no commits) decays to admitting everything.

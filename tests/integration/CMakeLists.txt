@@ -13,6 +13,12 @@ add_test(NAME integration.streams
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/streams_test.sh $<TARGET_FILE:oltsm-server>
           $<TARGET_FILE:oltsm-dataset> ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(integration.streams PROPERTIES TIMEOUT 300)
+# Admission by sojourn (--admission-target-ms): refusals past capacity over
+# HTTP and the robot stream; off by default.
+add_test(NAME integration.admission
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/admission_test.sh $<TARGET_FILE:oltsm-server>
+          $<TARGET_FILE:oltsm-dataset> ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(integration.admission PROPERTIES TIMEOUT 300)
 # Data exchange and operations (issue 7): export/import, GraphML via networkx,
 # metrics, stats, snapshot; and the OpenAPI document (routes covered; redocly
 # lint, skipped when npm cannot install it).

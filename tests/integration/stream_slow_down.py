@@ -8,7 +8,7 @@ against the real server with a tokens file and a real WebSocket client:
   is refused — ahead of earlier frames' answers, which wait for their durable
   commit (over five bursts at least one slow_down must overtake an answer; in
   order, none may);
-- a slow_down names its frame's seq and a retry_after_ms; the refused frames
+- a slow_down names its frame's seq, a retry_after_ms and reason "rate"; the refused frames
   were not applied (re-sent later they are new, not duplicates);
 - an unknown slow_down value refuses the upgrade with a 400 problem.
 
@@ -91,6 +91,8 @@ def check(mode, got, first):
         fail(f"{mode}: want the burst answered and the rest slowed down: {len(answers)} answers, {len(slow)} slow_down")
     if any(not isinstance(m.get("retry_after_ms"), int) or m["retry_after_ms"] <= 0 for m in slow):
         fail(f"{mode}: a slow_down without a positive retry_after_ms: {slow}")
+    if any(m.get("reason") != "rate" for m in slow):
+        fail(f"{mode}: a token's slow_down must give reason \"rate\": {slow}")
     if any("state" not in m or m.get("duplicate") for m in answers):
         fail(f"{mode}: a frame answer that is not a fresh application: {answers}")
     answer_seqs = [m["seq"] for m in answers]

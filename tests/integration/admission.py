@@ -1,0 +1,161 @@
+"""Admission by sojourn (--admission-target-ms, api/admission.h) on the real
+server: robots flooding a map past the target are refused, before their
+frames are parsed or applied, and a trickle is never refused.
+
+With ADMISSION=on the server runs with a target far below any commit time
+(every interval with enough commits is "slow"):
+- four robots sending frames back to back over HTTP for 2 s: some frames are
+  refused 503 with Retry-After and an application/problem+json body that
+  says the map is over capacity; others are admitted;
+- a refused frame changed nothing: every robot's last committed seq is its
+  last admitted frame, not a later refused one;
+- once the flood stops the refusals decay, and a robot sending 10 frames/s
+  (far below the n_min commits per interval) is never refused;
+- over the robot stream (400 frames/s), a frame refused past capacity is answered with a
+  slow_down of reason "capacity" (one message per frame).
+With ADMISSION=off (the default) the same flood is never refused.
+
+usage: admission.py HOST:PORT DATASET_DIR on|off
+"""
+import asyncio
+import json
+import sys
+import threading
+import time
+import urllib.error
+import urllib.request
+
+import websockets
+
+HOSTPORT, DATA, ADMISSION = sys.argv[1], sys.argv[2], sys.argv[3]
+BASE = "http://" + HOSTPORT
+WS = "ws://" + HOSTPORT
+FLOOD_S = 2.0
+
+
+def fail(msg):
+    print("FAIL:", msg)
+    sys.exit(1)
+
+
+def ok(msg):
+    print("ok:", msg)
+
+
+def request(method, path, body=None):
+    req = urllib.request.Request(BASE + path, data=None if body is None else json.dumps(body).encode(),
+                                 method=method)
+    req.add_header("content-type", "application/json")
+    try:
+        with urllib.request.urlopen(req, timeout=30) as r:
+            return r.status, dict(r.headers), json.loads(r.read())
+    except urllib.error.HTTPError as e:
+        return e.code, dict(e.headers), json.loads(e.read())
+
+
+frames = [json.loads(l) for l in open(f"{DATA}/LH0.frames.jsonl") if l.strip()]
+world = json.load(open(f"{DATA}/world.json"))
+st, _, _ = request("POST", "/v1/maps", {"name": "hall", "landmark_classes": world["landmark_classes"],
+                                        "dynamic_classes": world["dynamic_classes"]})
+if st != 201:
+    fail(f"create map: {st}")
+
+
+def frame(robot, boot, seq):
+    f = dict(frames[(seq - 1) % len(frames)])
+    f["robot_id"], f["boot_id"], f["seq"] = robot, boot, seq
+    return f
+
+
+results = {}  # robot → [(seq, status, headers, body)]
+
+
+def flood(robot):
+    out, seq, end = [], 0, time.monotonic() + FLOOD_S
+    while time.monotonic() < end:
+        seq += 1
+        st, headers, body = request("POST", "/v1/maps/hall/frames", frame(robot, "flood", seq))
+        out.append((seq, st, headers, body))
+    results[robot] = out
+
+
+robots = [f"flood-{k}" for k in range(4)]
+threads = [threading.Thread(target=flood, args=(r,)) for r in robots]
+for t in threads:
+    t.start()
+for t in threads:
+    t.join()
+answers = [a for r in robots for a in results[r]]
+by_status = {}
+for a in answers:
+    by_status[a[1]] = by_status.get(a[1], 0) + 1
+refused = [a for a in answers if a[1] == 503]
+if set(by_status) - {200, 503}:
+    fail(f"only 200 and 503 expected: {by_status}")
+if ADMISSION == "off":
+    if refused:
+        fail(f"admission off: the flood must not be refused: {by_status}")
+    ok(f"admission off: {len(answers)} frames in {FLOOD_S:.0f} s, none refused")
+    sys.exit(0)
+if not refused or by_status.get(200, 0) == 0:
+    fail(f"admission on: want some frames refused and some admitted: {by_status}")
+for seq, st, headers, body in refused:
+    h = {k.lower(): v for k, v in headers.items()}
+    if not h.get("content-type", "").startswith("application/problem+json"):
+        fail(f"a refusal is not problem+json: {h}")
+    if not h.get("retry-after", "").isdigit() or int(h["retry-after"]) < 1:
+        fail(f"a refusal without Retry-After: {h}")
+    if body.get("status") != 503 or "over capacity" not in body.get("detail", ""):
+        fail(f"a refusal that does not say why: {body}")
+ok(f"admission on: {len(answers)} frames in {FLOOD_S:.0f} s, {len(refused)} refused 503 with Retry-After "
+   f"and a problem body ({refused[0][3]['detail']!r})")
+
+# A refused frame changed nothing: the last committed seq is the last admitted one.
+for r in robots:
+    admitted = [seq for seq, st, _, _ in results[r] if st == 200]
+    st, _, view = request("GET", f"/v1/maps/hall/robots/{r}")
+    if st != 200 or view.get("last_committed_seq") != max(admitted):
+        fail(f"{r}: last committed seq {view.get('last_committed_seq')} is not its last admitted frame "
+             f"{max(admitted)} (last sent {results[r][-1][0]}, {results[r][-1][1]})")
+last_refused = sum(1 for r in robots if results[r][-1][1] == 503)
+ok(f"every robot's last committed seq is its last admitted frame ({last_refused} robots' last frame was refused)")
+
+# The flood over, refusals decay; a robot at 10 frames/s is never refused.
+time.sleep(3.0)
+trickle = []
+for seq in range(1, 21):
+    trickle.append(request("POST", "/v1/maps/hall/frames", frame("trickle", "t", seq))[0])
+    time.sleep(0.1)
+if any(s != 200 for s in trickle):
+    fail(f"a robot at 10 frames/s must never be refused: {trickle}")
+ok("after the flood, 20 frames at 10/s: all admitted")
+
+
+# Over the robot stream: frames sent at 400/s, each answered once;
+# refusals past capacity are slow_downs of reason "capacity" (a 503 of the
+# writer's queue rule is a problem with the frame's seq).
+async def stream():
+    sent = 1000  # at about 400/s, for 2.5 s: intervals enough to start refusing
+    async with websockets.connect(f"{WS}/v1/maps/hall/stream?robot=streamer&slow_down=immediate",
+                                  max_size=2**22) as ws:
+        async def send():
+            for seq in range(1, sent + 1):
+                await ws.send(json.dumps(frame("streamer", "s", seq)))
+                await asyncio.sleep(0.0025)
+        sender = asyncio.create_task(send())
+        got = [json.loads(await asyncio.wait_for(ws.recv(), 60)) for _ in range(sent)]
+        await sender
+    seqs = sorted(m.get("seq", -1) for m in got)
+    if seqs != list(range(1, sent + 1)):
+        fail(f"stream: want one message per frame, got {len(got)} ({seqs[:5]}...)")
+    slow = [m for m in got if m.get("type") == "slow_down"]
+    if not slow or any(m.get("reason") != "capacity" or m.get("retry_after_ms", 0) <= 0 for m in slow):
+        fail(f"stream: want slow_downs of reason capacity with retry_after_ms: {slow[:3]}")
+    applied = [m for m in got if m.get("type") != "slow_down" and "state" in m]
+    if not applied:
+        fail("stream: no frame admitted")
+    ok(f"stream: {sent} frames at 400/s, {len(slow)} slow_down (reason capacity), {len(applied)} applied")
+
+
+time.sleep(3.0)
+asyncio.run(stream())

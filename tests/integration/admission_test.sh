@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Admission by sojourn on the real server binary (admission.py): a flood of
+# frames against a target below any commit time is refused in part, with
+# 503, Retry-After and a problem body, and applies nothing it refused; the
+# same flood on a server with admission off (the default) is never refused.
+# usage: admission_test.sh SERVER_BINARY DATASET_TOOL BUILD_DIR
+set -euo pipefail
+SERVER=$1
+DATASET_TOOL=$2
+WORK="$3/admission_test.work"
+rm -rf "$WORK"
+mkdir -p "$WORK"
+source "$(dirname "$0")/lib.sh"
+trap cleanup_server EXIT
+"$DATASET_TOOL" generate --world hallway --seed 7 --out "$WORK/hallway" --sessions LH0 --covariance off >/dev/null
+start_server "$WORK/data-off"
+$PY "$(dirname "$0")/admission.py" "127.0.0.1:$PORT" "$WORK/hallway" off || fail "admission off"
+stop_server
+start_server "$WORK/data-on" --admission-target-ms 0.001
+$PY "$(dirname "$0")/admission.py" "127.0.0.1:$PORT" "$WORK/hallway" on || fail "admission on"
+stop_server
+pass "admission"

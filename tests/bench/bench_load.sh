@@ -6,7 +6,8 @@
 #          a rate step for the highest rate with p99 ≤ 20 ms; 2× and 4×
 #          overload against per-robot token limits (429; over HTTP and over
 #          the robot stream with immediate slow_downs) and 64 robots at 2×
-#          without limits (queue, 503); localization p99 on a campus map while
+#          without limits (queue, 503), again with admission by sojourn on
+#          (and 32 × 30 with it on); localization p99 on a campus map while
 #          ingest runs (campus frames as generated, 5/s, and the same route
 #          at 30/s), then 64 robots at 2× on that map (its RSS). Every
 #          phase's JSON lands in OUTDIR/load-*.json.
@@ -48,11 +49,11 @@ json.dump({"tokens": toks}, open(sys.argv[1], "w"))
 PYEOF
 }
 
-start() {  # start DATA_DIR: sets SERVER_PID, PORT
+start() {  # start DATA_DIR [FLAGS...]: sets SERVER_PID, PORT
   local log="$WORK/server.$(date +%s%N).log"
   # shellcheck disable=SC2086  # BENCH_LOAD_SERVER_FLAGS is a list of flags
   "$SERVER" --data-dir "$1" --listen 127.0.0.1:0 --tokens "$WORK/tokens.json" --max-connections 512 \
-    ${BENCH_LOAD_SERVER_FLAGS:-} >"$log" 2>&1 &
+    ${BENCH_LOAD_SERVER_FLAGS:-} "${@:2}" >"$log" 2>&1 &
   SERVER_PID=$!
   PORT=""
   for ((i = 0; i < 400; i++)); do
@@ -143,6 +144,16 @@ load over4x-429-ws --map load --frames "$WORK/campus20/C2.frames.jsonl" --robots
   --token-prefix load-rate30-token- --transport ws --ws-slow-down immediate
 # 64 connections at 2× the target aggregate (1920 frames/s), no token limit: the writer queue (503).
 load over2x-64conn --map load --frames "$C/C0.frames.jsonl" --robots 64 --rates 30 --duration 10 --token-prefix load-free-token-
+stop
+# The same map with admission by sojourn on (--admission-target-ms 2: about
+# twice the median commit at 32 × 30–40 on this machine, docs/SERVER.md):
+# 64 × 30 again, where a share should be refused before parsing, then the
+# nominal 32 × 30, where nothing should be.
+start "$WORK/data" --admission-target-ms 2
+load over2x-64conn-admission --map load --frames "$C/C0.frames.jsonl" --robots 64 --rates 30 --duration 10 \
+  --token-prefix load-free-token-
+load main-http-admission --map load --frames "$C/C0.frames.jsonl" --robots 32 --rates 30 --duration 10 \
+  --token-prefix load-free-token-
 stop
 
 # Localization on a large map while ingest runs: pre-load the campus, then localize during a 32 × 30 run.

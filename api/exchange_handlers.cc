@@ -264,6 +264,8 @@ void App::Metrics(RequestContext, Respond respond) {
     LayoutPublisher& frames = runtime->layout();
     const auto current = frames.Current();
     metrics->SetLayoutGauges(name, current ? current->revision : 0, frames.solves(), frames.last_solve_seconds());
+    metrics->SetAdmissionGauges(name, runtime->admission_refuse_fraction(), runtime->admission_refused(),
+                                runtime->queued_frames());
   }
   respond(TextResponse(200, MetricsContentType(), metrics->Text()));
 }

@@ -199,11 +199,17 @@ void MapRuntime::EditGraph(GraphEdit edit, std::function<void(core::Result<std::
 
 core::Status MapRuntime::Offer() {
   if (options_.admission.target_ms <= 0 || admission_.Admit(std::chrono::steady_clock::now())) return core::Status();
+  admission_refused_.fetch_add(1, std::memory_order_relaxed);
   std::ostringstream target;
   target << options_.admission.target_ms;
   return core::Unavailable("map writer is over capacity: admitted frames wait more than " + target.str() +
                                " ms for their commit (median)",
                            static_cast<int>(options_.admission.interval_ms));
+}
+
+std::size_t MapRuntime::queued_frames() const {
+  std::lock_guard lock(queue_mutex_);
+  return queued_frames_;
 }
 
 void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) {

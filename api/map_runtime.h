@@ -12,6 +12,7 @@
 // (boot_id, seq) is answered with duplicate: true once the original is
 // committed, and changes nothing.
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -151,6 +152,12 @@ class MapRuntime {
   // so a refusal past capacity costs little; SubmitFrames does not ask
   // again. Thread-safe.
   core::Status Offer();
+  // What admission does (for /metrics): the share p of offers it refuses
+  // now, the offers it refused since the map was opened, and the frames
+  // queued for the strand. Thread-safe.
+  double admission_refuse_fraction() const { return admission_.refuse_fraction(); }
+  std::uint64_t admission_refused() const { return admission_refused_.load(std::memory_order_relaxed); }
+  std::size_t queued_frames() const;
 
   // Applies validated frames in order on the strand and answers once they
   // are committed (one WriteBatch, so one transaction). Unavailable at once
@@ -222,7 +229,7 @@ class MapRuntime {
   };
   std::vector<Parked> parked_;
 
-  std::mutex queue_mutex_;  // guards queue_, queued_frames_, closing_
+  mutable std::mutex queue_mutex_;  // guards queue_, queued_frames_, closing_
   std::condition_variable queue_cv_;
   std::deque<std::function<void()>> queue_;
   std::size_t queued_frames_ = 0;
@@ -230,6 +237,7 @@ class MapRuntime {
   // Strand time per frame (µs), an exponential average over batches.
   double frame_cost_us_ = 500.0;
   SojournAdmission admission_;
+  std::atomic<std::uint64_t> admission_refused_{0};
   std::thread strand_;
 
   std::shared_ptr<const MapSnapshot> snapshot_;  // std::atomic_load / atomic_store

@@ -73,6 +73,21 @@ struct ServiceMetrics::Impl {
           .Name("oltsm_map_layout_solve_seconds")
           .Help("Time the last background solve of the component frames took")
           .Register(registry);
+  prometheus::Family<prometheus::Gauge>& admission_refuse_fraction =
+      prometheus::BuildGauge()
+          .Name("oltsm_map_admission_refuse_fraction")
+          .Help("Share of offered frames admission by sojourn refuses now (0 when off or below capacity)")
+          .Register(registry);
+  prometheus::Family<prometheus::Gauge>& admission_refused =
+      prometheus::BuildGauge()
+          .Name("oltsm_map_admission_refused_frames")
+          .Help("Requests of frames admission by sojourn refused (503) since the map was opened")
+          .Register(registry);
+  prometheus::Family<prometheus::Gauge>& queued_frames =
+      prometheus::BuildGauge()
+          .Name("oltsm_map_queued_frames")
+          .Help("Frames admitted and waiting for the map's strand")
+          .Register(registry);
   prometheus::Gauge& localize_nice = prometheus::BuildGauge()
                                          .Name("oltsm_localize_thread_nice")
                                          .Help("Nice value the localize threads run at (-10, or 0 when raising "
@@ -154,6 +169,14 @@ void ServiceMetrics::SetLayoutGauges(const std::string& map, std::int64_t revisi
   impl_->layout_revision.Add(labels).Set(static_cast<double>(revision));
   impl_->layout_solves.Add(labels).Set(static_cast<double>(solves));
   impl_->layout_solve_seconds.Add(labels).Set(last_solve_seconds);
+}
+
+void ServiceMetrics::SetAdmissionGauges(const std::string& map, double refuse_fraction, std::uint64_t refused,
+                                        std::size_t queued_frames) {
+  const prometheus::Labels labels{{"map", impl_->MapLabel(map)}};
+  impl_->admission_refuse_fraction.Add(labels).Set(refuse_fraction);
+  impl_->admission_refused.Add(labels).Set(static_cast<double>(refused));
+  impl_->queued_frames.Add(labels).Set(static_cast<double>(queued_frames));
 }
 
 void ServiceMetrics::SetLocalizeNice(int nice) { impl_->localize_nice.Set(nice); }

@@ -17,6 +17,8 @@
 //   oltsm_http_request_duration_seconds{route,method,map,code}   histogram (code: 2xx, 4xx, 5xx)
 //   oltsm_map_revision{map}, oltsm_map_nodes{map}, oltsm_map_edges{map}, oltsm_map_robots{map}
 //                                                    gauges, set from the snapshots at each scrape
+//   oltsm_map_admission_refuse_fraction{map}, oltsm_map_admission_refused_frames{map},
+//   oltsm_map_queued_frames{map}                      gauges of admission, set at each scrape
 //   oltsm_localize_thread_nice                       nice value of the localize threads (−10, or 0
 //                                                    when raising priorities is not permitted)
 //
@@ -64,6 +66,11 @@ class ServiceMetrics {
   // Sets the per-map gauges of the published component frames.
   void SetLayoutGauges(const std::string& map, std::int64_t revision, std::size_t solves,
                        double last_solve_seconds);
+  // Sets the per-map gauges of admission: the share of frames refused now
+  // (admission by sojourn), those it refused since the map was opened, and
+  // the frames queued for the map's strand.
+  void SetAdmissionGauges(const std::string& map, double refuse_fraction, std::uint64_t refused,
+                          std::size_t queued_frames);
   // Sets the nice value the localize threads run at (App::localize_nice).
   void SetLocalizeNice(int nice);
   // The Prometheus text exposition (format 0.0.4) of everything above.

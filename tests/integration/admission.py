@@ -7,6 +7,7 @@ With ADMISSION=on the server runs with a target far below any commit time
 - four robots sending frames back to back over HTTP for 2 s: some frames are
   refused 503 with Retry-After and an application/problem+json body that
   says the map is over capacity; others are admitted;
+- /metrics counts every refusal (oltsm_map_admission_refused_frames);
 - a refused frame changed nothing: every robot's last committed seq is its
   last admitted frame, not a later refused one;
 - once the flood stops the refusals decay, and a robot sending 10 frames/s
@@ -95,6 +96,10 @@ if set(by_status) - {200, 503}:
 if ADMISSION == "off":
     if refused:
         fail(f"admission off: the flood must not be refused: {by_status}")
+    with urllib.request.urlopen(BASE + "/metrics", timeout=30) as r:
+        text = r.read().decode()
+    if 'oltsm_map_admission_refused_frames{map="hall"} 0' not in text:
+        fail("admission off: /metrics must count 0 refusals for map hall")
     ok(f"admission off: {len(answers)} frames in {FLOOD_S:.0f} s, none refused")
     sys.exit(0)
 if not refused or by_status.get(200, 0) == 0:
@@ -109,6 +114,21 @@ for seq, st, headers, body in refused:
         fail(f"a refusal that does not say why: {body}")
 ok(f"admission on: {len(answers)} frames in {FLOOD_S:.0f} s, {len(refused)} refused 503 with Retry-After "
    f"and a problem body ({refused[0][3]['detail']!r})")
+
+def gauge(name):
+    with urllib.request.urlopen(BASE + "/metrics", timeout=30) as r:
+        for line in r.read().decode().splitlines():
+            if line.startswith(name + '{map="hall"}'):
+                return float(line.split()[-1])
+    fail(f"/metrics has no {name} for map hall")
+
+
+# /metrics says what admission did: every HTTP refusal is counted.
+counted = gauge("oltsm_map_admission_refused_frames")
+if counted != len(refused):
+    fail(f"oltsm_map_admission_refused_frames {counted}, the flood saw {len(refused)} refusals")
+ok(f"/metrics: oltsm_map_admission_refused_frames {counted:.0f}, "
+   f"refuse fraction {gauge('oltsm_map_admission_refuse_fraction'):.2f}")
 
 # A refused frame changed nothing: the last committed seq is the last admitted one.
 for r in robots:

@@ -57,6 +57,12 @@ bool SojournAdmission::Admit(Clock::time_point now) {
   return true;
 }
 
+double SojournAdmission::RefuseFractionAt(Clock::time_point now) {
+  std::lock_guard lock(mutex_);
+  Roll(now);
+  return p_;
+}
+
 double SojournAdmission::refuse_fraction() const {
   std::lock_guard lock(mutex_);
   return p_;

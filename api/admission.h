@@ -11,8 +11,9 @@
 // Queue Delay", 2012), with the interval's median in place of its minimum:
 // CPU contention does not leave a standing queue (the fastest frame of an
 // interval still commits in a millisecond or two) but it moves the whole
-// distribution — on the load run's map, 32 robots × 40 frames/s have an
-// interval median of 1.9 ms, 64 × 30 one of 4.9 ms. Per interval I with at
+// distribution — on the load run's map, the interval medians of 32 robots
+// × 40 frames/s have a median of 1.6 ms, those of 64 × 30 one of 4.0 ms
+// (docs/PERFORMANCE.md "Fourteenth session"). Per interval I with at
 // least n_min commits:
 //
 //   d_med = median sojourn of the frames committed in I
@@ -58,6 +59,9 @@ class SojournAdmission {
   bool Admit(Clock::time_point now);
   // The current refusal fraction p.
   double refuse_fraction() const;
+  // p as of `now`: the intervals ended since the last offer or commit are
+  // closed first (an idle map's p decays though nothing is offered).
+  double RefuseFractionAt(Clock::time_point now);
 
  private:
   void Roll(Clock::time_point now);  // closes intervals that ended before `now`

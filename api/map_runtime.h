@@ -155,7 +155,7 @@ class MapRuntime {
   // What admission does (for /metrics): the share p of offers it refuses
   // now, the offers it refused since the map was opened, and the frames
   // queued for the strand. Thread-safe.
-  double admission_refuse_fraction() const { return admission_.refuse_fraction(); }
+  double admission_refuse_fraction() { return admission_.RefuseFractionAt(std::chrono::steady_clock::now()); }
   std::uint64_t admission_refused() const { return admission_refused_.load(std::memory_order_relaxed); }
   std::size_t queued_frames() const;
 

@@ -125,6 +125,7 @@ TEST(SojournAdmissionTest, IdleDecaysToAdmitting) {
   Offer(a, t, 10, 50, milliseconds(50));
   ASSERT_GT(a.refuse_fraction(), 0.5);
   t += std::chrono::seconds(10);
+  EXPECT_EQ(a.RefuseFractionAt(t), 0.0);  // a scrape sees the decay too
   EXPECT_TRUE(a.Admit(t));
   EXPECT_EQ(a.refuse_fraction(), 0.0);
 }

@@ -10,7 +10,8 @@ With ADMISSION=on the server runs with a target far below any commit time
 - /metrics counts every refusal (oltsm_map_admission_refused_frames);
 - a refused frame changed nothing: every robot's last committed seq is its
   last admitted frame, not a later refused one;
-- once the flood stops the refusals decay, and a robot sending 10 frames/s
+- once the flood stops the refusals decay (the refuse fraction on /metrics
+  is 0 again), and a robot sending 10 frames/s
   (far below the n_min commits per interval) is never refused;
 - over the robot stream (400 frames/s), a frame refused past capacity is answered with a
   slow_down of reason "capacity" (one message per frame).
@@ -142,6 +143,8 @@ ok(f"every robot's last committed seq is its last admitted frame ({last_refused}
 
 # The flood over, refusals decay; a robot at 10 frames/s is never refused.
 time.sleep(3.0)
+if gauge("oltsm_map_admission_refuse_fraction") != 0.0:
+    fail("3 s after the flood the refuse fraction must have decayed to 0")
 trickle = []
 for seq in range(1, 21):
     trickle.append(request("POST", "/v1/maps/hall/frames", frame("trickle", "t", seq))[0])

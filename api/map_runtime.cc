@@ -92,7 +92,12 @@ MapRuntime::MapRuntime(storage::MapRecord record, MapRuntimeOptions options,
       options_(options),
       store_(std::move(store)),
       mapper_(std::move(mapper)),
-      admission_(options.admission) {}
+      admission_(options.admission) {
+  std::ostringstream target;  // the refusal's detail, once: refusals come by the thousand past capacity
+  target << options_.admission.target_ms;
+  admission_refusal_ = "map writer is over capacity: admitted frames wait more than " + target.str() +
+                       " ms for their commit (median)";
+}
 
 MapRuntime::~MapRuntime() { Close(); }
 
@@ -200,11 +205,7 @@ void MapRuntime::EditGraph(GraphEdit edit, std::function<void(core::Result<std::
 core::Status MapRuntime::Offer() {
   if (options_.admission.target_ms <= 0 || admission_.Admit(std::chrono::steady_clock::now())) return core::Status();
   admission_refused_.fetch_add(1, std::memory_order_relaxed);
-  std::ostringstream target;
-  target << options_.admission.target_ms;
-  return core::Unavailable("map writer is over capacity: admitted frames wait more than " + target.str() +
-                               " ms for their commit (median)",
-                           static_cast<int>(options_.admission.interval_ms));
+  return core::Unavailable(admission_refusal_, static_cast<int>(options_.admission.interval_ms));
 }
 
 std::size_t MapRuntime::queued_frames() const {

@@ -238,6 +238,7 @@ class MapRuntime {
   double frame_cost_us_ = 500.0;
   SojournAdmission admission_;
   std::atomic<std::uint64_t> admission_refused_{0};
+  std::string admission_refusal_;  // Offer's problem detail
   std::thread strand_;
 
   std::shared_ptr<const MapSnapshot> snapshot_;  // std::atomic_load / atomic_store

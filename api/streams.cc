@@ -114,12 +114,16 @@ class RobotStream : public StreamHandler {
     }
     // Over the token's rate, or past the map's capacity (admission by
     // sojourn): nothing applied, the robot comes back after retry_after_ms.
+    // As over HTTP, a frame refused for capacity is not charged to the token.
     const char* reason = nullptr;
-    core::Status refused = app_.auth().Admit(principal_, MonotonicSeconds());
+    const double now = MonotonicSeconds();
+    core::Status refused = app_.auth().WouldAdmit(principal_, now);
     if (!refused.ok()) {
       reason = "rate";
     } else if (refused = map_->Offer(); !refused.ok()) {
       reason = "capacity";
+    } else if (refused = app_.auth().Admit(principal_, now); !refused.ok()) {
+      reason = "rate";
     }
     if (reason) {
       std::string slow_down = json{{"type", "slow_down"},

@@ -13,6 +13,9 @@ With ADMISSION=on the server runs with a target far below any commit time
 - once the flood stops the refusals decay (the refuse fraction on /metrics
   is 0 again), and a robot sending 10 frames/s
   (far below the n_min commits per interval) is never refused;
+- a robot whose token holds 30 frames, streaming while the map refuses for
+  capacity, gets exactly 30 frames applied: a capacity refusal is not charged
+  to its token;
 - over the robot stream (400 frames/s), a frame refused past capacity is answered with a
   slow_down of reason "capacity" (one message per frame).
 With ADMISSION=off (the default) the same flood is never refused.
@@ -33,6 +36,9 @@ HOSTPORT, DATA, ADMISSION = sys.argv[1], sys.argv[2], sys.argv[3]
 BASE = "http://" + HOSTPORT
 WS = "ws://" + HOSTPORT
 FLOOD_S = 2.0
+ADMIN = "admission-admin-token"      # admission_test.sh's tokens file
+METERED = "admission-metered-token"  # robot "metered": burst 30, practically no refill
+METERED_BURST = 30
 
 
 def fail(msg):
@@ -44,10 +50,14 @@ def ok(msg):
     print("ok:", msg)
 
 
+AUTH = {"authorization": "Bearer " + ADMIN}
+
+
 def request(method, path, body=None):
     req = urllib.request.Request(BASE + path, data=None if body is None else json.dumps(body).encode(),
                                  method=method)
     req.add_header("content-type", "application/json")
+    req.add_header("authorization", "Bearer " + ADMIN)
     try:
         with urllib.request.urlopen(req, timeout=30) as r:
             return r.status, dict(r.headers), json.loads(r.read())
@@ -97,7 +107,7 @@ if set(by_status) - {200, 503}:
 if ADMISSION == "off":
     if refused:
         fail(f"admission off: the flood must not be refused: {by_status}")
-    with urllib.request.urlopen(BASE + "/metrics", timeout=30) as r:
+    with urllib.request.urlopen(urllib.request.Request(BASE + "/metrics", headers=AUTH), timeout=30) as r:
         text = r.read().decode()
     if 'oltsm_map_admission_refused_frames{map="hall"} 0' not in text:
         fail("admission off: /metrics must count 0 refusals for map hall")
@@ -117,7 +127,7 @@ ok(f"admission on: {len(answers)} frames in {FLOOD_S:.0f} s, {len(refused)} refu
    f"and a problem body ({refused[0][3]['detail']!r})")
 
 def gauge(name):
-    with urllib.request.urlopen(BASE + "/metrics", timeout=30) as r:
+    with urllib.request.urlopen(urllib.request.Request(BASE + "/metrics", headers=AUTH), timeout=30) as r:
         for line in r.read().decode().splitlines():
             if line.startswith(name + '{map="hall"}'):
                 return float(line.split()[-1])
@@ -157,13 +167,31 @@ ok("after the flood, 20 frames at 10/s: all admitted")
 # Over the robot stream: frames sent at 400/s, each answered once;
 # refusals past capacity are slow_downs of reason "capacity" (a 503 of the
 # writer's queue rule is a problem with the frame's seq).
+async def metered(start):
+    """A robot whose token holds 30 frames (and refills ~never) streams 100
+    frames at 100/s while the map refuses a share for capacity. A frame refused
+    for capacity must not be charged to the token: exactly 30 are applied, and
+    the rest are slowed down for capacity or, once those 30 are spent, for rate."""
+    await start.wait()
+    async with websockets.connect(f"{WS}/v1/maps/hall/stream?robot=metered&slow_down=immediate",
+                                  extra_headers={"authorization": "Bearer " + METERED}, max_size=2**22) as ws:
+        for seq in range(1, 101):
+            await ws.send(json.dumps(frame("metered", "m", seq)))
+            await asyncio.sleep(0.01)
+        return [json.loads(await asyncio.wait_for(ws.recv(), 60)) for _ in range(100)]
+
+
 async def stream():
     sent = 1000  # at about 400/s, for 2.5 s: intervals enough to start refusing
+    start_metered = asyncio.Event()
+    metered_task = asyncio.create_task(metered(start_metered))
     async with websockets.connect(f"{WS}/v1/maps/hall/stream?robot=streamer&slow_down=immediate",
-                                  max_size=2**22) as ws:
+                                  extra_headers=AUTH, max_size=2**22) as ws:
         async def send():
             for seq in range(1, sent + 1):
                 await ws.send(json.dumps(frame("streamer", "s", seq)))
+                if seq == 400:
+                    start_metered.set()  # refusing by now (1 s at 400/s)
                 await asyncio.sleep(0.0025)
         sender = asyncio.create_task(send())
         got = [json.loads(await asyncio.wait_for(ws.recv(), 60)) for _ in range(sent)]
@@ -178,6 +206,22 @@ async def stream():
     if not applied:
         fail("stream: no frame admitted")
     ok(f"stream: {sent} frames at 400/s, {len(slow)} slow_down (reason capacity), {len(applied)} applied")
+
+    mgot = await metered_task
+    if sorted(m.get("seq", -1) for m in mgot) != list(range(1, 101)):
+        fail("metered stream: want one message per frame")
+    mapplied = [m for m in mgot if m.get("type") != "slow_down" and "state" in m]
+    by_reason = {}
+    for m in mgot:
+        if m.get("type") == "slow_down":
+            by_reason[m.get("reason")] = by_reason.get(m.get("reason"), 0) + 1
+    if not by_reason.get("capacity"):
+        fail(f"metered stream: no frame refused for capacity (the map was not refusing): {by_reason}")
+    if len(mapplied) != METERED_BURST:
+        fail(f"metered stream: a token of {METERED_BURST} frames must apply exactly {METERED_BURST} "
+             f"however many are refused for capacity: {len(mapplied)} applied, slow_downs {by_reason}")
+    ok(f"metered robot (token of {METERED_BURST} frames): {len(mapplied)} applied, slow_downs {by_reason} — "
+       "capacity refusals are not charged to the token")
 
 
 time.sleep(3.0)

@@ -13,10 +13,15 @@ mkdir -p "$WORK"
 source "$(dirname "$0")/lib.sh"
 trap cleanup_server EXIT
 "$DATASET_TOOL" generate --world hallway --seed 7 --out "$WORK/hallway" --sessions LH0 --covariance off >/dev/null
-start_server "$WORK/data-off"
+cat >"$WORK/tokens.json" <<'JSON'
+{"tokens": [{"token": "admission-admin-token", "role": "admin"},
+            {"token": "admission-metered-token", "role": "robot", "robot_id": "metered",
+             "rate_per_s": 0.001, "burst": 30}]}
+JSON
+start_server "$WORK/data-off" --tokens "$WORK/tokens.json"
 $PY "$(dirname "$0")/admission.py" "127.0.0.1:$PORT" "$WORK/hallway" off || fail "admission off"
 stop_server
-start_server "$WORK/data-on" --admission-target-ms 0.001
+start_server "$WORK/data-on" --tokens "$WORK/tokens.json" --admission-target-ms 0.001
 $PY "$(dirname "$0")/admission.py" "127.0.0.1:$PORT" "$WORK/hallway" on || fail "admission on"
 stop_server
 pass "admission"

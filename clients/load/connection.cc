@@ -21,11 +21,10 @@ std::int64_t Micros(Clock::duration d) { return std::chrono::duration_cast<std::
 // The answer status of a robot-stream message: a problem carries its HTTP
 // status, a slow_down is the stream's 429 (over the token's rate) or 503
 // (past the map's capacity); anything else is a frame answer.
-int WebSocketStatus(const std::string& text, bool* retry_after) {
+int WebSocketStatus(const std::string& text, bool* retry_after, bool* slow_down) {
   *retry_after = text.find("\"retry_after_ms\"") != std::string::npos;
-  if (text.find("\"type\":\"slow_down\"") != std::string::npos) {
-    return text.find("\"reason\":\"capacity\"") != std::string::npos ? 503 : 429;
-  }
+  *slow_down = text.find("\"type\":\"slow_down\"") != std::string::npos;
+  if (*slow_down) return text.find("\"reason\":\"capacity\"") != std::string::npos ? 503 : 429;
   if (text.find("\"type_of_answer\":\"problem\"") == std::string::npos) return 200;
   const std::size_t at = text.find("\"status\":");
   if (at == std::string::npos) return 500;
@@ -186,8 +185,11 @@ void Connection::Read() {
     const std::string text = beast::buffers_to_string(self->buffer_.data());
     self->buffer_.consume(self->buffer_.size());
     bool retry_after = false;
-    const int status = WebSocketStatus(text, &retry_after);
-    self->OnAnswer(status, retry_after, nullptr, status == 429 ? SeqOf(text) : -1);
+    bool slow_down = false;
+    const int status = WebSocketStatus(text, &retry_after, &slow_down);
+    // A slow_down (of either reason) is matched by its seq: with
+    // slow_down=immediate it may overtake earlier frames' answers.
+    self->OnAnswer(status, retry_after, nullptr, slow_down ? SeqOf(text) : -1);
     self->Read();
   });
 }

@@ -13,10 +13,10 @@ void SojournAdmission::Roll(Clock::time_point now) {
   }
   while (now - interval_start_ >= interval) {
     bool slow = false;
-    if (static_cast<int>(sojourns_ms_.size()) >= std::max(1, options_.min_commits)) {
-      // d_med = median sojourn of the interval's commits
-      auto mid = sojourns_ms_.begin() + static_cast<std::ptrdiff_t>(sojourns_ms_.size() / 2);
-      std::nth_element(sojourns_ms_.begin(), mid, sojourns_ms_.end());
+    if (static_cast<int>(delays_ms_.size()) >= std::max(1, options_.min_commits)) {
+      // d_med = median of s − w over the interval's commits
+      auto mid = delays_ms_.begin() + static_cast<std::ptrdiff_t>(delays_ms_.size() / 2);
+      std::nth_element(delays_ms_.begin(), mid, delays_ms_.end());
       slow = *mid > options_.target_ms;
     }
     // Refusing starts after k slow intervals in a row; then per interval
@@ -27,7 +27,7 @@ void SojournAdmission::Roll(Clock::time_point now) {
     } else if (!slow) {
       p_ = std::max(0.0, p_ - 0.5 * options_.step);
     }
-    sojourns_ms_.clear();
+    delays_ms_.clear();
     interval_start_ += std::chrono::duration_cast<Clock::duration>(interval);
     if (p_ == 0.0 && now - interval_start_ >= interval) {
       interval_start_ = now;  // idle: nothing more to decay
@@ -36,10 +36,12 @@ void SojournAdmission::Roll(Clock::time_point now) {
   }
 }
 
-void SojournAdmission::Observe(Clock::time_point admitted, Clock::time_point now) {
+void SojournAdmission::Observe(Clock::time_point admitted, Clock::time_point now, double disk_ms) {
   std::lock_guard lock(mutex_);
   Roll(now);
-  sojourns_ms_.push_back(static_cast<float>(std::chrono::duration<double, std::milli>(now - admitted).count()));
+  // d = s − w
+  const double sojourn_ms = std::chrono::duration<double, std::milli>(now - admitted).count();
+  delays_ms_.push_back(static_cast<float>(std::max(0.0, sojourn_ms - disk_ms)));
 }
 
 bool SojournAdmission::Admit(Clock::time_point now) {

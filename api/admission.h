@@ -8,22 +8,32 @@
 // and every admitted frame makes the others wait. So the controller watches
 // what admitted frames actually experience — the sojourn from admission to
 // durable commit — in the manner of CoDel (Nichols & Jacobson, "Controlling
-// Queue Delay", 2012), with the interval's median in place of its minimum:
-// CPU contention does not leave a standing queue (the fastest frame of an
-// interval still commits in a millisecond or two) but it moves the whole
-// distribution — on the load run's map, the interval medians of 32 robots
-// × 40 frames/s have a median of 1.6 ms, those of 64 × 30 one of 4.0 ms
-// (docs/PERFORMANCE.md "Fourteenth session"). Per interval I with at
-// least n_min commits:
+// Queue Delay", 2012), with two changes.
 //
-//   d_med = median sojourn of the frames committed in I
+// The disk's share is taken out. A frame's sojourn s contains its wait on
+// the WAL sync: held back while the previous sync ran, then its own sync
+// (MapStore::DiskWait, w). That share is set by the disk, not by the load —
+// 0.5 ms of a 0.9 ms sojourn at 32 robots × 30 frames/s on this machine's
+// disk, 10.8 ms of 11.2 ms with a 5 ms fsync — so a target on s would be
+// a property of the disk. What is left, d = s − w, is the strand's queue,
+// the mapping, the writer's queue behind a busy writer and the rows' writes:
+// at 32 × 30 its interval medians stay below 0.6 ms with a 0.3, 2.5 or 5.6 ms
+// sync alike, and past capacity (64 × 30) they are 1.2–1.7 ms with each
+// (docs/PERFORMANCE.md "Fifteenth session").
+//
+// The interval's median, not its minimum, decides: CPU contention does not
+// leave a standing queue (the fastest frame of an interval still commits at
+// once) but it moves the whole distribution. Per interval I with at least
+// n_min commits:
+//
+//   d_med = median over the frames committed in I of (s − w)
 //   p    ← min(p_max, p + Δ)   if d_med > target      (standing delay: refuse more)
 //   p    ← max(0, p − Δ / 2)   otherwise, or fewer than n_min commits (recovering)
 //
 // except that while p = 0 refusing starts only after k slow intervals in a
 // row (CoDel likewise enters its dropping state only when the delay has
-// stayed above target for an interval): a checkpoint or a slow fsync makes
-// one interval slow at nominal load, a rate past capacity makes them all.
+// stayed above target for an interval): a checkpoint or a stall makes one
+// interval slow at nominal load, a rate past capacity makes them all.
 //
 // and a fraction p of the frames offered is refused, spread evenly (an
 // accumulator, not a coin: deterministic and fair across robots sending in
@@ -39,7 +49,7 @@
 namespace oltsm::api {
 
 struct SojournAdmissionOptions {
-  double target_ms = 5.0;     // median delay tolerated
+  double target_ms = 1.0;     // median delay net of the disk tolerated
   double interval_ms = 100.0; // I
   double step = 0.1;          // Δ
   double max_refuse = 0.95;   // p_max
@@ -53,8 +63,9 @@ class SojournAdmission {
   using Clock = std::chrono::steady_clock;
   explicit SojournAdmission(SojournAdmissionOptions options = {}) : options_(options) {}
 
-  // A frame admitted at `admitted` was committed at `now`.
-  void Observe(Clock::time_point admitted, Clock::time_point now);
+  // A frame admitted at `admitted` was committed at `now`, having waited
+  // `disk_ms` of that on the WAL sync (MapStore::DiskWait::total_ms).
+  void Observe(Clock::time_point admitted, Clock::time_point now, double disk_ms = 0.0);
   // Whether a frame offered at `now` is admitted.
   bool Admit(Clock::time_point now);
   // The current refusal fraction p.
@@ -70,7 +81,7 @@ class SojournAdmission {
   mutable std::mutex mutex_;
   Clock::time_point interval_start_{};
   bool started_ = false;
-  std::vector<float> sojourns_ms_;  // commits of the current interval
+  std::vector<float> delays_ms_;  // s − w of the current interval's commits
   int slow_run_ = 0;  // slow intervals in a row
   double p_ = 0.0;
   double credit_ = 0.0;

@@ -96,7 +96,7 @@ MapRuntime::MapRuntime(storage::MapRecord record, MapRuntimeOptions options,
   std::ostringstream target;  // the refusal's detail, once: refusals come by the thousand past capacity
   target << options_.admission.target_ms;
   admission_refusal_ = "map writer is over capacity: admitted frames wait more than " + target.str() +
-                       " ms for their commit (median)";
+                       " ms for their commit, beyond the disk's sync (median)";
 }
 
 MapRuntime::~MapRuntime() { Close(); }
@@ -400,13 +400,15 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
   if (robot_rows.empty()) {  // only duplicates: nothing to write
     return answer_after_dups(snapshot()->revision);
   }
-  store_->Submit(std::move(batch), [this, snap, pending, outcomes, answer_after_dups](core::Status st,
-                                                                                      std::int64_t revision) {
+  store_->SubmitTimed(std::move(batch), [this, snap, pending, outcomes, answer_after_dups](
+                                            core::Status st, std::int64_t revision, const storage::MapStore::DiskWait& disk) {
     std::vector<std::function<void(bool)>> released;
     {
       std::lock_guard lock(committed_mutex_);
       if (st.ok()) {
-        if (options_.admission.target_ms > 0) admission_.Observe(pending->admitted, std::chrono::steady_clock::now());
+        if (options_.admission.target_ms > 0) {
+          admission_.Observe(pending->admitted, std::chrono::steady_clock::now(), disk.total_ms());
+        }
         for (const FrameOutcome& o : *outcomes) {
           if (!o.duplicate) committed_[o.robot_id] = {o.boot_id, o.seq};
         }

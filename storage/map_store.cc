@@ -12,6 +12,7 @@
 #include <deque>
 #include <future>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <thread>
 #include <utility>
@@ -24,7 +25,8 @@ namespace oltsm::storage {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-using Done = std::function<void(core::Status, std::int64_t)>;
+using Done = MapStore::TimedDone;
+using DiskWait = MapStore::DiskWait;
 
 // Retry hint sent with Unavailable once the map is read-only: a restart is
 // what brings it back, which takes seconds.
@@ -36,6 +38,8 @@ struct Job {
   std::vector<WriteBatch> batches;
   Done done;
   Clock::time_point queued;
+  double disk_mark_ms = 0;  // the writer's disk clock when it was queued
+  double held_ms = 0;       // queued while the writer waited on the disk (DiskWait::held_ms)
 };
 
 const char* SynchronousPragma(Durability d) {
@@ -123,6 +127,20 @@ struct MapStore::Impl {
   // Pipelined sync (options.pipelined_sync with Durability::kFull).
   bool pipelined = false;
   std::size_t unsynced = 0;  // handed to the sync thread, not yet answered; guarded by queue_mutex
+  // The writer's disk clock (guarded by queue_mutex): the time it has spent
+  // waiting on the disk — holding batches back for a WAL sync or the group
+  // window, and, serial, in COMMIT with its fsync. A batch's DiskWait::held_ms
+  // is how far it advanced while the batch was queued.
+  double disk_clock_ms = 0;
+  std::optional<Clock::time_point> disk_since;  // a wait on the disk in progress
+  double DiskClock(Clock::time_point now) const {
+    return disk_clock_ms + (disk_since ? Ms(now - *disk_since) : 0.0);
+  }
+  void DiskWaitBegins(Clock::time_point now) { disk_since = now; }
+  void DiskWaitEnds(Clock::time_point now) {
+    disk_clock_ms = DiskClock(now);
+    disk_since.reset();
+  }
   std::mutex sync_mutex;     // guards sync_queue, sync_stop
   std::condition_variable sync_cv;
   std::vector<Committed> sync_queue;
@@ -366,9 +384,10 @@ core::Status MapStore::Impl::WriteOne(const WriteBatch& b) {
 void MapStore::Impl::Enqueue(Job job) {
   job.queued = Clock::now();
   std::unique_lock<std::mutex> lock(queue_mutex);
+  job.disk_mark_ms = DiskClock(Clock::now());
   if (closing) {
     lock.unlock();
-    if (job.done) job.done(core::Unavailable("map store is closed", kReadOnlyRetryAfterMs), revision.load());
+    if (job.done) job.done(core::Unavailable("map store is closed", kReadOnlyRetryAfterMs), revision.load(), {});
     return;
   }
   const bool was_empty = queue.empty();
@@ -393,6 +412,7 @@ void MapStore::Impl::WriterLoop() {
       queue_cv.wait(lock, [&] { return closing || !queue.empty(); });
       if (queue.empty()) return;  // closing, drained
       const Clock::time_point deadline = queue.front().queued + window;
+      DiskWaitBegins(Clock::now());
       if (pipelined) {
         // Pipelined: the next sync can start only when the running one
         // returned, so commit at once when none runs; while one runs, commit
@@ -409,9 +429,12 @@ void MapStore::Impl::WriterLoop() {
           queue_cv.wait_until(lock, deadline);
         }
       }
+      DiskWaitEnds(Clock::now());
       std::size_t taken = 0;
       while (!queue.empty() && (jobs.empty() || taken + queue.front().batches.size() <= max_batches)) {
         taken += queue.front().batches.size();
+        // Time queued while the writer was busy writing rows is not the disk's.
+        queue.front().held_ms = std::max(0.0, disk_clock_ms - queue.front().disk_mark_ms);
         jobs.push_back(std::move(queue.front()));
         queue.pop_front();
       }
@@ -482,8 +505,16 @@ void MapStore::Impl::CommitGroup(std::vector<Job>& jobs) {
     }
   }
   const Clock::time_point written = Clock::now();
+  if (!pipelined) {
+    std::lock_guard<std::mutex> lock(queue_mutex);
+    DiskWaitBegins(written);  // serial: the COMMIT fsyncs
+  }
   if (s.ok()) s = Exec(writer_db, "COMMIT");
   const Clock::time_point committed = Clock::now();
+  if (!pipelined) {
+    std::lock_guard<std::mutex> lock(queue_mutex);
+    DiskWaitEnds(committed);
+  }
   if (!s.ok()) {
     // Never retried and acknowledged: the in-memory graph of the caller has
     // diverged from the file, so the map turns read-only until a restart
@@ -542,7 +573,7 @@ void MapStore::Impl::Answer(Committed c) {
 void MapStore::Impl::Finish(Committed& c, const core::Status& status) {
   if (!c.written || !status.ok()) {
     for (Job& j : c.jobs)
-      if (j.done) j.done(status, revision.load());
+      if (j.done) j.done(status, revision.load(), {});
     return;
   }
   revision.store(c.info.revision);
@@ -551,8 +582,16 @@ void MapStore::Impl::Finish(Committed& c, const core::Status& status) {
     ++commits;
   }
   ckpt_cv.notify_one();
-  for (Job& j : c.jobs)
-    if (j.done) j.done(core::Status::Ok(), c.info.revision);
+  for (Job& j : c.jobs) {
+    if (!j.done) continue;
+    // The disk's share of the batch's time in the store: held back for a
+    // sync (or the group window), then its transaction's wait for the sync
+    // thread and the sync itself (pipelined), or the COMMIT with its fsync.
+    DiskWait wait;
+    wait.held_ms = j.held_ms;
+    wait.sync_ms = pipelined ? c.info.sync_wait_ms + c.info.sync_ms : c.info.commit_ms;
+    j.done(core::Status::Ok(), c.info.revision, wait);
+  }
   if (options.commit_observer) options.commit_observer(c.info);
 }
 
@@ -777,6 +816,12 @@ bool MapStore::read_only() const { return impl_->read_only.load(); }
 std::int64_t MapStore::revision() const { return impl_->revision.load(); }
 
 void MapStore::Submit(WriteBatch batch, std::function<void(core::Status, std::int64_t)> done) {
+  SubmitTimed(std::move(batch), [done = std::move(done)](core::Status st, std::int64_t revision, const DiskWait&) {
+    if (done) done(std::move(st), revision);
+  });
+}
+
+void MapStore::SubmitTimed(WriteBatch batch, TimedDone done) {
   Job job;
   job.batches.push_back(std::move(batch));
   job.done = std::move(done);
@@ -788,7 +833,7 @@ core::Result<std::int64_t> MapStore::Apply(const std::vector<WriteBatch>& batche
   std::future<std::pair<core::Status, std::int64_t>> result = promise.get_future();
   Job job;
   job.batches = batches;
-  job.done = [&promise](core::Status s, std::int64_t rev) { promise.set_value({std::move(s), rev}); };
+  job.done = [&promise](core::Status s, std::int64_t rev, const DiskWait&) { promise.set_value({std::move(s), rev}); };
   impl_->Enqueue(std::move(job));
   auto [status, rev] = result.get();
   if (!status.ok()) return status;

@@ -182,6 +182,17 @@ class MapStore {
   // from `done` is fine.
   void Submit(WriteBatch batch, std::function<void(core::Status, std::int64_t revision)> done);
 
+  // Submit, with what of the batch's time in the store was the disk's:
+  // admission by sojourn (api/admission.h) discounts it, so its target does
+  // not depend on how fast the disk syncs. Zero unless the commit succeeded.
+  struct DiskWait {
+    double held_ms = 0;  // held back while a WAL sync ran (or for the group window)
+    double sync_ms = 0;  // then: waiting for and in the WAL sync (pipelined), or the COMMIT with its fsync
+    double total_ms() const { return held_ms + sync_ms; }
+  };
+  using TimedDone = std::function<void(core::Status, std::int64_t revision, const DiskWait& disk)>;
+  void SubmitTimed(WriteBatch batch, TimedDone done);
+
   // True after a failed transaction: writes are refused until a restart.
   bool read_only() const;
   // The revision of the last acknowledged commit. With pipelined_sync,

@@ -8,25 +8,31 @@ namespace oltsm::api {
 namespace {
 
 using Clock = SojournAdmission::Clock;
+using std::chrono::microseconds;
 using std::chrono::milliseconds;
 
 // A map's commits in time order: frames admitted at `admitted` commit at
-// the key time, and the controller hears of each commit once the clock has
-// passed it.
+// the key time, having waited `disk_ms` of it on the WAL sync, and the
+// controller hears of each commit once the clock has passed it.
 struct Commits {
-  std::multimap<Clock::time_point, Clock::time_point> due;  // commit → admitted
+  struct Admitted {
+    Clock::time_point at;
+    double disk_ms = 0.0;
+  };
+  std::multimap<Clock::time_point, Admitted> due;  // commit → admitted
   void Until(SojournAdmission& a, Clock::time_point now) {
     while (!due.empty() && due.begin()->first <= now) {
-      a.Observe(due.begin()->second, due.begin()->first);
+      a.Observe(due.begin()->second.at, due.begin()->first, due.begin()->second.disk_ms);
       due.erase(due.begin());
     }
   }
 };
 
 // Offers `per_interval` frames per interval for `intervals` intervals; each
-// admitted frame commits `sojourn` later. Returns the share refused in the
-// last interval.
-double Offer(SojournAdmission& a, Clock::time_point& t, int intervals, int per_interval, milliseconds sojourn) {
+// admitted frame commits `sojourn` later, `disk` of it spent on the WAL
+// sync. Returns the share refused in the last interval.
+double Offer(SojournAdmission& a, Clock::time_point& t, int intervals, int per_interval, Clock::duration sojourn,
+             Clock::duration disk = {}) {
   static std::map<const SojournAdmission*, Commits> commits;
   Commits& c = commits[&a];
   int offered = 0, refused = 0;
@@ -36,7 +42,7 @@ double Offer(SojournAdmission& a, Clock::time_point& t, int intervals, int per_i
       t += std::chrono::microseconds(100000) / per_interval;
       c.Until(a, t);
       ++offered;
-      if (a.Admit(t)) c.due.emplace(t + sojourn, t);
+      if (a.Admit(t)) c.due.emplace(t + sojourn, Commits::Admitted{t, std::chrono::duration<double, std::milli>(disk).count()});
       else ++refused;
     }
   }
@@ -47,8 +53,21 @@ double Offer(SojournAdmission& a, Clock::time_point& t, int intervals, int per_i
 TEST(SojournAdmissionTest, ShortSojournsAdmitEverything) {
   SojournAdmission a;
   Clock::time_point t{};
-  EXPECT_EQ(Offer(a, t, 50, 96, milliseconds(3)), 0.0);
+  EXPECT_EQ(Offer(a, t, 50, 96, microseconds(800)), 0.0);
   EXPECT_EQ(a.refuse_fraction(), 0.0);
+}
+
+// The disk's share of a sojourn is not the load's: 20 ms sojourns of which
+// 19.5 ms were the WAL sync (a slow disk at nominal load) refuse nothing;
+// the same sojourns with 5 ms of sync (15 ms of queues) are a standing delay.
+TEST(SojournAdmissionTest, TheDisksShareIsDiscounted) {
+  SojournAdmission slow_disk;
+  Clock::time_point t{};
+  EXPECT_EQ(Offer(slow_disk, t, 50, 100, milliseconds(20), microseconds(19500)), 0.0);
+  EXPECT_EQ(slow_disk.refuse_fraction(), 0.0);
+  SojournAdmission queued;
+  Clock::time_point u{};
+  EXPECT_GT(Offer(queued, u, 10, 100, milliseconds(20), milliseconds(5)), 0.3);
 }
 
 // A standing delay above the target raises the refused share interval by
@@ -64,11 +83,11 @@ TEST(SojournAdmissionTest, StandingDelayRefusesAShareAndRecovers) {
   EXPECT_LE(a.refuse_fraction(), 0.95);
   // Evenly spread: with k = 1 and Δ = 0.5, one slow interval makes p = 0.5,
   // and of the next interval's 40 offers exactly 20 are refused.
-  SojournAdmission b(SojournAdmissionOptions{5.0, 100.0, 0.5, 0.95, 20, 1});
+  SojournAdmission b(SojournAdmissionOptions{1.0, 100.0, 0.5, 0.95, 20, 1});
   Clock::time_point u{};
   EXPECT_EQ(Offer(b, u, 1, 40, milliseconds(20)), 0.0);
   EXPECT_DOUBLE_EQ(Offer(b, u, 1, 40, milliseconds(20)), 0.5);
-  EXPECT_EQ(Offer(a, t, 40, 100, milliseconds(1)), 0.0);
+  EXPECT_EQ(Offer(a, t, 40, 100, microseconds(500)), 0.0);
   EXPECT_EQ(a.refuse_fraction(), 0.0);
 }
 
@@ -79,7 +98,7 @@ TEST(SojournAdmissionTest, RefusesOnlyAfterSlowIntervalsInARow) {
   Clock::time_point t{};
   for (int round = 0; round < 10; ++round) {
     EXPECT_EQ(Offer(a, t, 2, 100, milliseconds(20)), 0.0);
-    EXPECT_EQ(Offer(a, t, 1, 100, milliseconds(1)), 0.0);
+    EXPECT_EQ(Offer(a, t, 1, 100, microseconds(500)), 0.0);
   }
   EXPECT_EQ(a.refuse_fraction(), 0.0);
   // Three in a row: the interval after the third refuses Δ = 0.1 (9 or 10
@@ -99,8 +118,8 @@ TEST(SojournAdmissionTest, TheMedianDecides) {
     t += milliseconds(1);
     majority.Until(slow_majority, t);
     minority.Until(slow_minority, t);
-    if (slow_majority.Admit(t)) majority.due.emplace(t + milliseconds(i % 10 < 6 ? 20 : 1), t);
-    if (slow_minority.Admit(t)) minority.due.emplace(t + milliseconds(i % 10 < 4 ? 20 : 1), t);
+    if (slow_majority.Admit(t)) majority.due.emplace(t + (i % 10 < 6 ? milliseconds(20) : microseconds(500)), Commits::Admitted{t});
+    if (slow_minority.Admit(t)) minority.due.emplace(t + (i % 10 < 4 ? milliseconds(20) : microseconds(500)), Commits::Admitted{t});
   }
   EXPECT_GT(slow_majority.refuse_fraction(), 0.3);
   EXPECT_EQ(slow_minority.refuse_fraction(), 0.0);

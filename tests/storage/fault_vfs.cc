@@ -1,9 +1,11 @@
 #include "tests/storage/fault_vfs.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <thread>
 #include <unistd.h>
 
 namespace oltsm::storage::testing {
@@ -65,6 +67,12 @@ struct FaultVfsGlue {
     FaultFile* p = F(f);
     if (p->path) {
       FaultVfs& s = S();
+      std::chrono::microseconds delay{0};
+      {
+        std::lock_guard<std::mutex> lock(s.mutex_);
+        if (p->is_wal) delay = s.wal_sync_delay_;
+      }
+      if (delay.count() > 0) std::this_thread::sleep_for(delay);  // a slow disk
       std::lock_guard<std::mutex> lock(s.mutex_);
       if (p->is_wal && ++s.wal_syncs_ == s.fail_wal_sync_at_) {
         ++s.faults_;
@@ -218,6 +226,7 @@ void FaultVfs::Reset() {
   hook_ = nullptr;
   writes_ = wal_writes_ = wal_syncs_ = 0;
   fail_wal_write_at_ = fail_wal_sync_at_ = 0;
+  wal_sync_delay_ = std::chrono::microseconds{0};
   faults_ = 0;
 }
 
@@ -229,6 +238,11 @@ void FaultVfs::SetCrashHook(CrashHook hook) {
 void FaultVfs::FailWalWriteAt(std::int64_t n) {
   std::lock_guard<std::mutex> lock(mutex_);
   fail_wal_write_at_ = n;
+}
+
+void FaultVfs::SetWalSyncDelay(std::chrono::microseconds delay) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  wal_sync_delay_ = delay;
 }
 
 void FaultVfs::FailWalSyncAt(std::int64_t n) {

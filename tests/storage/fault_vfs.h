@@ -10,10 +10,11 @@
 // taken as durable at once (they follow syncs in SQLite's protocol; see the
 // doc). WriteCrashImageLocked() writes such an image to copies that the test
 // then opens with the default VFS. The shim can also fail the Nth xWrite or
-// xSync of the WAL with an I/O error.
+// xSync of the WAL with an I/O error, or make every WAL xSync slow.
 
 #include <sqlite3.h>
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -46,6 +47,8 @@ class FaultVfs {
   // with SQLITE_IOERR_WRITE (resp. SQLITE_IOERR_FSYNC); 0 = never.
   void FailWalWriteAt(std::int64_t n);
   void FailWalSyncAt(std::int64_t n);
+  // Makes every xSync of a WAL file take `delay` longer (a slow disk).
+  void SetWalSyncDelay(std::chrono::microseconds delay);
   std::int64_t faults_injected() const;
 
   // Writes the power-cut image of `db_path` (and of its -wal if tracked) to
@@ -75,6 +78,7 @@ class FaultVfs {
   std::int64_t fail_wal_write_at_ = 0;
   std::int64_t fail_wal_sync_at_ = 0;
   std::int64_t faults_ = 0;
+  std::chrono::microseconds wal_sync_delay_{0};
 };
 
 }  // namespace oltsm::storage::testing

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "storage/catalog.h"
+#include "tests/storage/fault_vfs.h"
 #include "tests/storage/test_util.h"
 
 namespace oltsm::storage {
@@ -361,6 +362,68 @@ TEST(MapStoreTest, AcknowledgementsFollowCommitOrderInBothSyncModes) {
     ASSERT_TRUE(map.ok());
     EXPECT_EQ(map->graph.node_count(), static_cast<std::size_t>(kBatches));
   }
+}
+
+// SubmitTimed reports the disk's share of each batch's time in the store
+// (what admission by sojourn discounts). On a disk whose WAL sync takes
+// 60 ms, in both sync modes: every batch's share covers its sync (≥ 60 ms)
+// and never exceeds the batch's whole time from Submit to its callback; a
+// batch submitted while another's sync runs waits on the disk before its
+// own transaction (pipelined: held back for that sync, up to the group
+// window; serial: behind the COMMIT that fsyncs).
+TEST(MapStoreTest, SubmitTimedReportsTheDisksShare) {
+  testing::FaultVfs& vfs = testing::FaultVfs::Get();
+  vfs.Reset();
+  constexpr auto kSync = std::chrono::milliseconds(60);
+  for (const bool pipelined : {true, false}) {
+    SCOPED_TRACE(pipelined ? "pipelined" : "serial");
+    const std::string path = NewMap(testing::FreshDir(pipelined ? "_dw_pipelined" : "_dw_serial"));
+    MapStoreOptions opt;
+    opt.pipelined_sync = pipelined;
+    opt.group_commit_window_us = 2000;
+    opt.vfs_name = testing::FaultVfs::kName;
+    auto store = MapStore::Open(path, opt);
+    ASSERT_TRUE(store.ok()) << store.status().ToString();
+    {  // the WAL's first commit (SQLite syncs its header inside that COMMIT)
+      WriteBatch first;
+      first.delta.upserted_nodes.push_back(MakeNode(100, 0));
+      ASSERT_TRUE((*store)->Apply({first}).ok());
+    }
+    vfs.SetWalSyncDelay(kSync);
+    struct Seen {
+      double sojourn_ms = -1;
+      MapStore::DiskWait disk;
+      bool ok = false;
+    };
+    constexpr int kBatches = 4;
+    std::mutex mu;
+    std::vector<Seen> seen(kBatches);
+    for (int k = 0; k < kBatches; ++k) {
+      WriteBatch b;
+      b.delta.upserted_nodes.push_back(MakeNode(1 + k, 0));
+      const auto submitted = std::chrono::steady_clock::now();
+      (*store)->SubmitTimed(std::move(b), [&, k, submitted](core::Status st, std::int64_t, const MapStore::DiskWait& d) {
+        std::lock_guard<std::mutex> lock(mu);
+        seen[k].ok = st.ok();
+        seen[k].disk = d;
+        seen[k].sojourn_ms =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - submitted).count();
+      });
+      // The next batch arrives while this one's sync runs.
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    (*store)->Close();
+    vfs.SetWalSyncDelay(std::chrono::microseconds(0));
+    for (int k = 0; k < kBatches; ++k) {
+      SCOPED_TRACE(k);
+      ASSERT_TRUE(seen[k].ok);
+      EXPECT_GE(seen[k].disk.sync_ms, 60.0);
+      EXPECT_LE(seen[k].disk.total_ms(), seen[k].sojourn_ms + 0.01);
+    }
+    // The second batch queued 10 ms into the first one's 60 ms sync.
+    EXPECT_GT(seen[1].disk.held_ms, 0.5);
+  }
+  vfs.Reset();
 }
 
 // Submit after Close answers Unavailable at once on the caller's thread.

@@ -13,11 +13,12 @@ void SojournAdmission::Roll(Clock::time_point now) {
   }
   while (now - interval_start_ >= interval) {
     bool slow = false;
-    if (static_cast<int>(delays_ms_.size()) >= std::max(1, options_.min_commits)) {
+    if (!delays_ms_.empty()) {
       // d_med = median of s − w over the interval's commits
       auto mid = delays_ms_.begin() + static_cast<std::ptrdiff_t>(delays_ms_.size() / 2);
       std::nth_element(delays_ms_.begin(), mid, delays_ms_.end());
-      slow = *mid > options_.target_ms;
+      last_median_ms_ = *mid;
+      slow = static_cast<int>(delays_ms_.size()) >= std::max(1, options_.min_commits) && *mid > options_.target_ms;
     }
     // Refusing starts after k slow intervals in a row; then per interval
     // p ← min(p_max, p + Δ) if d_med > target, else max(0, p − Δ/2).
@@ -63,6 +64,11 @@ double SojournAdmission::RefuseFractionAt(Clock::time_point now) {
   std::lock_guard lock(mutex_);
   Roll(now);
   return p_;
+}
+
+double SojournAdmission::last_median_ms() const {
+  std::lock_guard lock(mutex_);
+  return last_median_ms_;
 }
 
 double SojournAdmission::refuse_fraction() const {

@@ -63,8 +63,9 @@ class SojournAdmission {
   using Clock = std::chrono::steady_clock;
   explicit SojournAdmission(SojournAdmissionOptions options = {}) : options_(options) {}
 
-  // A frame admitted at `admitted` was committed at `now`, having waited
-  // `disk_ms` of that on the WAL sync (MapStore::DiskWait::total_ms).
+  // A frame admitted at `admitted` was durable at `now`, having waited
+  // `disk_ms` of that on the WAL sync (MapStore::DiskWait). Calls come in
+  // commit order.
   void Observe(Clock::time_point admitted, Clock::time_point now, double disk_ms = 0.0);
   // Whether a frame offered at `now` is admitted.
   bool Admit(Clock::time_point now);
@@ -73,6 +74,9 @@ class SojournAdmission {
   // p as of `now`: the intervals ended since the last offer or commit are
   // closed first (an idle map's p decays though nothing is offered).
   double RefuseFractionAt(Clock::time_point now);
+  // d_med of the last interval that had commits (whatever their number; 0
+  // before the first): what an operator compares the target with.
+  double last_median_ms() const;
 
  private:
   void Roll(Clock::time_point now);  // closes intervals that ended before `now`
@@ -84,6 +88,7 @@ class SojournAdmission {
   std::vector<float> delays_ms_;  // s − w of the current interval's commits
   int slow_run_ = 0;  // slow intervals in a row
   double p_ = 0.0;
+  double last_median_ms_ = 0.0;
   double credit_ = 0.0;
 };
 

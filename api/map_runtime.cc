@@ -406,9 +406,9 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
     {
       std::lock_guard lock(committed_mutex_);
       if (st.ok()) {
-        if (options_.admission.target_ms > 0) {
-          admission_.Observe(pending->admitted, std::chrono::steady_clock::now(), disk.total_ms());
-        }
+        // Up to when the frame was durable: the callbacks of a sync's later
+        // commits wait for the earlier ones', more of them the slower the disk.
+        if (options_.admission.target_ms > 0) admission_.Observe(pending->admitted, disk.durable_at, disk.total_ms());
         for (const FrameOutcome& o : *outcomes) {
           if (!o.duplicate) committed_[o.robot_id] = {o.boot_id, o.seq};
         }

@@ -89,10 +89,11 @@ struct MapRuntimeOptions {
   int max_queue_delay_ms = 40;
   // Admission by sojourn (api/admission.h, Offer): a fraction of the frames
   // offered is refused while admitted frames' median time from admission to
-  // commit over an interval exceeds admission.target_ms. target_ms 0 = off
-  // (the default: a robot replaying its backlog flat out on a busy machine
-  // is refused too, and frames after a refused one in its window commit
-  // first).
+  // durable commit, less their wait on the WAL sync, over an interval
+  // exceeds admission.target_ms. target_ms 0 = off (here; the server turns
+  // it on, --admission-target-ms 1). A client that keeps several frames in
+  // flight must expect a refused frame's successors to commit before it is
+  // re-sent (the re-sent frame is then a duplicate: docs/API.md).
   SojournAdmissionOptions admission{0.0};
   // Loop closure and relocalization through the localizer (DESIGN §3.5–3.6),
   // against the index the maintainer publishes (it may trail the graph by a
@@ -153,10 +154,12 @@ class MapRuntime {
   // again. Thread-safe.
   core::Status Offer();
   // What admission does (for /metrics): the share p of offers it refuses
-  // now, the offers it refused since the map was opened, and the frames
-  // queued for the strand. Thread-safe.
+  // now, the offers it refused since the map was opened, the median delay it
+  // last saw (net of the disk) and the frames queued for the strand.
+  // Thread-safe.
   double admission_refuse_fraction() { return admission_.RefuseFractionAt(std::chrono::steady_clock::now()); }
   std::uint64_t admission_refused() const { return admission_refused_.load(std::memory_order_relaxed); }
+  double admission_median_delay_ms() const { return admission_.last_median_ms(); }
   std::size_t queued_frames() const;
 
   // Applies validated frames in order on the strand and answers once they

@@ -83,6 +83,12 @@ struct ServiceMetrics::Impl {
           .Name("oltsm_map_admission_refused_frames")
           .Help("Requests of frames admission by sojourn refused (503) since the map was opened")
           .Register(registry);
+  prometheus::Family<prometheus::Gauge>& admission_delay =
+      prometheus::BuildGauge()
+          .Name("oltsm_map_admission_delay_seconds")
+          .Help("Median time from admission to durable commit, less the wait on the WAL sync, of the frames "
+                "committed in the last 100 ms interval that had any (what --admission-target-ms is compared with)")
+          .Register(registry);
   prometheus::Family<prometheus::Gauge>& queued_frames =
       prometheus::BuildGauge()
           .Name("oltsm_map_queued_frames")
@@ -172,10 +178,11 @@ void ServiceMetrics::SetLayoutGauges(const std::string& map, std::int64_t revisi
 }
 
 void ServiceMetrics::SetAdmissionGauges(const std::string& map, double refuse_fraction, std::uint64_t refused,
-                                        std::size_t queued_frames) {
+                                        double median_delay_ms, std::size_t queued_frames) {
   const prometheus::Labels labels{{"map", impl_->MapLabel(map)}};
   impl_->admission_refuse_fraction.Add(labels).Set(refuse_fraction);
   impl_->admission_refused.Add(labels).Set(static_cast<double>(refused));
+  impl_->admission_delay.Add(labels).Set(median_delay_ms / 1000.0);
   impl_->queued_frames.Add(labels).Set(static_cast<double>(queued_frames));
 }
 

@@ -18,6 +18,7 @@
 //   oltsm_map_revision{map}, oltsm_map_nodes{map}, oltsm_map_edges{map}, oltsm_map_robots{map}
 //                                                    gauges, set from the snapshots at each scrape
 //   oltsm_map_admission_refuse_fraction{map}, oltsm_map_admission_refused_frames{map},
+//   oltsm_map_admission_delay_seconds{map},
 //   oltsm_map_queued_frames{map}                      gauges of admission, set at each scrape
 //   oltsm_localize_thread_nice                       nice value of the localize threads (−10, or 0
 //                                                    when raising priorities is not permitted)
@@ -67,10 +68,11 @@ class ServiceMetrics {
   void SetLayoutGauges(const std::string& map, std::int64_t revision, std::size_t solves,
                        double last_solve_seconds);
   // Sets the per-map gauges of admission: the share of frames refused now
-  // (admission by sojourn), those it refused since the map was opened, and
-  // the frames queued for the map's strand.
+  // (admission by sojourn), those it refused since the map was opened, the
+  // median delay net of the disk it last saw, and the frames queued for the
+  // map's strand.
   void SetAdmissionGauges(const std::string& map, double refuse_fraction, std::uint64_t refused,
-                          std::size_t queued_frames);
+                          double median_delay_ms, std::size_t queued_frames);
   // Sets the nice value the localize threads run at (App::localize_nice).
   void SetLocalizeNice(int nice);
   // The Prometheus text exposition (format 0.0.4) of everything above.

@@ -120,6 +120,7 @@ struct MapStore::Impl {
     core::Status status;  // !written: what the jobs are answered
     bool written = false;
     Clock::time_point committed;
+    Clock::time_point synced;     // pipelined: the WAL sync that covers it returned
     sqlite3_file* wal = nullptr;  // the writer connection's WAL handle
     CommitInfo info;
   };
@@ -590,6 +591,7 @@ void MapStore::Impl::Finish(Committed& c, const core::Status& status) {
     DiskWait wait;
     wait.held_ms = j.held_ms;
     wait.sync_ms = pipelined ? c.info.sync_wait_ms + c.info.sync_ms : c.info.commit_ms;
+    wait.durable_at = pipelined ? c.synced : c.committed;
     j.done(core::Status::Ok(), c.info.revision, wait);
   }
   if (options.commit_observer) options.commit_observer(c.info);
@@ -633,6 +635,7 @@ void MapStore::Impl::SyncLoop() {
         Finish(c, c.status);
         continue;
       }
+      c.synced = synced;
       c.info.sync_wait_ms = Ms(start - c.committed);
       c.info.sync_ms = Ms(synced - start);
       c.info.commits_per_sync = written;

@@ -25,6 +25,7 @@
 // retry-after) and nothing is retried; a restart (Open + Load) reloads the
 // committed state from disk.
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -188,6 +189,9 @@ class MapStore {
   struct DiskWait {
     double held_ms = 0;  // held back while a WAL sync ran (or for the group window)
     double sync_ms = 0;  // then: waiting for and in the WAL sync (pipelined), or the COMMIT with its fsync
+    // When the batch was durable (the sync, or the COMMIT, returned): its
+    // callback may run later, after those of earlier batches of the sync.
+    std::chrono::steady_clock::time_point durable_at{};
     double total_ms() const { return held_ms + sync_ms; }
   };
   using TimedDone = std::function<void(core::Status, std::int64_t revision, const DiskWait& disk)>;

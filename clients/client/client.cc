@@ -6,7 +6,10 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/version.hpp>
 #include <boost/beast/websocket.hpp>
+#include <algorithm>
 #include <chrono>
+#include <nlohmann/json.hpp>
+#include <thread>
 
 namespace oltsm::client {
 
@@ -213,6 +216,29 @@ core::Status WebSocketStream::Close() {
   impl_->ws.close(websocket::close_code::normal, ec);
   if (ec) return Transport("websocket close", ec);
   return core::Status::Ok();
+}
+
+int RetryAfterMs(int http_status, const std::string& answer_body) {
+  const nlohmann::json a = nlohmann::json::parse(answer_body, nullptr, /*allow_exceptions=*/false);
+  const bool object = a.is_object();
+  int status = http_status;
+  if (status == 0 && object && a.contains("status") && a["status"].is_number_integer()) status = a["status"].get<int>();
+  const bool slow_down = object && a.value("type", "") == "slow_down";
+  if (!slow_down && status != 429 && status != 503) return -1;
+  const nlohmann::json ms = object && a.contains("retry_after_ms") ? a["retry_after_ms"] : nlohmann::json();
+  return std::clamp(ms.is_number() ? static_cast<int>(ms.get<double>()) : 1000, 1, 10000);
+}
+
+core::Result<HttpResponse> PostResending(HttpClient& http, const std::string& target, const std::string& body,
+                                         int max_refusals, int* refused) {
+  for (int n = 0;; ++n) {
+    auto r = http.Post(target, body);
+    if (!r.ok()) return r;
+    const int wait = RetryAfterMs(r->status, r->body);
+    if (wait < 0 || n >= max_refusals) return r;
+    if (refused) ++*refused;
+    std::this_thread::sleep_for(std::chrono::milliseconds(wait));
+  }
 }
 
 }  // namespace oltsm::client

@@ -59,6 +59,21 @@ class HttpClient {
   std::unique_ptr<Impl> impl_;
 };
 
+// A refusal that means "come back later": over the token's rate (429), past
+// the map's capacity (503: admission, a full writer queue, shutting down),
+// or on the robot stream a slow_down or a problem with status 429/503.
+// Nothing of the request was applied. Returns how long to wait before
+// sending it again — the answer's retry_after_ms (1 s without one, clamped
+// to 1 ms–10 s) — or -1 for any other answer. `http_status` 0 for a stream
+// message.
+[[nodiscard]] int RetryAfterMs(int http_status, const std::string& answer_body);
+
+// POST `body`, sent again after every refusal RetryAfterMs accepts, at most
+// `max_refusals` times (then the last refusal is returned); `*refused` (may
+// be null) counts the refusals.
+[[nodiscard]] core::Result<HttpResponse> PostResending(HttpClient& http, const std::string& target,
+                                                       const std::string& body, int max_refusals, int* refused);
+
 // A WebSocket (text messages) to `target` on the server, e.g.
 // "/v1/maps/demo/stream?robot=r1", with the bearer token in the upgrade.
 class WebSocketStream {

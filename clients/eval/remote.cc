@@ -79,7 +79,8 @@ class HttpRemote : public RemoteOurs {
         ++next;
       }
       body += "]}";
-      auto r = http_->Post("/v1/maps/" + map_ + "/frames", body);
+      // Refused for now (429, 503 past capacity): sent again after retry_after_ms.
+      auto r = client::PostResending(*http_, "/v1/maps/" + map_ + "/frames", body, 1000, nullptr);
       if (!r.ok()) return r.status();
       if (!r->ok()) return Refused(fmt::format("POST frames {}–{}", first + 1, next), *r);
       const json a = ParseOrNull(r->body);

@@ -92,11 +92,16 @@ struct RobotPlan {
 
 struct ReplayTotals {
   std::mutex mutex;  // guards everything below
-  std::int64_t sent = 0, duplicates = 0, new_nodes = 0;
+  std::int64_t sent = 0, duplicates = 0, new_nodes = 0, refused = 0;
   std::map<std::string, std::int64_t> states;
   std::vector<double> latency_ms;
   std::string first_error;
 };
+
+// A frame refused (client::RetryAfterMs: 429, 503, slow_down) this many
+// times in a row ends the robot's replay; until then it is sent again after
+// each refusal's retry_after_ms.
+constexpr int kMaxRefusals = 1000;
 
 void ReplayRobot(const Common& common, const ReplayArgs& args, const RobotPlan& plan, ReplayTotals* totals) {
   auto fail = [&](const std::string& e) {
@@ -146,10 +151,23 @@ void ReplayRobot(const Common& common, const ReplayArgs& args, const RobotPlan& 
       std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(t)));
     }
     const auto sent_at = Clock::now();
+    int refusals = 0;
     if (ws) {
-      if (core::Status st = ws->Send(texts.front()); !st.ok()) return fail(st.ToString());
-      auto answer = ws->Receive();
-      if (!answer.ok()) return fail(answer.status().ToString());
+      core::Result<std::string> answer = core::Unavailable("not sent");
+      for (;;) {
+        if (core::Status st = ws->Send(texts.front()); !st.ok()) return fail(st.ToString());
+        answer = ws->Receive();
+        if (!answer.ok()) return fail(answer.status().ToString());
+        const int wait = client::RetryAfterMs(0, *answer);
+        if (wait < 0) break;
+        if (refusals == kMaxRefusals) return fail("refused " + std::to_string(refusals + 1) + " times: " + *answer);
+        ++refusals;
+        std::this_thread::sleep_for(std::chrono::milliseconds(wait));
+      }
+      {
+        std::lock_guard lock(totals->mutex);
+        totals->refused += refusals;
+      }
       const json a = ParseOrNull(*answer);
       if (a.is_discarded() || (a.contains("status") && a["status"].is_number())) return fail("refused: " + *answer);
       account(a, std::chrono::duration<double, std::milli>(Clock::now() - sent_at).count());
@@ -163,7 +181,11 @@ void ReplayRobot(const Common& common, const ReplayArgs& args, const RobotPlan& 
       for (std::size_t k = 0; k < texts.size(); ++k) body += (k ? "," : "") + texts[k];
       body += "]}";
     }
-    auto r = http->Post("/v1/maps/" + args.map + "/frames", body);
+    auto r = client::PostResending(*http, "/v1/maps/" + args.map + "/frames", body, kMaxRefusals, &refusals);
+    {
+      std::lock_guard lock(totals->mutex);
+      totals->refused += refusals;
+    }
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - sent_at).count();
     if (!r.ok()) return fail(r.status().ToString());
     if (!r->ok()) return fail(fmt::format("HTTP {} {}", r->status, r->body));
@@ -317,6 +339,7 @@ int RunReplay(const Common& common, const ReplayArgs& args) {
   json summary = {{"robots", plans.size()},
                   {"frames_acknowledged", totals.sent},
                   {"duplicates", totals.duplicates},
+                  {"refused_and_resent", totals.refused},
                   {"new_nodes", totals.new_nodes},
                   {"states", totals.states},
                   {"seconds", s},

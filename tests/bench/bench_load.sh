@@ -6,8 +6,9 @@
 #          a rate step for the highest rate with p99 ≤ 20 ms; 2× and 4×
 #          overload against per-robot token limits (429; over HTTP and over
 #          the robot stream with immediate slow_downs) and 64 robots at 2×
-#          without limits (queue, 503), again with admission by sojourn on
-#          (and 32 × 30 with it on); localization p99 on a campus map while
+#          without limits (admission by sojourn, the server's default: 503),
+#          again with admission off (the writer queue's rule alone); every
+#          other phase runs the server's defaults; localization p99 on a campus map while
 #          ingest runs (campus frames as generated, 5/s, and the same route
 #          at 30/s), then 64 robots at 2× on that map (its RSS). Every
 #          phase's JSON lands in OUTDIR/load-*.json.
@@ -142,18 +143,16 @@ load over2x-429-ws --map load --frames "$WORK/campus10/C2.frames.jsonl" --robots
   --token-prefix load-rate30-token- --transport ws --ws-slow-down immediate
 load over4x-429-ws --map load --frames "$WORK/campus20/C2.frames.jsonl" --robots 32 --rates 120 --duration 10 \
   --token-prefix load-rate30-token- --transport ws --ws-slow-down immediate
-# 64 connections at 2× the target aggregate (1920 frames/s), no token limit: the writer queue (503).
-load over2x-64conn --map load --frames "$C/C0.frames.jsonl" --robots 64 --rates 30 --duration 10 --token-prefix load-free-token-
-stop
-# The same map with admission by sojourn on (--admission-target-ms 2: about
-# twice the median commit at 32 × 30–40 on this machine, docs/SERVER.md):
-# 64 × 30 again, where a share should be refused before parsing, then the
-# nominal 32 × 30, where nothing should be.
-start "$WORK/data" --admission-target-ms 2
+# 64 connections at 2× the target aggregate (1920 frames/s), no token limit:
+# admission by sojourn (on by default, docs/SERVER.md) refuses a share (503)
+# before parsing.
 load over2x-64conn-admission --map load --frames "$C/C0.frames.jsonl" --robots 64 --rates 30 --duration 10 \
   --token-prefix load-free-token-
-load main-http-admission --map load --frames "$C/C0.frames.jsonl" --robots 32 --rates 30 --duration 10 \
-  --token-prefix load-free-token-
+stop
+# The same with admission off (--admission-target-ms 0): only the writer
+# queue's rule refuses (503), once 40 ms of mapping are queued.
+start "$WORK/data" --admission-target-ms 0
+load over2x-64conn --map load --frames "$C/C0.frames.jsonl" --robots 64 --rates 30 --duration 10 --token-prefix load-free-token-
 stop
 
 # Localization on a large map while ingest runs: pre-load the campus, then localize during a 32 × 30 run.

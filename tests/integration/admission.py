@@ -18,9 +18,11 @@ With ADMISSION=on the server runs with a target far below any commit time
   to its token;
 - over the robot stream (400 frames/s), a frame refused past capacity is answered with a
   slow_down of reason "capacity" (one message per frame).
-With ADMISSION=off (the default) the same flood is never refused.
+With ADMISSION=off (--admission-target-ms 0) the same flood is never
+refused and nothing is measured. With ADMISSION=default (no flag: on, 1 ms)
+the median delay is on /metrics and a robot at 10 frames/s is never refused.
 
-usage: admission.py HOST:PORT DATASET_DIR on|off
+usage: admission.py HOST:PORT DATASET_DIR on|off|default
 """
 import asyncio
 import json
@@ -79,6 +81,32 @@ def frame(robot, boot, seq):
     return f
 
 
+def gauge(name):
+    with urllib.request.urlopen(urllib.request.Request(BASE + "/metrics", headers=AUTH), timeout=30) as r:
+        for line in r.read().decode().splitlines():
+            if line.startswith(name + '{map="hall"}'):
+                return float(line.split()[-1])
+    fail(f"/metrics has no {name} for map hall")
+
+
+if ADMISSION == "default":
+    # On by default: the median delay it compares with its target is on
+    # /metrics once frames commit; a robot at 10 frames/s is never refused.
+    trickle = []
+    for seq in range(1, 21):
+        trickle.append(request("POST", "/v1/maps/hall/frames", frame("trickle", "t", seq))[0])
+        time.sleep(0.1)
+    if any(s != 200 for s in trickle):
+        fail(f"default server: a robot at 10 frames/s must never be refused: {trickle}")
+    delay = gauge("oltsm_map_admission_delay_seconds")
+    if not 0 < delay < 1:
+        fail(f"default server: admission must be on (a median delay on /metrics), got {delay}")
+    if gauge("oltsm_map_admission_refused_frames") != 0:
+        fail("default server: nothing refused at 10 frames/s")
+    ok(f"default server: admission on (median delay net of the disk {1000 * delay:.2f} ms), "
+       "20 frames at 10/s all admitted")
+    sys.exit(0)
+
 results = {}  # robot → [(seq, status, headers, body)]
 
 
@@ -111,6 +139,8 @@ if ADMISSION == "off":
         text = r.read().decode()
     if 'oltsm_map_admission_refused_frames{map="hall"} 0' not in text:
         fail("admission off: /metrics must count 0 refusals for map hall")
+    if gauge("oltsm_map_admission_delay_seconds") != 0:
+        fail("admission off: nothing measured, the median delay on /metrics must be 0")
     ok(f"admission off: {len(answers)} frames in {FLOOD_S:.0f} s, none refused")
     sys.exit(0)
 if not refused or by_status.get(200, 0) == 0:
@@ -125,14 +155,6 @@ for seq, st, headers, body in refused:
         fail(f"a refusal that does not say why: {body}")
 ok(f"admission on: {len(answers)} frames in {FLOOD_S:.0f} s, {len(refused)} refused 503 with Retry-After "
    f"and a problem body ({refused[0][3]['detail']!r})")
-
-def gauge(name):
-    with urllib.request.urlopen(urllib.request.Request(BASE + "/metrics", headers=AUTH), timeout=30) as r:
-        for line in r.read().decode().splitlines():
-            if line.startswith(name + '{map="hall"}'):
-                return float(line.split()[-1])
-    fail(f"/metrics has no {name} for map hall")
-
 
 # /metrics says what admission did: every HTTP refusal is counted.
 counted = gauge("oltsm_map_admission_refused_frames")

@@ -2,7 +2,8 @@
 # Admission by sojourn on the real server binary (admission.py): a flood of
 # frames against a target below any commit time is refused in part, with
 # 503, Retry-After and a problem body, and applies nothing it refused; the
-# same flood on a server with admission off (the default) is never refused.
+# same flood on a server with admission off (--admission-target-ms 0) is
+# never refused; a default server has it on (its median delay on /metrics).
 # usage: admission_test.sh SERVER_BINARY DATASET_TOOL BUILD_DIR
 set -euo pipefail
 SERVER=$1
@@ -18,7 +19,10 @@ cat >"$WORK/tokens.json" <<'JSON'
             {"token": "admission-metered-token", "role": "robot", "robot_id": "metered",
              "rate_per_s": 0.001, "burst": 30}]}
 JSON
-start_server "$WORK/data-off" --tokens "$WORK/tokens.json"
+start_server "$WORK/data-default" --tokens "$WORK/tokens.json"
+$PY "$(dirname "$0")/admission.py" "127.0.0.1:$PORT" "$WORK/hallway" default || fail "admission default"
+stop_server
+start_server "$WORK/data-off" --tokens "$WORK/tokens.json" --admission-target-ms 0
 $PY "$(dirname "$0")/admission.py" "127.0.0.1:$PORT" "$WORK/hallway" off || fail "admission off"
 stop_server
 start_server "$WORK/data-on" --tokens "$WORK/tokens.json" --admission-target-ms 0.001

@@ -12,14 +12,20 @@ mkdir -p "$WORK"
 source "$(dirname "$0")/lib.sh"
 trap cleanup_server EXIT
 "$DATASET_TOOL" generate --world hallway --seed 7 --out "$WORK/hallway" --sessions LH0 --covariance off >/dev/null
-start_server "$WORK/data"
+# streams.py streams a session flat out with 8 frames in flight: a backlog
+# faster than the map's pace, of which admission by sojourn (on by default)
+# may refuse a share when the machine is busy; this test is about the
+# stream's answers, so it runs without it.
+start_server "$WORK/data" --admission-target-ms 0
 $PY "$(dirname "$0")/streams.py" "127.0.0.1:$PORT" "$WORK/hallway" "$SERVER_PID" || fail "streams"
 stop_server
 QUEUE=32
 # Without loop closure each robot's replay of the session maps its own copy
 # of the hallway, so the events are many more than the queue holds (with it,
 # the later robots tie to the first one's nodes and add few events).
-start_server "$WORK/data-resync" --ws-queue-messages "$QUEUE" --idle-timeout 120 --no-loop-closure
+# (Six robots flat out, every frame expected to map: admission off, as above.)
+start_server "$WORK/data-resync" --ws-queue-messages "$QUEUE" --idle-timeout 120 --no-loop-closure \
+  --admission-target-ms 0
 $PY "$(dirname "$0")/streams_resync.py" "127.0.0.1:$PORT" "$WORK/hallway" "$SERVER_PID" "$QUEUE" ||
   fail "streams (a subscriber that stops reading)"
 stop_server

@@ -394,6 +394,7 @@ TEST(MapStoreTest, SubmitTimedReportsTheDisksShare) {
       double sojourn_ms = -1;
       MapStore::DiskWait disk;
       bool ok = false;
+      bool durable_in_order = false;
     };
     constexpr int kBatches = 4;
     std::mutex mu;
@@ -406,8 +407,10 @@ TEST(MapStoreTest, SubmitTimedReportsTheDisksShare) {
         std::lock_guard<std::mutex> lock(mu);
         seen[k].ok = st.ok();
         seen[k].disk = d;
-        seen[k].sojourn_ms =
-            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - submitted).count();
+        const auto now = std::chrono::steady_clock::now();
+        seen[k].sojourn_ms = std::chrono::duration<double, std::milli>(now - submitted).count();
+        // Durable after its sync, before its callback.
+        seen[k].durable_in_order = d.durable_at - submitted >= std::chrono::milliseconds(60) && d.durable_at <= now;
       });
       // The next batch arrives while this one's sync runs.
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -419,6 +422,7 @@ TEST(MapStoreTest, SubmitTimedReportsTheDisksShare) {
       ASSERT_TRUE(seen[k].ok);
       EXPECT_GE(seen[k].disk.sync_ms, 60.0);
       EXPECT_LE(seen[k].disk.total_ms(), seen[k].sojourn_ms + 0.01);
+      EXPECT_TRUE(seen[k].durable_in_order);
     }
     // The second batch queued 10 ms into the first one's 60 ms sync.
     EXPECT_GT(seen[1].disk.held_ms, 0.5);

@@ -14,11 +14,16 @@ add_test(NAME integration.streams
           $<TARGET_FILE:oltsm-dataset> ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(integration.streams PROPERTIES TIMEOUT 300)
 # Admission by sojourn (--admission-target-ms): refusals past capacity over
-# HTTP and the robot stream; off by default.
+# HTTP and the robot stream; on by default (1 ms), off with 0.
 add_test(NAME integration.admission
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/admission_test.sh $<TARGET_FILE:oltsm-server>
           $<TARGET_FILE:oltsm-dataset> ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(integration.admission PROPERTIES TIMEOUT 300)
+# `oltsm replay` re-sends frames refused for now (429, slow_down).
+add_test(NAME integration.replay_resend
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/replay_test.sh $<TARGET_FILE:oltsm-server>
+          $<TARGET_FILE:oltsm-dataset> $<TARGET_FILE:oltsm> ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(integration.replay_resend PROPERTIES TIMEOUT 120)
 # Data exchange and operations (issue 7): export/import, GraphML via networkx,
 # metrics, stats, snapshot; and the OpenAPI document (routes covered; redocly
 # lint, skipped when npm cannot install it).

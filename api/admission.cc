@@ -14,7 +14,7 @@ void SojournAdmission::Roll(Clock::time_point now) {
   while (now - interval_start_ >= interval) {
     bool slow = false;
     if (!delays_ms_.empty()) {
-      // d_med = median of s − w over the interval's commits
+      // d_med = median of d over the interval's commits
       auto mid = delays_ms_.begin() + static_cast<std::ptrdiff_t>(delays_ms_.size() / 2);
       std::nth_element(delays_ms_.begin(), mid, delays_ms_.end());
       last_median_ms_ = *mid;
@@ -37,12 +37,12 @@ void SojournAdmission::Roll(Clock::time_point now) {
   }
 }
 
-void SojournAdmission::Observe(Clock::time_point admitted, Clock::time_point now, double disk_ms) {
+void SojournAdmission::Observe(Clock::time_point admitted, Clock::time_point now, double service_ms) {
   std::lock_guard lock(mutex_);
   Roll(now);
-  // d = s − w
+  // d = s − w − m
   const double sojourn_ms = std::chrono::duration<double, std::milli>(now - admitted).count();
-  delays_ms_.push_back(static_cast<float>(std::max(0.0, sojourn_ms - disk_ms)));
+  delays_ms_.push_back(static_cast<float>(std::max(0.0, sojourn_ms - service_ms)));
 }
 
 bool SojournAdmission::Admit(Clock::time_point now) {

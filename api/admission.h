@@ -10,23 +10,29 @@
 // durable commit — in the manner of CoDel (Nichols & Jacobson, "Controlling
 // Queue Delay", 2012), with two changes.
 //
-// The disk's share is taken out. A frame's sojourn s contains its wait on
-// the WAL sync: held back while the previous sync ran, then its own sync
-// (MapStore::DiskWait, w). That share is set by the disk, not by the load —
-// 0.5 ms of a 0.9 ms sojourn at 32 robots × 30 frames/s on this machine's
-// disk, 10.8 ms of 11.2 ms with a 5 ms fsync — so a target on s would be
-// a property of the disk. What is left, d = s − w, is the strand's queue,
-// the mapping, the writer's queue behind a busy writer and the rows' writes:
-// at 32 × 30 its interval medians stay below 0.6 ms with a 0.3, 2.5 or 5.6 ms
-// sync alike, and past capacity (64 × 30) they are 1.2–1.7 ms with each
-// (docs/PERFORMANCE.md "Fifteenth session").
+// What is not waiting is taken out. A request's sojourn s (admission to
+// durable, for every frame it carries) holds two parts set by something
+// other than the load: its wait on the WAL sync — held back while a sync
+// ran, then its own sync (MapStore::DiskWait, w) — which is the disk's
+// (0.4 ms of a 0.9 ms sojourn at 32 robots × 30 frames/s on this machine's
+// disk, 10.5 of 11.5 ms with a 5 ms fsync), and the strand's own time on its
+// frames, m, which is the request's size (8 frames in one POST take 8 times
+// one). What is left,
+//
+//   d = s − w − m,
+//
+// is waiting: for the strand, for a busy writer, for a core. A client with
+// one request in flight, of whatever size, leaves d near 0; CPU contention
+// or a queue raise it, on any disk (docs/PERFORMANCE.md "Fifteenth session"
+// has its interval medians at nominal load and past capacity, with a 0.3
+// and a 5.6 ms sync).
 //
 // The interval's median, not its minimum, decides: CPU contention does not
 // leave a standing queue (the fastest frame of an interval still commits at
 // once) but it moves the whole distribution. Per interval I with at least
 // n_min commits:
 //
-//   d_med = median over the frames committed in I of (s − w)
+//   d_med = median of d over the requests committed in I
 //   p    ← min(p_max, p + Δ)   if d_med > target      (standing delay: refuse more)
 //   p    ← max(0, p − Δ / 2)   otherwise, or fewer than n_min commits (recovering)
 //
@@ -63,10 +69,11 @@ class SojournAdmission {
   using Clock = std::chrono::steady_clock;
   explicit SojournAdmission(SojournAdmissionOptions options = {}) : options_(options) {}
 
-  // A frame admitted at `admitted` was durable at `now`, having waited
-  // `disk_ms` of that on the WAL sync (MapStore::DiskWait). Calls come in
+  // A request's frames admitted at `admitted` were durable at `now`;
+  // `service_ms` of that was not waiting: the WAL sync's share
+  // (MapStore::DiskWait) and the strand's own time on them. Calls come in
   // commit order.
-  void Observe(Clock::time_point admitted, Clock::time_point now, double disk_ms = 0.0);
+  void Observe(Clock::time_point admitted, Clock::time_point now, double service_ms = 0.0);
   // Whether a frame offered at `now` is admitted.
   bool Admit(Clock::time_point now);
   // The current refusal fraction p.
@@ -85,7 +92,7 @@ class SojournAdmission {
   mutable std::mutex mutex_;
   Clock::time_point interval_start_{};
   bool started_ = false;
-  std::vector<float> delays_ms_;  // s − w of the current interval's commits
+  std::vector<float> delays_ms_;  // d of the current interval's commits
   int slow_run_ = 0;  // slow intervals in a row
   double p_ = 0.0;
   double last_median_ms_ = 0.0;

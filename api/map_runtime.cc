@@ -16,6 +16,7 @@ struct MapRuntime::Pending {
   std::vector<core::Frame> frames;
   FramesDone done;
   std::chrono::steady_clock::time_point admitted;
+  double mapping_ms = 0;  // the strand's time on these frames (ProcessOnStrand up to Submit)
 };
 
 core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRecord& record,
@@ -400,15 +401,20 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
   if (robot_rows.empty()) {  // only duplicates: nothing to write
     return answer_after_dups(snapshot()->revision);
   }
+  pending->mapping_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
   store_->SubmitTimed(std::move(batch), [this, snap, pending, outcomes, answer_after_dups](
                                             core::Status st, std::int64_t revision, const storage::MapStore::DiskWait& disk) {
     std::vector<std::function<void(bool)>> released;
     {
       std::lock_guard lock(committed_mutex_);
       if (st.ok()) {
-        // Up to when the frame was durable: the callbacks of a sync's later
-        // commits wait for the earlier ones', more of them the slower the disk.
-        if (options_.admission.target_ms > 0) admission_.Observe(pending->admitted, disk.durable_at, disk.total_ms());
+        // Up to when the frames were durable (the callbacks of a sync's later
+        // commits wait for the earlier ones', more of them the slower the
+        // disk), less the disk's share and their own mapping: what is left
+        // is waiting — for the strand, for a busy writer, for a core.
+        if (options_.admission.target_ms > 0) {
+          admission_.Observe(pending->admitted, disk.durable_at, disk.total_ms() + pending->mapping_ms);
+        }
         for (const FrameOutcome& o : *outcomes) {
           if (!o.duplicate) committed_[o.robot_id] = {o.boot_id, o.seq};
         }

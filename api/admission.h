@@ -36,10 +36,12 @@
 //   p    ← min(p_max, p + Δ)   if d_med > target      (standing delay: refuse more)
 //   p    ← max(0, p − Δ / 2)   otherwise, or fewer than n_min commits (recovering)
 //
-// except that while p = 0 refusing starts only after k slow intervals in a
-// row (CoDel likewise enters its dropping state only when the delay has
-// stayed above target for an interval): a checkpoint or a stall makes one
-// interval slow at nominal load, a rate past capacity makes them all.
+// except that while p = 0 refusing starts only after k = 5 slow intervals
+// in a row (CoDel likewise enters its dropping state only when the delay has
+// stayed above target for an interval): a checkpoint or a stall of the
+// machine makes a few intervals slow at nominal load — with k = 3 this VM's
+// stalls made the nominal 32 × 30 refuse 56 frames in one 60 s run — a rate
+// past capacity makes nearly all of them slow.
 //
 // and a fraction p of the frames offered is refused, spread evenly (an
 // accumulator, not a coin: deterministic and fair across robots sending in
@@ -60,7 +62,7 @@ struct SojournAdmissionOptions {
   double step = 0.1;          // Δ
   double max_refuse = 0.95;   // p_max
   int min_commits = 20;       // n_min per interval (200 frames/s at I = 100 ms)
-  int enter_after = 3;        // k: slow intervals in a row before the first refusal
+  int enter_after = 5;        // k: slow intervals in a row before the first refusal
 };
 
 // Thread-safe.

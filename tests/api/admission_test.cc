@@ -76,10 +76,11 @@ TEST(SojournAdmissionTest, TheDisksShareIsDiscounted) {
 TEST(SojournAdmissionTest, StandingDelayRefusesAShareAndRecovers) {
   SojournAdmission a;
   Clock::time_point t{};
-  const double after5 = Offer(a, t, 5, 100, milliseconds(20));
-  const double after8 = Offer(a, t, 3, 100, milliseconds(20));
-  EXPECT_GT(after5, 0.05);
-  EXPECT_GT(after8, after5);
+  const int k = SojournAdmissionOptions{}.enter_after;
+  const double first = Offer(a, t, k + 2, 100, milliseconds(20));
+  const double later = Offer(a, t, 3, 100, milliseconds(20));
+  EXPECT_GT(first, 0.05);
+  EXPECT_GT(later, first);
   EXPECT_LE(a.refuse_fraction(), 0.95);
   // Evenly spread: with k = 1 and Δ = 0.5, one slow interval makes p = 0.5,
   // and of the next interval's 40 offers exactly 20 are refused.
@@ -91,19 +92,22 @@ TEST(SojournAdmissionTest, StandingDelayRefusesAShareAndRecovers) {
   EXPECT_EQ(a.refuse_fraction(), 0.0);
 }
 
-// Refusing starts only after k = 3 slow intervals in a row: one or two slow
-// intervals between fast ones (a checkpoint, one slow fsync) refuse nothing.
+// Refusing starts only after k = 5 slow intervals in a row: up to four slow
+// intervals between fast ones (a checkpoint, a stall of the machine) refuse
+// nothing.
 TEST(SojournAdmissionTest, RefusesOnlyAfterSlowIntervalsInARow) {
+  const int k = SojournAdmissionOptions{}.enter_after;
+  ASSERT_EQ(k, 5);
   SojournAdmission a;
   Clock::time_point t{};
   for (int round = 0; round < 10; ++round) {
-    EXPECT_EQ(Offer(a, t, 2, 100, milliseconds(20)), 0.0);
+    EXPECT_EQ(Offer(a, t, k - 1, 100, milliseconds(20)), 0.0);
     EXPECT_EQ(Offer(a, t, 1, 100, microseconds(500)), 0.0);
   }
   EXPECT_EQ(a.refuse_fraction(), 0.0);
-  // Three in a row: the interval after the third refuses Δ = 0.1 (9 or 10
-  // of 100: the accumulator adds 0.1 in floating point).
-  Offer(a, t, 3, 100, milliseconds(20));
+  // k in a row: the interval after the k-th refuses Δ = 0.1 (9 or 10 of
+  // 100: the accumulator adds 0.1 in floating point).
+  Offer(a, t, k, 100, milliseconds(20));
   EXPECT_NEAR(Offer(a, t, 1, 100, milliseconds(20)), 0.1, 0.011);
 }
 
@@ -141,7 +145,7 @@ TEST(SojournAdmissionTest, ATrickleIsNeverRefused) {
 TEST(SojournAdmissionTest, IdleDecaysToAdmitting) {
   SojournAdmission a;
   Clock::time_point t{};
-  Offer(a, t, 10, 50, milliseconds(50));
+  Offer(a, t, 15, 50, milliseconds(50));
   ASSERT_GT(a.refuse_fraction(), 0.5);
   t += std::chrono::seconds(10);
   EXPECT_EQ(a.RefuseFractionAt(t), 0.0);  // a scrape sees the decay too

@@ -89,15 +89,20 @@ def gauge(name):
     fail(f"/metrics has no {name} for map hall")
 
 
+def trickle(boot, where):
+    """20 frames at 10/s from robot "trickle": every one must be admitted."""
+    statuses = []
+    for seq in range(1, 21):
+        statuses.append(request("POST", "/v1/maps/hall/frames", frame("trickle", boot, seq))[0])
+        time.sleep(0.1)
+    if any(s != 200 for s in statuses):
+        fail(f"{where}: a robot at 10 frames/s must never be refused: {statuses}")
+
+
 if ADMISSION == "default":
     # On by default: the median delay it compares with its target is on
     # /metrics once frames commit; a robot at 10 frames/s is never refused.
-    trickle = []
-    for seq in range(1, 21):
-        trickle.append(request("POST", "/v1/maps/hall/frames", frame("trickle", "t", seq))[0])
-        time.sleep(0.1)
-    if any(s != 200 for s in trickle):
-        fail(f"default server: a robot at 10 frames/s must never be refused: {trickle}")
+    trickle("t", "default server")
     delay = gauge("oltsm_map_admission_delay_seconds")
     if not 0 < delay < 1:
         fail(f"default server: admission must be on (a median delay on /metrics), got {delay}")
@@ -177,12 +182,7 @@ ok(f"every robot's last committed seq is its last admitted frame ({last_refused}
 time.sleep(3.0)
 if gauge("oltsm_map_admission_refuse_fraction") != 0.0:
     fail("3 s after the flood the refuse fraction must have decayed to 0")
-trickle = []
-for seq in range(1, 21):
-    trickle.append(request("POST", "/v1/maps/hall/frames", frame("trickle", "t", seq))[0])
-    time.sleep(0.1)
-if any(s != 200 for s in trickle):
-    fail(f"a robot at 10 frames/s must never be refused: {trickle}")
+trickle("t", "after the flood")
 ok("after the flood, 20 frames at 10/s: all admitted")
 
 

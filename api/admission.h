@@ -57,11 +57,11 @@
 namespace oltsm::api {
 
 struct SojournAdmissionOptions {
-  double target_ms = 1.0;     // median delay net of the disk tolerated
+  double target_ms = 1.0;     // median delay d tolerated
   double interval_ms = 100.0; // I
   double step = 0.1;          // Δ
   double max_refuse = 0.95;   // p_max
-  int min_commits = 20;       // n_min per interval (200 frames/s at I = 100 ms)
+  int min_commits = 20;       // n_min per interval (200 requests/s at I = 100 ms)
   int enter_after = 5;        // k: slow intervals in a row before the first refusal
 };
 

@@ -97,7 +97,7 @@ MapRuntime::MapRuntime(storage::MapRecord record, MapRuntimeOptions options,
   std::ostringstream target;  // the refusal's detail, once: refusals come by the thousand past capacity
   target << options_.admission.target_ms;
   admission_refusal_ = "map writer is over capacity: admitted frames wait more than " + target.str() +
-                       " ms for their commit, beyond the disk's sync (median)";
+                       " ms for their commit, beyond the disk's sync and their own mapping (median)";
 }
 
 MapRuntime::~MapRuntime() { Close(); }

@@ -88,9 +88,10 @@ struct MapRuntimeOptions {
   // backlog). 0 = only max_queued_frames bounds the queue.
   int max_queue_delay_ms = 40;
   // Admission by sojourn (api/admission.h, Offer): a fraction of the frames
-  // offered is refused while admitted frames' median time from admission to
-  // durable commit, less their wait on the WAL sync, over an interval
-  // exceeds admission.target_ms. target_ms 0 = off (here; the server turns
+  // offered is refused while admitted requests' median time from admission
+  // to durable commit, less their wait on the WAL sync and their own mapping
+  // (the delay d of api/admission.h), over an interval exceeds
+  // admission.target_ms. target_ms 0 = off (here; the server turns
   // it on, --admission-target-ms 1). A client that keeps several frames in
   // flight must expect a refused frame's successors to commit before it is
   // re-sent (the re-sent frame is then a duplicate: docs/API.md).
@@ -154,8 +155,8 @@ class MapRuntime {
   // again. Thread-safe.
   core::Status Offer();
   // What admission does (for /metrics): the share p of offers it refuses
-  // now, the offers it refused since the map was opened, the median delay it
-  // last saw (net of the disk) and the frames queued for the strand.
+  // now, the offers it refused since the map was opened, the median delay d
+  // it last saw and the frames queued for the strand.
   // Thread-safe.
   double admission_refuse_fraction() { return admission_.RefuseFractionAt(std::chrono::steady_clock::now()); }
   std::uint64_t admission_refused() const { return admission_refused_.load(std::memory_order_relaxed); }

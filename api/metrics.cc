@@ -86,8 +86,9 @@ struct ServiceMetrics::Impl {
   prometheus::Family<prometheus::Gauge>& admission_delay =
       prometheus::BuildGauge()
           .Name("oltsm_map_admission_delay_seconds")
-          .Help("Median time from admission to durable commit, less the wait on the WAL sync, of the frames "
-                "committed in the last 100 ms interval that had any (what --admission-target-ms is compared with)")
+          .Help("Median time from admission to durable commit, less the wait on the WAL sync and the strand's own "
+                "mapping, of the requests committed in the last 100 ms interval that had any (what "
+                "--admission-target-ms is compared with)")
           .Register(registry);
   prometheus::Family<prometheus::Gauge>& queued_frames =
       prometheus::BuildGauge()

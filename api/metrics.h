@@ -69,7 +69,7 @@ class ServiceMetrics {
                        double last_solve_seconds);
   // Sets the per-map gauges of admission: the share of frames refused now
   // (admission by sojourn), those it refused since the map was opened, the
-  // median delay net of the disk it last saw, and the frames queued for the
+  // median delay d (api/admission.h) it last saw, and the frames queued for the
   // map's strand.
   void SetAdmissionGauges(const std::string& map, double refuse_fraction, std::uint64_t refused,
                           double median_delay_ms, std::size_t queued_frames);

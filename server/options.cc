@@ -57,8 +57,8 @@ CommandLine ParseCommandLine(int argc, char** argv) {
       ->check(CLI::Range(0, 60000));
   app.add_option("--admission-target-ms", options.admission_target_ms,
                  "refuse a growing share of frames (503, Retry-After) while admitted frames wait longer than "
-                 "this from admission to durable commit, beyond their wait on the WAL sync, in median over "
-                 "100 ms intervals (0: off; docs/SERVER.md)")
+                 "this from admission to durable commit, beyond their wait on the WAL sync and their own "
+                 "mapping, in median over 100 ms intervals (0: off; docs/SERVER.md)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1000.0));
   app.add_option("--localize-lanes", options.localize_lanes,

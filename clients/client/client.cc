@@ -219,6 +219,8 @@ core::Status WebSocketStream::Close() {
 }
 
 int RetryAfterMs(int http_status, const std::string& answer_body) {
+  // Over HTTP the status decides: most answers are 200s, not parsed here.
+  if (http_status != 0 && http_status != 429 && http_status != 503) return -1;
   const nlohmann::json a = nlohmann::json::parse(answer_body, nullptr, /*allow_exceptions=*/false);
   const bool object = a.is_object();
   int status = http_status;

@@ -132,7 +132,7 @@ void Connection::Send() {
   const Clock::time_point now = Clock::now();
   while (sent_ < count_ && first_ + sent_ * period_ <= now) {
     const Clock::time_point scheduled = first_ + sent_ * period_;
-    in_flight_.push_back({scheduled, seqs_.empty() ? 0 : seqs_[cursor_]});
+    in_flight_.push_back({scheduled, now, seqs_.empty() ? 0 : seqs_[cursor_], !in_flight_.empty()});
     to_write_.push_back(cursor_);
     cursor_ = (cursor_ + 1) % wire_.size();
     ++sent_;
@@ -202,10 +202,12 @@ void Connection::OnAnswer(int status, bool retry_after, const std::string* body,
     it = std::find_if(in_flight_.begin(), in_flight_.end(), [seq](const InFlight& f) { return f.seq == seq; });
     if (it == in_flight_.end()) it = in_flight_.begin();
   }
-  const Clock::time_point scheduled = it->scheduled;
+  const InFlight f = *it;
   in_flight_.erase(it);
   if (recorder_ == nullptr) return MaybeFinish();
-  recorder_->Record(status, Micros(Clock::now() - scheduled), retry_after, scheduled);
+  const Clock::time_point now = Clock::now();
+  recorder_->Record(status, Micros(now - f.scheduled), retry_after, f.scheduled,
+                    Sent{Micros(now - f.sent), f.behind});
   // A localization's answer says where its server time went; frame answers
   // carry no "timing" and are not parsed.
   if (status == 200 && body != nullptr && body->find("\"timing\"") != std::string::npos) {

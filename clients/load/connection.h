@@ -91,7 +91,9 @@ class Connection : public std::enable_shared_from_this<Connection> {
   std::function<void()> done_;
   struct InFlight {
     Clock::time_point scheduled;
-    std::int64_t seq = 0;  // WebSocket only
+    Clock::time_point sent;  // handed to the socket
+    std::int64_t seq = 0;    // WebSocket only
+    bool behind = false;     // sent while an earlier request was unanswered
   };
   std::deque<InFlight> in_flight_;  // unanswered requests, in send order
   std::deque<std::size_t> to_write_;

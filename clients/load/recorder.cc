@@ -11,9 +11,14 @@ namespace oltsm::load {
 using nlohmann::json;
 
 void Recorder::Record(int status, std::int64_t latency_us, bool retry_after,
-                      std::chrono::steady_clock::time_point scheduled) {
+                      std::chrono::steady_clock::time_point scheduled, Sent sent) {
   latencies_us_[status].push_back(latency_us);
   if (retry_after) ++retry_after_[status];
+  if (sent.latency_us >= 0) {
+    from_send_us_[status].push_back(sent.latency_us);
+    if (sent.behind) ++behind_[status];
+    else alone_us_[status].push_back(sent.latency_us);
+  }
   const auto second = std::chrono::duration_cast<std::chrono::seconds>(scheduled - start_).count();
   const auto s = static_cast<std::size_t>(std::clamp<std::int64_t>(second, 0, 86400));
   if (s >= ok_by_second_.size()) {
@@ -60,6 +65,15 @@ json Recorder::Summary() const {
     json p = Percentiles(v);
     auto it = retry_after_.find(status);
     p["retry_after"] = it == retry_after_.end() ? 0 : it->second;
+    if (auto f = from_send_us_.find(status); f != from_send_us_.end()) {
+      std::vector<std::int64_t> all = f->second;
+      p["from_send"] = Percentiles(all);
+      auto a = alone_us_.find(status);
+      std::vector<std::int64_t> alone = a == alone_us_.end() ? std::vector<std::int64_t>{} : a->second;
+      p["from_send_alone"] = Percentiles(alone);
+      auto b = behind_.find(status);
+      p["sent_behind"] = b == behind_.end() ? 0 : b->second;
+    }
     if (status == 200) ok = p;
     by_status[status == kNoAnswer ? std::string("no_answer") : std::to_string(status)] = p;
   }

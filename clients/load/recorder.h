@@ -18,13 +18,24 @@ namespace oltsm::load {
 // drain deadline passed) — not an HTTP status.
 inline constexpr int kNoAnswer = 0;
 
+// Where an answered request's latency started: how long after it was handed
+// to the socket the answer came, and whether it left behind an earlier
+// request of its connection still unanswered (then it also waited for that
+// answer: answers go out in request order).
+struct Sent {
+  std::int64_t latency_us = -1;  // answer received − handed to the socket; -1: unknown
+  bool behind = false;
+};
+
 class Recorder {
  public:
   // One answer: HTTP status (or the WebSocket answer's), latency from the
   // scheduled send, whether it carried Retry-After / retry_after_ms.
   // `scheduled` bins it into the per-second series (seconds since Start()).
+  // `sent` splits the latency: the client's own lag (send_lag) comes before
+  // the hand-over, the server, the network and the client's reading after.
   void Record(int status, std::int64_t latency_us, bool retry_after,
-              std::chrono::steady_clock::time_point scheduled);
+              std::chrono::steady_clock::time_point scheduled, Sent sent = {});
   // The phase's first scheduled send: second 0 of the series.
   void Start(std::chrono::steady_clock::time_point start) { start_ = start; }
   // How late the client handed a request to its socket after its scheduled time.
@@ -37,7 +48,8 @@ class Recorder {
   std::int64_t answered() const;
 
   // {"scheduled", "answered", "ok": {count, p50_ms, p99_ms, max_ms},
-  //  "by_status": {"200": {...,"retry_after": n}, ...}, "send_lag_ms": {...},
+  //  "by_status": {"200": {...,"retry_after": n, "from_send": {...},
+  //  "from_send_alone": {...}, "sent_behind": n}, ...}, "send_lag_ms": {...},
   //  "per_second": [{"s", "ok", "p50_ms", "p99_ms", "max_ms", "other"}, ...],
   //  "server_timing": {"queued": {...}, "compute": {...}} (when answers had it)}
   // — per second of scheduled send: the 200s' latencies and the count of
@@ -48,6 +60,9 @@ class Recorder {
   std::int64_t scheduled_ = 0;
   std::map<int, std::vector<std::int64_t>> latencies_us_;  // by status
   std::map<int, std::int64_t> retry_after_;                // by status
+  std::map<int, std::vector<std::int64_t>> from_send_us_;   // by status: Sent::latency_us
+  std::map<int, std::vector<std::int64_t>> alone_us_;       // by status: those not sent behind
+  std::map<int, std::int64_t> behind_;                      // by status: sent behind
   std::vector<std::int64_t> send_lag_us_;
   std::vector<std::int64_t> queued_us_, compute_us_;
   std::chrono::steady_clock::time_point start_{};

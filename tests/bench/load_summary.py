@@ -3,19 +3,27 @@ import json
 import sys
 
 if sys.argv[1] == "--header":
-    print("| run | robots × fps | offered/s | ok/s | ok p50 / p99 / max ms | refused (status: n, p99 ms, with Retry-After) "
+    print("| run | robots × fps | offered/s | ok/s | ok p50 / p99 / max ms (p99 from the hand-over) "
+          "| refused (status: n, p99 ms, p99 from the hand-over, with Retry-After) | client send lag p99 ms "
           "| no answer | server CPU % | client CPU % | server RSS MiB (peak) | localize p50 / p99 ms (server: queued, compute p50 / p99) "
           "| server-side ≤ 5 ms (class: n, share) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     sys.exit(0)
 name, path = sys.argv[1], sys.argv[2]
 for r in json.load(open(path)):
     f = r["frames"]
     ok = f["ok"]
-    refused = ", ".join(f"{s}: {v['count']}, {v.get('p99_ms', 0):.1f}, {v['retry_after']}"
+    # "from the hand-over": the latency less the client's own lag before it
+    # wrote the request (clients/load/recorder.h Sent).
+    def handed(v):
+        return f"{v['from_send']['p99_ms']:.1f}" if v.get("from_send", {}).get("count") else "–"
+
+    refused = ", ".join(f"{s}: {v['count']}, {v.get('p99_ms', 0):.1f}, {handed(v)}, {v['retry_after']}"
                         for s, v in f["by_status"].items() if s not in ("200", "no_answer"))
     no_answer = f["by_status"].get("no_answer", {}).get("count", 0)
-    okl = f"{ok.get('p50_ms', 0):.1f} / {ok.get('p99_ms', 0):.1f} / {ok.get('max_ms', 0):.1f}" if ok["count"] else "–"
+    okl = (f"{ok.get('p50_ms', 0):.1f} / {ok.get('p99_ms', 0):.1f} / {ok.get('max_ms', 0):.1f} "
+           f"({handed(f['by_status'].get('200', {}))})" if ok["count"] else "–")
+    lag = f.get("send_lag_ms", {})
     srv = r.get("server", {})
     loc = r.get("localize")
     locs = f"{loc['ok'].get('p50_ms', 0):.1f} / {loc['ok'].get('p99_ms', 0):.1f} ({loc['ok']['count']})" if loc else ""
@@ -25,6 +33,6 @@ for r in json.load(open(path)):
     sl = r.get("server_latency", {})
     server_side = ", ".join(f"{c}: {v['count']:.0f}, {100 * v['le_ms'].get('5', 0):.1f} %" for c, v in sorted(sl.items()))
     print(f"| {name} {r['transport']} | {r['robots']} × {r['rate_per_robot']:g} | {r['offered_fps']:g} | "
-          f"{r['ok_fps']:.0f} | {okl} | {refused or '–'} | {no_answer} | {srv.get('cpu_pct', 0):.0f} | "
+          f"{r['ok_fps']:.0f} | {okl} | {refused or '–'} | {lag.get('p99_ms', 0):.1f} | {no_answer} | {srv.get('cpu_pct', 0):.0f} | "
           f"{r['client']['cpu_pct']:.1f} | {srv.get('rss_kib', 0) / 1024:.0f} ({srv.get('peak_rss_kib', 0) / 1024:.0f}) | {locs} | {server_side} |",
           flush=True)

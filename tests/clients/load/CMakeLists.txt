@@ -1,9 +1,12 @@
-# Tests of the load client's pieces that need no server (clients/load/);
+# Tests of the load client's pieces that need no server (clients/load/): the
+# recorder's split of a latency, the schedule and the metrics scrape;
 # the schedule test admits through the server's own token buckets (api/auth).
 include(GoogleTest)
 add_executable(oltsm_load_tests
+  recorder_test.cc
   schedule_test.cc
   server_metrics_test.cc
+  ${OLTSM_SOURCE_ROOT}/clients/load/recorder.cc
   ${OLTSM_SOURCE_ROOT}/clients/load/schedule.cc
   ${OLTSM_SOURCE_ROOT}/clients/load/server_metrics.cc
 )

@@ -43,7 +43,16 @@
 // stalls made the nominal 32 × 30 refuse 56 frames in one 60 s run — a rate
 // past capacity makes nearly all of them slow.
 //
-// and a fraction p of the frames offered is refused, spread evenly (an
+// The target is 0.7 ms (the server's --admission-target-ms). Interval
+// medians of d at the nominal 32 robots × 30 frames/s are ≤ 0.45 ms at p90 on
+// this machine's disk and ≤ 0.70 with a 5 ms fsync; past capacity (64 × 30)
+// they are 0.68 at p10 and 1.36 at p50 here, 0.95 and 1.39 on the slow disk.
+// At 1 ms (the fifteenth session's target) between a tenth and a half of the
+// overload's intervals fell below it, p eased off in them, and the admitted frames
+// missed 20 ms at p99 in most runs; at 0.7 nearly every overload interval is
+// above it (docs/PERFORMANCE.md "Sixteenth session").
+//
+// A fraction p of the frames offered is refused, spread evenly (an
 // accumulator, not a coin: deterministic and fair across robots sending in
 // turn). The floor n_min keeps a trickle of frames — a test, a robot
 // replaying a short backlog — from ever being refused: overload is a rate.
@@ -57,7 +66,7 @@
 namespace oltsm::api {
 
 struct SojournAdmissionOptions {
-  double target_ms = 1.0;     // median delay d tolerated
+  double target_ms = 0.7;     // median delay d tolerated
   double interval_ms = 100.0; // I
   double step = 0.1;          // Δ
   double max_refuse = 0.95;   // p_max

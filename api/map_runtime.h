@@ -92,7 +92,7 @@ struct MapRuntimeOptions {
   // to durable commit, less their wait on the WAL sync and their own mapping
   // (the delay d of api/admission.h), over an interval exceeds
   // admission.target_ms. target_ms 0 = off (here; the server turns
-  // it on, --admission-target-ms 1). A client that keeps several frames in
+  // it on, --admission-target-ms 0.7). A client that keeps several frames in
   // flight must expect a refused frame's successors to commit before it is
   // re-sent (the re-sent frame is then a duplicate: docs/API.md).
   SojournAdmissionOptions admission{0.0};

@@ -28,7 +28,7 @@ struct ServiceOptions {
   int layout_refresh_ms = 1000;  // MapRuntimeOptions::layout_refresh_ms for every map
   int max_queue_delay_ms = 40; // MapRuntimeOptions::max_queue_delay_ms for every map
   // MapRuntimeOptions::admission.target_ms for every map (0: off; the
-  // server's --admission-target-ms defaults to 1).
+  // server's --admission-target-ms defaults to 0.7).
   double admission_target_ms = 0.0;
   int localize_lanes = 1;      // threads of one POST /localize (api/helper_lanes.h; 1: its own alone)
 };

@@ -22,7 +22,7 @@ struct ServerOptions {
   int index_refresh_ms = 500;             // --index-refresh-ms
   int layout_refresh_ms = 1000;           // --layout-refresh-ms
   int max_queue_delay_ms = 40;            // --max-queue-delay-ms
-  double admission_target_ms = 1.0;       // --admission-target-ms (0: off)
+  double admission_target_ms = 0.7;       // --admission-target-ms (0: off)
   int localize_lanes = 2;                 // --localize-lanes
   ServerLimits limits;
 };

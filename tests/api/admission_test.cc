@@ -53,7 +53,8 @@ double Offer(SojournAdmission& a, Clock::time_point& t, int intervals, int per_i
 TEST(SojournAdmissionTest, ShortSojournsAdmitEverything) {
   SojournAdmission a;
   Clock::time_point t{};
-  EXPECT_EQ(Offer(a, t, 50, 96, microseconds(800)), 0.0);
+  const auto below = microseconds(static_cast<int>(800 * SojournAdmissionOptions{}.target_ms));  // 0.8 × target
+  EXPECT_EQ(Offer(a, t, 50, 96, below), 0.0);
   EXPECT_EQ(a.refuse_fraction(), 0.0);
 }
 

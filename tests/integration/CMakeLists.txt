@@ -14,7 +14,7 @@ add_test(NAME integration.streams
           $<TARGET_FILE:oltsm-dataset> ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(integration.streams PROPERTIES TIMEOUT 300)
 # Admission by sojourn (--admission-target-ms): refusals past capacity over
-# HTTP and the robot stream; on by default (1 ms), off with 0.
+# HTTP and the robot stream; on by default (0.7 ms), off with 0.
 add_test(NAME integration.admission
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/admission_test.sh $<TARGET_FILE:oltsm-server>
           $<TARGET_FILE:oltsm-dataset> ${CMAKE_CURRENT_BINARY_DIR})

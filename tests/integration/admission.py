@@ -19,7 +19,7 @@ With ADMISSION=on the server runs with a target far below any commit time
 - over the robot stream (400 frames/s), a frame refused past capacity is answered with a
   slow_down of reason "capacity" (one message per frame).
 With ADMISSION=off (--admission-target-ms 0) the same flood is never
-refused and nothing is measured. With ADMISSION=default (no flag: on, 1 ms)
+refused and nothing is measured. With ADMISSION=default (no flag: on, 0.7 ms)
 the median delay is on /metrics and a robot at 10 frames/s is never refused.
 
 usage: admission.py HOST:PORT DATASET_DIR on|off|default

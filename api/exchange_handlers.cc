@@ -70,39 +70,47 @@ void App::Export(RequestContext ctx, Respond respond) {
   auto runtime = GetMap(ctx.params["map"]);
   if (!runtime.ok()) return respond(ProblemResponse(runtime.status()));
   if (core::Status st = OnlyQueryParams(ctx, {"format"}); !st.ok()) return respond(ProblemResponse(st));
-  const std::string format = ctx.query.count("format") ? ctx.query.at("format") : "json";
+  std::string format = ctx.query.count("format") ? ctx.query.at("format") : "json";
   if (format != "json" && format != "graphml" && format != "geojson") {
     return respond(ProblemResponse(core::InvalidArgument("must be json, graphml or geojson", "format")));
   }
-  auto snap = (*runtime)->snapshot();
-  // The published frames when they are of this revision; else solved here
-  // and offered, so answers that follow are placed in the frames exported.
-  LayoutPublisher& publisher = (*runtime)->layout();
-  std::shared_ptr<const core::ComponentFrames> frames = publisher.Current();
-  if (!frames || frames->revision != snap->revision) {
-    auto solved = core::SolveComponentFrames(snap->graph, snap->revision);
-    if (!solved.ok()) return respond(ProblemResponse(solved.status()));
-    frames = std::make_shared<const core::ComponentFrames>(std::move(*solved));
-    publisher.Offer(frames);
+  // Solved and serialized on the export thread (kMaxQueuedExports).
+  auto task = [rt = *runtime, format = std::move(format), respond](bool run) {
+    if (!run) return respond(ProblemResponse(core::Unavailable("the service is shutting down")));
+    auto snap = rt->snapshot();
+    // The published frames when they are of this revision; else solved here
+    // and offered, so answers that follow are placed in the frames exported.
+    LayoutPublisher& publisher = rt->layout();
+    std::shared_ptr<const core::ComponentFrames> frames = publisher.Current();
+    if (!frames || frames->revision != snap->revision) {
+      auto solved = core::SolveComponentFrames(snap->graph, snap->revision);
+      if (!solved.ok()) return respond(ProblemResponse(solved.status()));
+      frames = std::make_shared<const core::ComponentFrames>(std::move(*solved));
+      publisher.Offer(frames);
+    }
+    ExportInput in{&rt->settings(), &snap->graph, snap->revision};
+    in.frames = frames.get();
+    core::Result<std::string> body = core::Internal("unreachable export format");
+    std::string content_type;
+    if (format == "json") {
+      body = ExportJson(in);
+      content_type = "application/json";
+    } else if (format == "graphml") {
+      body = ExportGraphMl(in);
+      content_type = "application/graphml+xml";
+    } else if (format == "geojson") {
+      body = ExportGeoJson(in);
+      content_type = "application/geo+json";
+    }
+    if (!body.ok()) return respond(ProblemResponse(body.status()));
+    HttpResponse r = TextResponse(200, content_type, std::move(*body));
+    r.headers.emplace_back("X-OLTSM-Revision", std::to_string(snap->revision));
+    respond(std::move(r));
+  };
+  if (!export_queue_.Post(std::move(task))) {
+    respond(ProblemResponse(core::Unavailable(
+        "too many exports waiting (" + std::to_string(kMaxQueuedExports) + "); retry later", 2000)));
   }
-  ExportInput in{&(*runtime)->settings(), &snap->graph, snap->revision};
-  in.frames = frames.get();
-  core::Result<std::string> body = core::Internal("unreachable export format");
-  std::string content_type;
-  if (format == "json") {
-    body = ExportJson(in);
-    content_type = "application/json";
-  } else if (format == "graphml") {
-    body = ExportGraphMl(in);
-    content_type = "application/graphml+xml";
-  } else if (format == "geojson") {
-    body = ExportGeoJson(in);
-    content_type = "application/geo+json";
-  }
-  if (!body.ok()) return respond(ProblemResponse(body.status()));
-  HttpResponse r = TextResponse(200, content_type, std::move(*body));
-  r.headers.emplace_back("X-OLTSM-Revision", std::to_string(snap->revision));
-  respond(std::move(r));
 }
 
 // The checks the header decides, shared by BeginImport and Import.

@@ -14,10 +14,11 @@
 //                            ingest loses little to it
 //   kRequest      nice 0     the path of a frame's answer (I/O, the map's
 //                            strand, the writer, the WAL sync)
-//   kBackground   nice +10   work nothing waits for (index rounds, place
-//                            queries, layout solves, checkpoints): it trails
-//                            the map by design and falls behind a little
-//                            more under contention
+//   kBackground   nice +10   work no robot waits for (index rounds, place
+//                            queries, layout solves, checkpoints, operators'
+//                            exports): it trails the map by design, or an
+//                            operator waits, and falls behind a little more
+//                            under contention
 //
 // A negative nice value needs privilege (CAP_SYS_NICE, or RLIMIT_NICE ≥ 30,
 // e.g. systemd's LimitNICE=-10): without it an interactive thread keeps

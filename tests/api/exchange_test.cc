@@ -10,6 +10,9 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <condition_variable>
+#include <mutex>
+#include <pthread.h>
 #include <filesystem>
 #include <numbers>
 #include <random>
@@ -20,6 +23,7 @@
 #include "api/service.h"
 #include "core/edge_rule.h"
 #include "storage/map_store.h"
+#include "storage/thread_role.h"
 #include "tests/api/test_service.h"
 
 namespace oltsm::api {
@@ -103,6 +107,62 @@ TEST(ExchangeTest, JsonExportIsDeterministicAndComplete) {
   const json survey = Survey(6);
   const double dy_survey = survey["nodes"][1]["position"]["y"].get<double>() - survey["nodes"][0]["position"]["y"].get<double>();
   EXPECT_NEAR(e["nodes"][1]["position"]["y"].get<double>(), dy_survey, 1e-6);
+}
+
+// An export is solved and serialized on the export thread, at background
+// priority, not on the thread that handed it in (an I/O thread in the
+// server); past one running and kMaxQueuedExports waiting, exports are
+// refused 503 with Retry-After and the others still answered.
+TEST(ExchangeTest, ExportsRunOnTheExportThreadAndAreBounded) {
+  auto s = Open(FreshDir("exchange_export_thread"));
+  CreateMap(*s, "hall");
+  ImportOk(*s, "hall", Survey(800));  // 2,400 nodes: an export takes milliseconds
+  struct Answer {
+    int status = 0;
+    std::string body, retry_after, thread;
+    int nice = 0;
+  };
+  constexpr int kRequests = 8;
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::vector<Answer> answers;
+  for (int k = 0; k < kRequests; ++k) {
+    s->Handle(Req("GET", "/v1/maps/hall/export?format=json"), [&](HttpResponse r) {
+      Answer a;
+      a.status = r.status;
+      a.body = r.body.substr(0, 400);
+      for (const auto& [name, value] : r.headers) {
+        if (name == "Retry-After") a.retry_after = value;
+      }
+      char name[16] = {};
+      pthread_getname_np(pthread_self(), name, sizeof name);
+      a.thread = name;
+      a.nice = getpriority(PRIO_PROCESS, static_cast<id_t>(gettid()));
+      std::lock_guard lock(mutex);
+      answers.push_back(std::move(a));
+      cv.notify_all();
+    });
+  }
+  std::unique_lock lock(mutex);
+  ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(60), [&] { return answers.size() == kRequests; }));
+  int exported = 0, refused = 0;
+  for (const Answer& a : answers) {
+    if (a.status == 200) {
+      ++exported;
+      EXPECT_EQ(a.thread, "oltsm-export");
+      EXPECT_EQ(a.nice, storage::NiceOf(storage::ThreadRole::kBackground));
+    } else {
+      ++refused;
+      EXPECT_EQ(a.status, 503) << a.body;
+      EXPECT_FALSE(a.retry_after.empty());
+      EXPECT_NE(a.body.find("too many exports waiting"), std::string::npos) << a.body;
+    }
+  }
+  // One running and kMaxQueuedExports waiting when the rest arrived (or one
+  // fewer, if the first had not been picked up yet).
+  EXPECT_GE(exported, static_cast<int>(kMaxQueuedExports));
+  EXPECT_LE(exported, static_cast<int>(kMaxQueuedExports) + 1);
+  EXPECT_EQ(exported + refused, kRequests);
 }
 
 // Importing map A's export into an empty map B gives the same nodes and

@@ -60,17 +60,6 @@ std::string ClassName(const core::MapSettings& settings, core::ClassId id) {
   return k < settings.landmark_classes.size() ? settings.landmark_classes[k] : std::string("?");
 }
 
-json Seen(const core::Stamp& t, const std::string& robot) {
-  return {{"sec", t.sec}, {"nanosec", t.nanosec}, {"robot", robot}};
-}
-
-json CovarianceJson(const Eigen::Matrix3d& cov) {
-  json out = json::array();
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) out.push_back(cov(r, c));
-  return out;
-}
-
 core::Status CheckInput(const ExportInput& in) {
   if (!in.settings || !in.graph) return core::Internal("export input without settings or graph");
   return core::Status::Ok();
@@ -105,6 +94,166 @@ core::Result<Placements> PlacementsOf(const ExportInput& in) {
 
 }  // namespace
 
+namespace {
+
+// The JSON export written straight into one reserved string. A DOM of an
+// 11k-node map (nlohmann's objects are std::maps) cost a million small
+// allocations and, with the dump growing its string, about a second and
+// twice the export's size in memory; this writes the same document —
+// nlohmann's layout: keys in byte order, no spaces, a double always with a
+// '.' or an exponent, NaN and infinities as null — at a fraction of it.
+class JsonOut {
+ public:
+  explicit JsonOut(std::size_t reserve) { s_.reserve(reserve); }
+  std::string Take() { return std::move(s_); }
+
+  JsonOut& Raw(std::string_view text) {
+    s_ += text;
+    return *this;
+  }
+  // `"key":` (keys are this file's literals: nothing to escape).
+  JsonOut& Key(std::string_view key) {
+    s_ += '"';
+    s_ += key;
+    s_ += "\":";
+    return *this;
+  }
+  JsonOut& Int(std::int64_t v) {
+    char buf[24];
+    auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
+    s_.append(buf, ec == std::errc() ? end : buf);
+    return *this;
+  }
+  // The shortest digits that read back as `v` (std::to_chars), placed as
+  // nlohmann places them: fixed notation while the decimal point falls
+  // within 15 digits of the first (and no more than 3 zeros follow "0."),
+  // else d.ddde±XX.
+  JsonOut& Double(double v) {
+    if (!std::isfinite(v)) return Raw("null");
+    char sci[40];
+    auto [end, ec] = std::to_chars(sci, sci + sizeof sci, v, std::chars_format::scientific);
+    if (ec != std::errc()) return Raw("null");
+    const std::string_view text(sci, static_cast<std::size_t>(end - sci));
+    std::size_t i = 0;
+    if (text[0] == '-') {
+      s_ += '-';
+      i = 1;
+    }
+    const std::size_t e = text.find('e');
+    std::string digits;
+    for (std::size_t k = i; k < e; ++k) {
+      if (text[k] != '.') digits += text[k];
+    }
+    int exp10 = 0;
+    std::from_chars(text.data() + e + 1 + (text[e + 1] == '+'), text.data() + text.size(), exp10);
+    // v = 0.d₁d₂…dₙ × 10^point
+    const int n = static_cast<int>(digits.size());
+    const int point = exp10 + 1;
+    if (0 < point && point <= 15) {
+      if (point >= n) {
+        s_ += digits;
+        s_.append(static_cast<std::size_t>(point - n), '0');
+        s_ += ".0";
+      } else {
+        s_.append(digits, 0, static_cast<std::size_t>(point));
+        s_ += '.';
+        s_.append(digits, static_cast<std::size_t>(point));
+      }
+    } else if (-4 < point && point <= 0) {
+      s_ += "0.";
+      s_.append(static_cast<std::size_t>(-point), '0');
+      s_ += digits;
+    } else {
+      s_ += digits[0];
+      if (n > 1) {
+        s_ += '.';
+        s_.append(digits, 1);
+      }
+      const int x = point - 1;
+      s_ += x < 0 ? "e-" : "e+";
+      const int ax = x < 0 ? -x : x;
+      if (ax < 10) s_ += '0';
+      Int(ax);
+    }
+    return *this;
+  }
+  // A JSON string: '"', '\\' and control characters escaped as nlohmann
+  // does (\b \f \n \r \t, else \u00xx); invalid UTF-8 as U+FFFD.
+  JsonOut& Str(std::string_view v) {
+    s_ += '"';
+    for (std::size_t k = 0; k < v.size();) {
+      const auto c = static_cast<unsigned char>(v[k]);
+      if (c >= 0x80) {
+        const std::size_t len = Utf8Length(v, k);
+        if (len == 0) {
+          s_ += "\xEF\xBF\xBD";
+          ++k;
+        } else {
+          s_.append(v, k, len);
+          k += len;
+        }
+        continue;
+      }
+      switch (c) {
+        case '"': s_ += "\\\""; break;
+        case '\\': s_ += "\\\\"; break;
+        case '\b': s_ += "\\b"; break;
+        case '\f': s_ += "\\f"; break;
+        case '\n': s_ += "\\n"; break;
+        case '\r': s_ += "\\r"; break;
+        case '\t': s_ += "\\t"; break;
+        default:
+          if (c < 0x20) {
+            static constexpr char kHex[] = "0123456789abcdef";
+            s_ += "\\u00";
+            s_ += kHex[c >> 4];
+            s_ += kHex[c & 0xF];
+          } else {
+            s_ += static_cast<char>(c);
+          }
+      }
+      ++k;
+    }
+    s_ += '"';
+    return *this;
+  }
+
+ private:
+  // The length of the well-formed UTF-8 sequence at v[k] (a lead byte ≥
+  // 0x80), or 0 if it is not one.
+  static std::size_t Utf8Length(std::string_view v, std::size_t k) {
+    const auto c = static_cast<unsigned char>(v[k]);
+    std::size_t len = 0;
+    std::uint32_t cp = 0;
+    if (c >= 0xC2 && c <= 0xDF) len = 2, cp = c & 0x1F;
+    else if (c >= 0xE0 && c <= 0xEF) len = 3, cp = c & 0x0F;
+    else if (c >= 0xF0 && c <= 0xF4) len = 4, cp = c & 0x07;
+    else return 0;
+    if (k + len > v.size()) return 0;
+    for (std::size_t m = 1; m < len; ++m) {
+      const auto b = static_cast<unsigned char>(v[k + m]);
+      if ((b & 0xC0) != 0x80) return 0;
+      cp = (cp << 6) | (b & 0x3F);
+    }
+    if ((len == 3 && (cp < 0x800 || (cp >= 0xD800 && cp <= 0xDFFF))) || (len == 4 && (cp < 0x10000 || cp > 0x10FFFF))) {
+      return 0;
+    }
+    return len;
+  }
+
+  std::string s_;
+};
+
+void WriteSeen(JsonOut& o, const core::Stamp& t, const std::string& robot) {
+  o.Raw("{").Key("nanosec").Int(t.nanosec).Raw(",").Key("robot").Str(robot).Raw(",").Key("sec").Int(t.sec).Raw("}");
+}
+
+void WriteVector(JsonOut& o, const Eigen::Vector3d& v) {
+  o.Raw("{").Key("x").Double(v.x()).Raw(",").Key("y").Double(v.y()).Raw(",").Key("z").Double(v.z()).Raw("}");
+}
+
+}  // namespace
+
 core::Result<std::string> ExportJson(const ExportInput& in) {
   OLTSM_RETURN_IF_ERROR(CheckInput(in));
   const core::Graph& g = *in.graph;
@@ -112,68 +261,69 @@ core::Result<std::string> ExportJson(const ExportInput& in) {
   auto placements = PlacementsOf(in);
   if (!placements.ok()) return placements.status();
 
+  // About 700 bytes an edge and 450 a node on the campus map.
+  JsonOut o(512 * g.node_count() + 768 * g.edge_count() + 4096);
   std::map<std::int64_t, std::int64_t> component_sizes;
-  json nodes = json::array();
+  for (core::NodeId id : g.NodeIds()) ++component_sizes[placements->at(id).component.value];
+
+  o.Raw("{").Key("aliases").Raw("[");
+  bool first = true;
+  for (std::int64_t id = 1; id <= g.max_id().value; ++id) {
+    const core::NodeId nid{id};
+    if (!g.IsAlias(nid)) continue;
+    o.Raw(first ? "{" : ",{").Key("alias").Int(id).Raw(",").Key("survivor").Int(g.Resolve(nid).value).Raw("}");
+    first = false;
+  }
+  o.Raw("],").Key("classes").Raw(json(settings.landmark_classes).dump()).Raw(",").Key("components").Raw("[");
+  first = true;
+  for (const auto& [c, size] : component_sizes) {
+    o.Raw(first ? "{" : ",{").Key("frame_id").Str(ComponentFrameId(settings.name, core::ComponentId{c}));
+    o.Raw(",").Key("id").Int(c).Raw(",").Key("nodes").Int(size).Raw("}");
+    first = false;
+  }
+  o.Raw("],").Key("edges").Raw("[");
+  first = true;
+  for (const core::Edge& e : g.Edges()) {
+    o.Raw(first ? "{" : ",{").Key("covariance").Raw("[");
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) {
+        if (r + c > 0) o.Raw(",");
+        o.Double(e.cov(r, c));
+      }
+    }
+    o.Raw("],").Key("d");
+    WriteVector(o, e.d);
+    o.Raw(",").Key("i").Int(e.i.value).Raw(",").Key("j").Int(e.j.value);
+    o.Raw(",").Key("n_obs").Int(e.n_obs).Raw(",").Key("rejected").Int(e.rejected).Raw("}");
+    first = false;
+  }
+  o.Raw("],").Key("format").Str(kExportFormatName).Raw(",").Key("format_version").Int(kExportFormatVersion);
+  o.Raw(",").Key("map").Raw(MapSettingsToJson(settings).dump()).Raw(",").Key("nodes").Raw("[");
+  first = true;
   for (core::NodeId id : g.NodeIds()) {
     const core::Node& n = *g.FindNode(id);
     const Placement& p = placements->at(id);
-    ++component_sizes[p.component.value];
-    json node = {
-        {"id", id.value},
-        {"class", ClassName(settings, n.class_id)},
-        {"state", StateName(n.state)},
-        {"colour", n.colour},
-        {"mean_score", n.mean_score},
-        {"observations", n.observations},
-        {"first_seen", Seen(n.first_seen, n.first_robot)},
-        {"last_seen", Seen(n.last_seen, n.last_robot)},
-        {"existence_belief", n.existence_belief},
-        {"miss_passes", n.miss_passes},
-        {"miss_sessions", n.miss_sessions},
-        {"position",
-         {{"component", p.component.value},
-          {"frame_id", ComponentFrameId(settings.name, p.component)},
-          {"x", p.position.x()},
-          {"y", p.position.y()},
-          {"z", p.position.z()}}},
-    };
+    o.Raw(first ? "{" : ",{").Key("class").Str(ClassName(settings, n.class_id));
+    o.Raw(",").Key("colour").Str(n.colour).Raw(",").Key("existence_belief").Double(n.existence_belief);
     if (!n.extra_json.empty()) {
-      json extra = json::parse(n.extra_json, nullptr, false);
-      if (!extra.is_discarded()) node["extra"] = std::move(extra);
+      const json extra = json::parse(n.extra_json, nullptr, false);
+      if (!extra.is_discarded()) o.Raw(",").Key("extra").Raw(extra.dump());
     }
-    nodes.push_back(std::move(node));
+    o.Raw(",").Key("first_seen");
+    WriteSeen(o, n.first_seen, n.first_robot);
+    o.Raw(",").Key("id").Int(id.value).Raw(",").Key("last_seen");
+    WriteSeen(o, n.last_seen, n.last_robot);
+    o.Raw(",").Key("mean_score").Double(n.mean_score).Raw(",").Key("miss_passes").Int(n.miss_passes);
+    o.Raw(",").Key("miss_sessions").Int(n.miss_sessions).Raw(",").Key("observations").Int(n.observations);
+    o.Raw(",").Key("position").Raw("{").Key("component").Int(p.component.value);
+    o.Raw(",").Key("frame_id").Str(ComponentFrameId(settings.name, p.component));
+    o.Raw(",").Key("x").Double(p.position.x()).Raw(",").Key("y").Double(p.position.y());
+    o.Raw(",").Key("z").Double(p.position.z()).Raw("}");
+    o.Raw(",").Key("state").Str(StateName(n.state)).Raw("}");
+    first = false;
   }
-  json edges = json::array();
-  for (const core::Edge& e : g.Edges()) {
-    edges.push_back({{"i", e.i.value},
-                     {"j", e.j.value},
-                     {"d", {{"x", e.d.x()}, {"y", e.d.y()}, {"z", e.d.z()}}},
-                     {"covariance", CovarianceJson(e.cov)},
-                     {"n_obs", e.n_obs},
-                     {"rejected", e.rejected}});
-  }
-  json aliases = json::array();
-  for (std::int64_t id = 1; id <= g.max_id().value; ++id) {
-    const core::NodeId nid{id};
-    if (g.IsAlias(nid)) aliases.push_back({{"alias", id}, {"survivor", g.Resolve(nid).value}});
-  }
-  json components = json::array();
-  for (const auto& [c, size] : component_sizes) {
-    components.push_back(
-        {{"id", c}, {"frame_id", ComponentFrameId(settings.name, core::ComponentId{c})}, {"nodes", size}});
-  }
-  json out = {
-      {"format", kExportFormatName},
-      {"format_version", kExportFormatVersion},
-      {"map", MapSettingsToJson(settings)},
-      {"revision", in.revision},
-      {"classes", settings.landmark_classes},
-      {"components", components},
-      {"nodes", std::move(nodes)},
-      {"edges", std::move(edges)},
-      {"aliases", std::move(aliases)},
-  };
-  return out.dump();
+  o.Raw("],").Key("revision").Int(in.revision).Raw("}");
+  return o.Take();
 }
 
 core::Result<std::string> ExportGraphMl(const ExportInput& in) {

@@ -109,6 +109,38 @@ TEST(ExchangeTest, JsonExportIsDeterministicAndComplete) {
   EXPECT_NEAR(e["nodes"][1]["position"]["y"].get<double>(), dy_survey, 1e-6);
 }
 
+// The JSON export's numbers read back to the same doubles, in nlohmann's
+// layout: integral doubles keep ".0", small and large ones an exponent of at
+// least two digits, the rest fixed.
+TEST(ExchangeTest, JsonExportNumbersReadBackExactly) {
+  auto s = Open(FreshDir("exchange_numbers"));
+  CreateMap(*s, "hall");
+  const json body = json::parse(R"({
+    "nodes": [
+      {"id": 1, "class": "door", "mean_score": 1e-07, "existence_belief": 0.1, "observations": 3,
+       "position": {"x": 0, "y": 0, "z": 0}},
+      {"id": 2, "class": "sign", "mean_score": 0.25, "existence_belief": 1,
+       "position": {"x": 1234.5, "y": -2.5e-06, "z": 3}}],
+    "edges": [{"i": 1, "j": 2, "d": {"x": 1234.5, "y": -2.5e-06, "z": 3},
+               "covariance": [1e-05, 0, 0, 0, 0.0001, 0, 0, 0, 2]}]})");
+  ImportOk(*s, "hall", body);
+  const std::string text = Export(*s, "hall");
+  const json e = json::parse(text);
+  ASSERT_EQ(e["edges"].size(), 1u);
+  const json& edge = e["edges"][0];
+  EXPECT_EQ(edge["d"]["x"].get<double>(), 1234.5);
+  EXPECT_EQ(edge["d"]["y"].get<double>(), -2.5e-06);
+  EXPECT_EQ(edge["covariance"][0].get<double>(), 1e-05);
+  EXPECT_EQ(e["nodes"][0]["mean_score"].get<double>(), 1e-07);
+  EXPECT_EQ(e["nodes"][0]["existence_belief"].get<double>(), 0.1);
+  for (const char* literal : {R"("d":{"x":1234.5,"y":-2.5e-06,"z":3.0})", R"("covariance":[1e-05,0.0,0.0,0.0,0.0001,)",
+                              R"("mean_score":1e-07,)", R"("existence_belief":0.1,)", R"("existence_belief":1.0,)"}) {
+    EXPECT_NE(text.find(literal), std::string::npos) << literal;
+  }
+  // The same document nlohmann writes from its own parse of it.
+  EXPECT_EQ(text, e.dump());
+}
+
 // An export is solved and serialized on the export thread, at background
 // priority, not on the thread that handed it in (an I/O thread in the
 // server); past one running and kMaxQueuedExports waiting, exports are

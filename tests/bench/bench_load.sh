@@ -88,6 +88,27 @@ load() {
   $PY "$here/load_summary.py" "$name" "$out/load-$name.json"
 }
 
+# exporter MAP SECONDS OUT: an operator exporting MAP as JSON once a second
+# (in the background, beside a load phase): status, bytes and seconds of
+# each export appended to OUT.
+exporter() {
+  local end=$((SECONDS + $2)) t0 left
+  while ((SECONDS < end)); do
+    t0=$(date +%s%N)
+    curl -sS -o /dev/null -H 'authorization: Bearer load-admin-token-0000' -w '%{http_code} %{size_download} %{time_total}\n' \
+      "http://127.0.0.1:$PORT/v1/maps/$1/export?format=json" >>"$3" 2>/dev/null || echo "000 0 0" >>"$3"
+    left=$((1000000000 - ($(date +%s%N) - t0)))
+    if ((left > 0)); then sleep "0.$(printf '%09d' "$left")"; fi
+  done
+}
+
+# exports_summary NAME OUT: one line on the exports a phase ran beside it.
+exports_summary() {
+  awk -v name="$1" '{n++; by[$1]++; if ($1 == 200) {t += $3; b = $2; if ($3 > m) m = $3}}
+    END {printf "%s: %d exports (", name, n; for (k in by) printf "%s: %d ", k, by[k];
+         printf "), %.1f MB each, mean %.2f s, max %.2f s\n", b / 1e6, by[200] ? t / by[200] : 0, m}' "$2"
+}
+
 make_tokens "$WORK/tokens.json"
 "$DATASET" generate --world hallway --seed 11 --out "$WORK/hallway" --covariance off >/dev/null
 H=$WORK/hallway
@@ -100,6 +121,11 @@ if [[ "$mode" != full ]]; then
   create_map load "$H/world.json"
   load smoke-http --map load "${HALL[@]}" --robots 4 --rates 10 --duration 5 --token-prefix load-free-token-
   load smoke-ws --map load "${HALL[@]}" --robots 4 --rates 10 --duration 5 --token-prefix load-free-token- --transport ws
+  exporter load 4 "$out/exports-smoke.txt" &
+  exporter_pid=$!
+  load smoke-export --map load "${HALL[@]}" --robots 4 --rates 10 --duration 3 --token-prefix load-free-token-
+  wait "$exporter_pid"
+  exports_summary smoke-export "$out/exports-smoke.txt"
   stop
   exit 0
 fi
@@ -167,6 +193,14 @@ load localize-under-ingest --map campus --frames "$C/C2.frames.jsonl" --robots 3
 load localize-under-ingest-30hz --map campus --frames "$WORK/campus30/C2.frames.jsonl" --robots 32 --rates 30 \
   --duration 30 --token-prefix load-free-token- --localize-frames "$C/C2.frames.jsonl" --localize-rate 4 \
   --localize-token load-admin-token-0000
+# An operator exporting the whole map (JSON, tens of MB) once a second while
+# the fleet maps: exports are built on their own thread (docs/ARCHITECTURE.md).
+exporter campus 31 "$out/exports-under-ingest.txt" &
+exporter_pid=$!
+load export-under-ingest --map campus --frames "$C/C2.frames.jsonl" --robots 32 --rates 30 --duration 30 \
+  --token-prefix load-free-token-
+wait "$exporter_pid"
+exports_summary export-under-ingest "$out/exports-under-ingest.txt"
 # Memory bound (DESIGN §8): the same 10k+-node map, 64 connections at 2× the target aggregate.
 load over2x-64conn-10k --map campus --frames "$C/C2.frames.jsonl" --robots 64 --rates 30 --duration 10 \
   --token-prefix load-free-token-

@@ -30,9 +30,9 @@ struct MapRuntimeOptions;
 inline constexpr std::size_t kMaxQueuedLocalizations = 8;
 
 // Exports waiting for the export thread beyond which GET /export is answered
-// 503 with Retry-After. The JSON export of an 11k-node map is 40 MB and about
-// a second of CPU (docs/PERFORMANCE.md "Sixteenth session"): one running and
-// two waiting bound both the wait and the memory they hold.
+// 503 with Retry-After. The JSON export of a 20k-node map is 40 MB and 0.4 s
+// of CPU (docs/PERFORMANCE.md "Sixteenth session"): one running and two
+// waiting bound both the wait and the memory they hold.
 inline constexpr std::size_t kMaxQueuedExports = 2;
 
 // State shared by the handlers: the catalog, the open maps, access rules.
@@ -136,7 +136,7 @@ class App {
   ComputeQueue localize_queue_{"oltsm-localize", kMaxQueuedLocalizations, storage::ThreadRole::kInteractive};
   // GET /export is solved and serialized here, off the I/O threads, at
   // kBackground: on an I/O thread a large map's export held that thread (and
-  // with two of them at once, every robot's answer) for a second; at the
+  // with two of them at once, every robot's answer) for up to a second; at the
   // default priority it would take the cores from the fleet's ingest. An
   // operator waits for it, the robots do not.
   ComputeQueue export_queue_{"oltsm-export", kMaxQueuedExports, storage::ThreadRole::kBackground};

@@ -177,70 +177,13 @@ class JsonOut {
     }
     return *this;
   }
-  // A JSON string: '"', '\\' and control characters escaped as nlohmann
-  // does (\b \f \n \r \t, else \u00xx); invalid UTF-8 as U+FFFD.
+  // A JSON string as nlohmann writes one (api/json_util.h).
   JsonOut& Str(std::string_view v) {
-    s_ += '"';
-    for (std::size_t k = 0; k < v.size();) {
-      const auto c = static_cast<unsigned char>(v[k]);
-      if (c >= 0x80) {
-        const std::size_t len = Utf8Length(v, k);
-        if (len == 0) {
-          s_ += "\xEF\xBF\xBD";
-          ++k;
-        } else {
-          s_.append(v, k, len);
-          k += len;
-        }
-        continue;
-      }
-      switch (c) {
-        case '"': s_ += "\\\""; break;
-        case '\\': s_ += "\\\\"; break;
-        case '\b': s_ += "\\b"; break;
-        case '\f': s_ += "\\f"; break;
-        case '\n': s_ += "\\n"; break;
-        case '\r': s_ += "\\r"; break;
-        case '\t': s_ += "\\t"; break;
-        default:
-          if (c < 0x20) {
-            static constexpr char kHex[] = "0123456789abcdef";
-            s_ += "\\u00";
-            s_ += kHex[c >> 4];
-            s_ += kHex[c & 0xF];
-          } else {
-            s_ += static_cast<char>(c);
-          }
-      }
-      ++k;
-    }
-    s_ += '"';
+    AppendJsonString(s_, v);
     return *this;
   }
 
  private:
-  // The length of the well-formed UTF-8 sequence at v[k] (a lead byte ≥
-  // 0x80), or 0 if it is not one.
-  static std::size_t Utf8Length(std::string_view v, std::size_t k) {
-    const auto c = static_cast<unsigned char>(v[k]);
-    std::size_t len = 0;
-    std::uint32_t cp = 0;
-    if (c >= 0xC2 && c <= 0xDF) len = 2, cp = c & 0x1F;
-    else if (c >= 0xE0 && c <= 0xEF) len = 3, cp = c & 0x0F;
-    else if (c >= 0xF0 && c <= 0xF4) len = 4, cp = c & 0x07;
-    else return 0;
-    if (k + len > v.size()) return 0;
-    for (std::size_t m = 1; m < len; ++m) {
-      const auto b = static_cast<unsigned char>(v[k + m]);
-      if ((b & 0xC0) != 0x80) return 0;
-      cp = (cp << 6) | (b & 0x3F);
-    }
-    if ((len == 3 && (cp < 0x800 || (cp >= 0xD800 && cp <= 0xDFFF))) || (len == 4 && (cp < 0x10000 || cp > 0x10FFFF))) {
-      return 0;
-    }
-    return len;
-  }
-
   std::string s_;
 };
 

@@ -1,6 +1,7 @@
 #include "api/json_util.h"
 
 #include <cmath>
+#include <cstdint>
 
 namespace oltsm::api {
 
@@ -217,6 +218,75 @@ core::Status ObjectReader::Finish() {
     if (!known_.count(it.key())) return InvalidArgument("unknown field", Pointer(it.key()));
   }
   return core::Status::Ok();
+}
+
+namespace {
+
+// The length of the well-formed UTF-8 sequence starting at s[k] (a byte ≥
+// 0x80), or 0 when none starts there (RFC 3629: no overlong forms, no
+// surrogates, nothing past U+10FFFF).
+std::size_t Utf8SequenceLength(std::string_view s, std::size_t k) {
+  const auto c = static_cast<unsigned char>(s[k]);
+  std::size_t len = 0;
+  std::uint32_t cp = 0;
+  if (c >= 0xC2 && c <= 0xDF) {
+    len = 2, cp = c & 0x1Fu;
+  } else if (c >= 0xE0 && c <= 0xEF) {
+    len = 3, cp = c & 0x0Fu;
+  } else if (c >= 0xF0 && c <= 0xF4) {
+    len = 4, cp = c & 0x07u;
+  } else {
+    return 0;
+  }
+  if (k + len > s.size()) return 0;
+  for (std::size_t m = 1; m < len; ++m) {
+    const auto b = static_cast<unsigned char>(s[k + m]);
+    if ((b & 0xC0u) != 0x80u) return 0;
+    cp = (cp << 6) | (b & 0x3Fu);
+  }
+  if (len == 3 && (cp < 0x800 || (cp >= 0xD800 && cp <= 0xDFFF))) return 0;
+  if (len == 4 && (cp < 0x10000 || cp > 0x10FFFF)) return 0;
+  return len;
+}
+
+}  // namespace
+
+void AppendJsonString(std::string& out, std::string_view s) {
+  static constexpr char kHex[] = "0123456789abcdef";
+  out += '"';
+  for (std::size_t k = 0; k < s.size();) {
+    const auto c = static_cast<unsigned char>(s[k]);
+    if (c >= 0x80) {
+      const std::size_t len = Utf8SequenceLength(s, k);
+      if (len == 0) {
+        out += "\\ufffd";
+        ++k;
+      } else {
+        out.append(s, k, len);
+        k += len;
+      }
+      continue;
+    }
+    switch (c) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\b': out += "\\b"; break;
+      case '\f': out += "\\f"; break;
+      case '\n': out += "\\n"; break;
+      case '\r': out += "\\r"; break;
+      case '\t': out += "\\t"; break;
+      default:
+        if (c < 0x20) {
+          out += "\\u00";
+          out += kHex[c >> 4];
+          out += kHex[c & 0xF];
+        } else {
+          out += static_cast<char>(c);
+        }
+    }
+    ++k;
+  }
+  out += '"';
 }
 
 }  // namespace oltsm::api

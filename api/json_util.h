@@ -25,6 +25,13 @@ core::Status CheckJsonDepth(std::string_view body, int max_depth);
 core::Result<nlohmann::json> ParseJsonBody(const std::string& body, int max_depth = 32,
                                            bool require_object = true);
 
+// Appends `s` to `out` as a JSON string literal (quotes included), as
+// nlohmann writes one: '"', '\\' and control characters escaped (\b \f \n \r
+// \t, else \u00xx), well-formed UTF-8 kept as it is. Any other byte — `s`
+// may be whatever a client sent — becomes \ufffd, so the result is valid
+// JSON for any input.
+void AppendJsonString(std::string& out, std::string_view s);
+
 // UnsupportedMediaType unless the content type is application/json (parameters
 // such as charset=utf-8 allowed). An empty content type is accepted.
 core::Status CheckJsonContentType(const std::string& content_type);

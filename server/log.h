@@ -8,16 +8,17 @@
 #include <string>
 #include <string_view>
 
+#include "api/json_util.h"
+
 namespace oltsm::server {
 
 // Installs the JSON stdout logger as spdlog's default; flushes every line so
 // that scripts reading the output see it at once. Call once, before logging.
 void InitLogging();
 
-// Appends `s` to `out` as a JSON string literal (quotes included). Bytes
-// outside printable ASCII are escaped (\u00XX), so the result is valid JSON
-// for any input bytes.
-void AppendJsonString(std::string& out, std::string_view s);
+// Keys and values go through api::AppendJsonString: valid JSON for any
+// bytes, UTF-8 kept.
+using api::AppendJsonString;
 
 // Builds one log line field by field; the line is written by Info()/Warn()/...
 // Not thread-safe (a value); writing is.

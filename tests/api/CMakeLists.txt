@@ -10,6 +10,7 @@ add_executable(oltsm_api_tests
   compute_queue_test.cc
   helper_lanes_test.cc
   json_push_test.cc
+  json_util_test.cc
   maps_api_test.cc
   router_test.cc
 )

@@ -380,14 +380,18 @@ core::Result<std::string> ExportGeoJson(const ExportInput& in) {
   if (cos_lat0 < 1e-6) return core::FailedPrecondition("the geo_anchor is at a pole: longitudes are undefined there");
   const double decl = settings.north_reference == core::NorthReference::kMagnetic ? anchor.declination_deg / kDegPerRad
                                                                                    : 0.0;
-  auto lon_lat = [&](const Eigen::Vector3d& p) {
+  auto lon_lat = [&](JsonOut& o, const Eigen::Vector3d& p) {
     const Eigen::Vector3d rel = p - ap.position;
     const double e_t = rel.x() * std::cos(decl) + rel.y() * std::sin(decl);
     const double n_t = -rel.x() * std::sin(decl) + rel.y() * std::cos(decl);
-    return json::array({anchor.lon_deg + e_t / (r_e * cos_lat0) * kDegPerRad, anchor.lat_deg + n_t / r_n * kDegPerRad});
+    o.Raw("[").Double(anchor.lon_deg + e_t / (r_e * cos_lat0) * kDegPerRad).Raw(",");
+    o.Double(anchor.lat_deg + n_t / r_n * kDegPerRad).Raw("]");
   };
 
-  json features = json::array();
+  // Written as ExportJson is (JsonOut: keys in byte order, no DOM).
+  JsonOut o(320 * g.node_count() + 256 * g.edge_count() + 1024);
+  o.Raw("{").Key("features").Raw("[");
+  bool first = true;
   std::size_t unplaced = 0;
   for (core::NodeId id : g.NodeIds()) {
     const Placement& p = placements->at(id);
@@ -396,43 +400,37 @@ core::Result<std::string> ExportGeoJson(const ExportInput& in) {
       continue;
     }
     const core::Node& n = *g.FindNode(id);
-    features.push_back({{"type", "Feature"},
-                        {"id", id.value},
-                        {"geometry", {{"type", "Point"}, {"coordinates", lon_lat(p.position)}}},
-                        {"properties",
-                         {{"kind", "node"},
-                          {"id", id.value},
-                          {"class", ClassName(settings, n.class_id)},
-                          {"state", StateName(n.state)},
-                          {"colour", n.colour},
-                          {"observations", n.observations},
-                          {"z_m", p.position.z() - ap.position.z()}}}});
+    o.Raw(first ? "{" : ",{").Key("geometry").Raw("{").Key("coordinates");
+    lon_lat(o, p.position);
+    o.Raw(",").Key("type").Str("Point").Raw("},").Key("id").Int(id.value).Raw(",").Key("properties").Raw("{");
+    o.Key("class").Str(ClassName(settings, n.class_id)).Raw(",").Key("colour").Str(n.colour);
+    o.Raw(",").Key("id").Int(id.value).Raw(",").Key("kind").Str("node");
+    o.Raw(",").Key("observations").Int(n.observations).Raw(",").Key("state").Str(StateName(n.state));
+    o.Raw(",").Key("z_m").Double(p.position.z() - ap.position.z()).Raw("},").Key("type").Str("Feature").Raw("}");
+    first = false;
   }
   for (const core::Edge& e : g.Edges()) {
     const Placement& pi = placements->at(e.i);
     if (pi.component != ap.component) continue;
     const Placement& pj = placements->at(e.j);
-    features.push_back(
-        {{"type", "Feature"},
-         {"geometry", {{"type", "LineString"}, {"coordinates", {lon_lat(pi.position), lon_lat(pj.position)}}}},
-         {"properties",
-          {{"kind", "edge"}, {"i", e.i.value}, {"j", e.j.value}, {"dis_m", e.d.norm()}, {"n_obs", e.n_obs}}}});
+    o.Raw(first ? "{" : ",{").Key("geometry").Raw("{").Key("coordinates").Raw("[");
+    lon_lat(o, pi.position);
+    o.Raw(",");
+    lon_lat(o, pj.position);
+    o.Raw("],").Key("type").Str("LineString").Raw("},").Key("properties").Raw("{");
+    o.Key("dis_m").Double(e.d.norm()).Raw(",").Key("i").Int(e.i.value).Raw(",").Key("j").Int(e.j.value);
+    o.Raw(",").Key("kind").Str("edge").Raw(",").Key("n_obs").Int(e.n_obs).Raw("},").Key("type").Str("Feature").Raw("}");
+    first = false;
   }
-  json out = {{"type", "FeatureCollection"},
-              {"features", std::move(features)},
-              {"oltsm",
-               {{"map", settings.name},
-                {"revision", in.revision},
-                {"component", ap.component.value},
-                {"frame_id", ComponentFrameId(settings.name, ap.component)},
-                {"geo_anchor",
-                 {{"node", anchor_id.value},
-                  {"lat", anchor.lat_deg},
-                  {"lon", anchor.lon_deg},
-                  {"declination", anchor.declination_deg}}},
-                {"north_reference", settings.north_reference == core::NorthReference::kTrue ? "true" : "magnetic"},
-                {"nodes_in_other_components", unplaced}}}};
-  return out.dump();
+  o.Raw("],").Key("oltsm").Raw("{").Key("component").Int(ap.component.value);
+  o.Raw(",").Key("frame_id").Str(ComponentFrameId(settings.name, ap.component));
+  o.Raw(",").Key("geo_anchor").Raw("{").Key("declination").Double(anchor.declination_deg);
+  o.Raw(",").Key("lat").Double(anchor.lat_deg).Raw(",").Key("lon").Double(anchor.lon_deg);
+  o.Raw(",").Key("node").Int(anchor_id.value).Raw("},").Key("map").Str(settings.name);
+  o.Raw(",").Key("nodes_in_other_components").Int(static_cast<std::int64_t>(unplaced));
+  o.Raw(",").Key("north_reference").Str(settings.north_reference == core::NorthReference::kTrue ? "true" : "magnetic");
+  o.Raw(",").Key("revision").Int(in.revision).Raw("},").Key("type").Str("FeatureCollection").Raw("}");
+  return o.Take();
 }
 
 core::Result<ImportOutcome> ApplyImport(const ImportPlan& plan, core::Graph& graph) {

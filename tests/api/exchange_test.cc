@@ -367,6 +367,10 @@ TEST(ExchangeTest, GeoJsonNeedsAnAnchorAndRotatesByDeclination) {
   const double north_m = (points[2][1].get<double>() - 48.0) * std::numbers::pi / 180 * 6371000.0;
   EXPECT_NEAR(east_m, 10.0, 0.05);
   EXPECT_NEAR(north_m, 0.0, 1e-6);
+  // Written without a DOM, in the layout nlohmann gives it.
+  EXPECT_EQ(r.body, g.dump());
+  EXPECT_EQ(g["oltsm"]["geo_anchor"]["declination"], 90.0);
+  EXPECT_EQ(g["oltsm"]["north_reference"], "magnetic");
 }
 
 // GraphML lists every node with its class and every edge i → j with d.

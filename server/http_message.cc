@@ -81,13 +81,13 @@ api::HttpRequest ToApiRequest(http::request<http::string_body>& message, const s
   return request;
 }
 
-http::response<http::string_body> ToBeastResponse(const api::HttpResponse& response, unsigned version) {
+http::response<http::string_body> ToBeastResponse(api::HttpResponse response, unsigned version) {
   http::response<http::string_body> out(static_cast<http::status>(response.status), version);
   for (const auto& [name, value] : response.headers) out.insert(name, value);
   const bool bodyless = response.status < 200 || response.status == 204 || response.status == 304;
   if (!bodyless) {
     if (!response.content_type.empty()) out.set(http::field::content_type, response.content_type);
-    out.body() = response.body;
+    out.body() = std::move(response.body);
     out.prepare_payload();
   }
   return out;

@@ -30,9 +30,10 @@ api::HttpRequest ToApiRequest(boost::beast::http::request<boost::beast::http::st
 
 // The Beast response for `response` in HTTP `version` (10 or 11): status,
 // extra headers, Content-Type and Content-Length; no body for 1xx, 204, 304.
-// Connection is left to the caller (keep_alive()).
+// Connection is left to the caller (keep_alive()). The body is moved, not
+// copied (an export is tens of MB).
 boost::beast::http::response<boost::beast::http::string_body> ToBeastResponse(
-    const api::HttpResponse& response, unsigned version);
+    api::HttpResponse response, unsigned version);
 
 // A problem+json answer for statuses no core::StatusCode maps to (408).
 api::HttpResponse MakeProblem(int status, const std::string& title, const std::string& detail);

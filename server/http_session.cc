@@ -312,7 +312,7 @@ void HttpSession::Dispatch(api::HttpRequest request, bool keep_alive, unsigned v
 void HttpSession::Deliver(std::uint64_t seq, api::HttpResponse response) {
   for (Pending& pending : queue_) {
     if (pending.seq == seq) {
-      pending.response = ToBeastResponse(response, pending.version);
+      pending.response = ToBeastResponse(std::move(response), pending.version);
       break;
     }
   }

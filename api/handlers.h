@@ -135,11 +135,11 @@ class App {
   // while the fleet's ingest keeps the cores busy.
   ComputeQueue localize_queue_{"oltsm-localize", kMaxQueuedLocalizations, storage::ThreadRole::kInteractive};
   // GET /export is solved and serialized here, off the I/O threads, at
-  // kBackground: on an I/O thread a large map's export held that thread (and
-  // with two of them at once, every robot's answer) for up to a second; at the
-  // default priority it would take the cores from the fleet's ingest. An
-  // operator waits for it, the robots do not.
-  ComputeQueue export_queue_{"oltsm-export", kMaxQueuedExports, storage::ThreadRole::kBackground};
+  // kIdle (storage/thread_role.h): on an I/O thread a large map's export held
+  // that thread (and with two of them at once, every robot's answer) for up
+  // to a second; at a normal priority it takes the cores from the fleet's
+  // ingest. An operator waits for it, the robots do not.
+  ComputeQueue export_queue_{"oltsm-export", kMaxQueuedExports, storage::ThreadRole::kIdle};
 };
 
 // Adds every route of the service to `router` (the route table).

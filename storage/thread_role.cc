@@ -1,6 +1,7 @@
 #include "storage/thread_role.h"
 
 #include <pthread.h>
+#include <sched.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -13,6 +14,7 @@ int NiceOf(ThreadRole role) {
     case ThreadRole::kInteractive: return -10;
     case ThreadRole::kRequest: return 0;
     case ThreadRole::kBackground: return 10;
+    case ThreadRole::kIdle: return 0;
   }
   return 0;
 }
@@ -22,6 +24,12 @@ bool SetThreadRole(const char* name, ThreadRole role) {
   std::strncpy(short_name, name, sizeof short_name - 1);
   short_name[sizeof short_name - 1] = '\0';
   (void)pthread_setname_np(pthread_self(), short_name);
+  if (role == ThreadRole::kIdle) {
+    // Linux: a thread id of 0 is the calling thread; SCHED_IDLE takes
+    // priority 0 and no privilege.
+    const sched_param param{};
+    return sched_setscheduler(0, SCHED_IDLE, &param) == 0;
+  }
   const int nice = NiceOf(role);
   if (nice == 0) return true;
   // PRIO_PROCESS with a thread id sets that thread's nice value only

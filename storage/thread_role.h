@@ -4,7 +4,7 @@
 // layer that talks to the OS, so that storage, api and server threads all
 // use it.
 //
-// Three levels, because the two cores are shared by three kinds of work:
+// Four levels, because the two cores are shared by four kinds of work:
 //
 //   kInteractive  nice −10   a global localization a client waits on: tens
 //                            of milliseconds of CPU that, at the default
@@ -14,11 +14,18 @@
 //                            ingest loses little to it
 //   kRequest      nice 0     the path of a frame's answer (I/O, the map's
 //                            strand, the writer, the WAL sync)
-//   kBackground   nice +10   work no robot waits for (index rounds, place
-//                            queries, layout solves, checkpoints, operators'
-//                            exports): it trails the map by design, or an
-//                            operator waits, and falls behind a little more
-//                            under contention
+//   kBackground   nice +10   work nothing waits for (index rounds, place
+//                            queries, layout solves, checkpoints): it trails
+//                            the map by design and falls behind a little
+//                            more under contention
+//   kIdle         SCHED_IDLE a large read an operator waits for (an export of
+//                            the whole map: tens of MB, most of a second):
+//                            it runs when a core would idle, and yields to
+//                            any other thread at once; at nice +10 two
+//                            operators each exporting once a second made
+//                            admission refuse 13–23 % of the robots' frames,
+//                            as SCHED_IDLE 0–5 % (docs/PERFORMANCE.md
+//                            "Sixteenth session"). Needs no privilege.
 //
 // A negative nice value needs privilege (CAP_SYS_NICE, or RLIMIT_NICE ≥ 30,
 // e.g. systemd's LimitNICE=-10): without it an interactive thread keeps
@@ -31,9 +38,10 @@ enum class ThreadRole {
   kInteractive,
   kRequest,
   kBackground,
+  kIdle,
 };
 
-// The nice value `role` asks for.
+// The nice value `role` asks for (kIdle: 0, under SCHED_IDLE).
 int NiceOf(ThreadRole role);
 
 // Names the calling thread (at most 15 characters are kept) and applies

@@ -13,6 +13,7 @@
 #include <condition_variable>
 #include <mutex>
 #include <pthread.h>
+#include <sched.h>
 #include <filesystem>
 #include <numbers>
 #include <random>
@@ -141,8 +142,8 @@ TEST(ExchangeTest, JsonExportNumbersReadBackExactly) {
   EXPECT_EQ(text, e.dump());
 }
 
-// An export is solved and serialized on the export thread, at background
-// priority, not on the thread that handed it in (an I/O thread in the
+// An export is solved and serialized on the export thread, under SCHED_IDLE,
+// not on the thread that handed it in (an I/O thread in the
 // server); past one running and kMaxQueuedExports waiting, exports are
 // refused 503 with Retry-After and the others still answered.
 TEST(ExchangeTest, ExportsRunOnTheExportThreadAndAreBounded) {
@@ -152,7 +153,7 @@ TEST(ExchangeTest, ExportsRunOnTheExportThreadAndAreBounded) {
   struct Answer {
     int status = 0;
     std::string body, retry_after, thread;
-    int nice = 0;
+    int policy = -1;
   };
   constexpr int kRequests = 8;
   std::mutex mutex;
@@ -169,7 +170,7 @@ TEST(ExchangeTest, ExportsRunOnTheExportThreadAndAreBounded) {
       char name[16] = {};
       pthread_getname_np(pthread_self(), name, sizeof name);
       a.thread = name;
-      a.nice = getpriority(PRIO_PROCESS, static_cast<id_t>(gettid()));
+      a.policy = sched_getscheduler(0);
       std::lock_guard lock(mutex);
       answers.push_back(std::move(a));
       cv.notify_all();
@@ -182,7 +183,7 @@ TEST(ExchangeTest, ExportsRunOnTheExportThreadAndAreBounded) {
     if (a.status == 200) {
       ++exported;
       EXPECT_EQ(a.thread, "oltsm-export");
-      EXPECT_EQ(a.nice, storage::NiceOf(storage::ThreadRole::kBackground));
+      EXPECT_EQ(a.policy, SCHED_IDLE);  // storage::ThreadRole::kIdle
     } else {
       ++refused;
       EXPECT_EQ(a.status, 503) << a.body;

@@ -6,7 +6,7 @@
 # core:    the C++ standard library (no threads, mutexes, atomics or clocks),
 #          Eigen, core's own headers.
 # storage: std (threads allowed), core/, storage/, sqlite3.h, the POSIX file, thread and
-#          priority headers (unistd, fcntl, pthread, sys/stat, sys/types, sys/resource).
+#          priority headers (unistd, fcntl, pthread, sys/stat, sys/types, sys/resource, sched).
 # api:     std, core/, storage/, api/, nlohmann/json, fmt, prometheus-cpp (api/metrics.cc).
 
 if(NOT DEFINED ROOT)
@@ -47,7 +47,7 @@ function(allowed layer header out)
     endif()
   elseif(layer STREQUAL "storage")
     if(header MATCHES "^\"(core|storage)/" OR header STREQUAL "<sqlite3.h>"
-       OR header MATCHES "^<(unistd|fcntl|pthread|sys/stat|sys/types|sys/resource)\\.h>$"
+       OR header MATCHES "^<(unistd|fcntl|pthread|sys/stat|sys/types|sys/resource|sched)\\.h>$"
        OR header MATCHES "^[<\"]Eigen/")
       set(ok TRUE)
     endif()

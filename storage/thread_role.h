@@ -24,7 +24,7 @@
 //                            any other thread at once; at nice +10 two
 //                            operators each exporting once a second made
 //                            admission refuse 13–23 % of the robots' frames,
-//                            as SCHED_IDLE 0–5 % (docs/PERFORMANCE.md
+//                            under SCHED_IDLE 0–5 % (docs/PERFORMANCE.md
 //                            "Sixteenth session"). Needs no privilege.
 //
 // A negative nice value needs privilege (CAP_SYS_NICE, or RLIMIT_NICE ≥ 30,

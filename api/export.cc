@@ -96,8 +96,8 @@ core::Result<Placements> PlacementsOf(const ExportInput& in) {
 
 namespace {
 
-// The JSON export written straight into one reserved string. A DOM of an
-// 11k-node map (nlohmann's objects are std::maps) cost a million small
+// The JSON export written straight into one reserved string. A DOM of a
+// 20k-node map (nlohmann's objects are std::maps) cost millions of small
 // allocations and, with the dump growing its string, about a second and
 // twice the export's size in memory; this writes the same document —
 // nlohmann's layout: keys in byte order, no spaces, a double always with a
@@ -140,10 +140,12 @@ class JsonOut {
       i = 1;
     }
     const std::size_t e = text.find('e');
-    std::string digits;
+    char digit_buf[24];  // at most 17 significant digits
+    std::size_t n_digits = 0;
     for (std::size_t k = i; k < e; ++k) {
-      if (text[k] != '.') digits += text[k];
+      if (text[k] != '.') digit_buf[n_digits++] = text[k];
     }
+    const std::string_view digits(digit_buf, n_digits);
     int exp10 = 0;
     std::from_chars(text.data() + e + 1 + (text[e + 1] == '+'), text.data() + text.size(), exp10);
     // v = 0.d₁d₂…dₙ × 10^point

@@ -8,6 +8,7 @@ set(OLTSM_CATALOG_MIGRATIONS
 set(OLTSM_MAP_MIGRATIONS
   ${CMAKE_CURRENT_SOURCE_DIR}/map/0001_create_map.sql
   ${CMAKE_CURRENT_SOURCE_DIR}/map/0002_add_layouts.sql
+  ${CMAKE_CURRENT_SOURCE_DIR}/map/0003_drop_nodes_by_last_seen.sql
 )
 set(generated ${CMAKE_CURRENT_BINARY_DIR}/migrations_embedded.cc)
 string(REPLACE ";" "|" catalog_arg "${OLTSM_CATALOG_MIGRATIONS}")

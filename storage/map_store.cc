@@ -102,7 +102,7 @@ struct MapStore::Impl {
   sqlite3* read_db = nullptr;
 
   // Writer-thread state: prepared statements and the class table as committed.
-  Stmt upsert_node, upsert_edge, delete_edge, upsert_alias, delete_node, delete_edges_i, delete_edges_j,
+  Stmt update_node, upsert_node, upsert_edge, delete_edge, upsert_alias, delete_node, delete_edges_i, delete_edges_j,
       upsert_robot, insert_class, upsert_layout, delete_layout, bump_revision;
   std::set<std::string> class_names;
   std::int64_t class_count = 0;
@@ -200,6 +200,16 @@ core::Status MapStore::Impl::Prepare() {
     s = std::move(*r);
     return core::Status::Ok();
   };
+  // An observed node's row changes in place; the columns of nodes_by_class
+  // are left out of the SET, so that SQLite does not rewrite the node's index
+  // entry (it rewrites an index whose columns a statement sets, whatever the
+  // values). The row matches only while its class and state are the same;
+  // otherwise (a new node, a retired one) the upsert below writes it whole.
+  OLTSM_RETURN_IF_ERROR(prep(update_node,
+                             "UPDATE nodes SET colour = ?3, mean_score = ?4, observations = ?5, first_seen_sec = ?6, "
+                             "first_seen_nanosec = ?7, last_seen_sec = ?8, last_seen_nanosec = ?9, first_robot = ?10, "
+                             "last_robot = ?11, existence_belief = ?12, miss_passes = ?13, miss_sessions = ?14, "
+                             "extra_json = ?16 WHERE id = ?1 AND class_id = ?2 AND state = ?15"));
   OLTSM_RETURN_IF_ERROR(prep(upsert_node,
                              "INSERT INTO nodes (id, class_id, colour, mean_score, observations, first_seen_sec, "
                              "first_seen_nanosec, last_seen_sec, last_seen_nanosec, first_robot, last_robot, "
@@ -289,6 +299,30 @@ core::Status MapStore::Impl::Validate(const std::vector<WriteBatch>& batches, st
   return core::Status::Ok();
 }
 
+namespace {
+
+// ?1..?16 of update_node and upsert_node: a node's columns in table order.
+void BindNode(Stmt& s, const core::Node& n) {
+  s.Bind(1, n.id.value);
+  s.Bind(2, static_cast<std::int64_t>(n.class_id.value));
+  s.Bind(3, n.colour);
+  s.Bind(4, n.mean_score);
+  s.Bind(5, n.observations);
+  s.Bind(6, n.first_seen.sec);
+  s.Bind(7, static_cast<std::int64_t>(n.first_seen.nanosec));
+  s.Bind(8, n.last_seen.sec);
+  s.Bind(9, static_cast<std::int64_t>(n.last_seen.nanosec));
+  s.Bind(10, n.first_robot);
+  s.Bind(11, n.last_robot);
+  s.Bind(12, n.existence_belief);
+  s.Bind(13, n.miss_passes);
+  s.Bind(14, n.miss_sessions);
+  s.Bind(15, static_cast<int>(n.state));
+  s.Bind(16, n.extra_json);
+}
+
+}  // namespace
+
 core::Status MapStore::Impl::WriteOne(const WriteBatch& b) {
   sqlite3* db = writer_db;
   for (const std::string& c : b.new_classes) {
@@ -299,24 +333,13 @@ core::Status MapStore::Impl::WriteOne(const WriteBatch& b) {
     class_names.insert(c);
   }
   for (const core::Node& n : b.delta.upserted_nodes) {
-    Stmt& s = upsert_node;
-    s.Bind(1, n.id.value);
-    s.Bind(2, static_cast<std::int64_t>(n.class_id.value));
-    s.Bind(3, n.colour);
-    s.Bind(4, n.mean_score);
-    s.Bind(5, n.observations);
-    s.Bind(6, n.first_seen.sec);
-    s.Bind(7, static_cast<std::int64_t>(n.first_seen.nanosec));
-    s.Bind(8, n.last_seen.sec);
-    s.Bind(9, static_cast<std::int64_t>(n.last_seen.nanosec));
-    s.Bind(10, n.first_robot);
-    s.Bind(11, n.last_robot);
-    s.Bind(12, n.existence_belief);
-    s.Bind(13, n.miss_passes);
-    s.Bind(14, n.miss_sessions);
-    s.Bind(15, static_cast<int>(n.state));
-    s.Bind(16, n.extra_json);
-    OLTSM_RETURN_IF_ERROR(s.Run(db, "upsert node"));
+    // Pages written per frame (docs/STORAGE.md "Write volume"): in place when
+    // only the observation's columns change, the whole row otherwise.
+    BindNode(update_node, n);
+    OLTSM_RETURN_IF_ERROR(update_node.Run(db, "update node"));
+    if (sqlite3_changes(db) > 0) continue;
+    BindNode(upsert_node, n);
+    OLTSM_RETURN_IF_ERROR(upsert_node.Run(db, "upsert node"));
   }
   for (auto [a, c] : b.delta.removed_edges) {
     if (c < a) std::swap(a, c);

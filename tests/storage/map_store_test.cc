@@ -4,7 +4,9 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cstdio>
 #include <filesystem>
+#include <map>
 #include <mutex>
 #include <set>
 #include <thread>
@@ -240,6 +242,107 @@ TEST(MapStoreTest, StatsCountByClassAndState) {
   EXPECT_EQ(st->nodes_by_class_and_state.count("door/retired"), 0u);
   EXPECT_GT(st->file_bytes, 0);
   EXPECT_GT(st->file_bytes + st->wal_bytes, 4096);
+}
+
+// The b-trees (tables and indexes, by name) whose pages the map file's WAL
+// holds, a count per page written: what the commits since the WAL was last
+// empty wrote (docs/STORAGE.md "Write volume").
+std::map<std::string, int> WalPagesByTree(const std::string& path) {
+  std::map<std::string, int> out;
+  std::FILE* f = std::fopen((path + "-wal").c_str(), "rb");
+  if (!f) return out;
+  unsigned char header[32];
+  if (std::fread(header, 1, sizeof header, f) != sizeof header) {
+    std::fclose(f);
+    return out;
+  }
+  const auto be32 = [](const unsigned char* p) {
+    return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | p[3];
+  };
+  const std::uint32_t page_size = be32(header + 8);
+  std::vector<std::uint32_t> pages;
+  std::vector<unsigned char> frame(24 + page_size);
+  while (std::fread(frame.data(), 1, frame.size(), f) == frame.size()) pages.push_back(be32(frame.data()));
+  std::fclose(f);
+  sqlite3* db = nullptr;
+  EXPECT_EQ(sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  sqlite3_stmt* s = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(db, "SELECT name FROM dbstat WHERE pageno = ?1", -1, &s, nullptr), SQLITE_OK)
+      << sqlite3_errmsg(db);
+  for (std::uint32_t page : pages) {
+    sqlite3_bind_int64(s, 1, page);
+    out[sqlite3_step(s) == SQLITE_ROW ? reinterpret_cast<const char*>(sqlite3_column_text(s, 0)) : "?"]++;
+    sqlite3_reset(s);
+  }
+  sqlite3_finalize(s);
+  sqlite3_close(db);
+  return out;
+}
+
+// A frame's observations change a node in place: its row is written, not
+// its entry in nodes_by_class (SQLite rewrites an index whose columns an
+// UPDATE sets, whatever their values). A change of class or state still
+// moves the node in the index, and the file has no index by last_seen.
+TEST(MapStoreTest, ObservationsRewriteTheNodeRowNotItsIndexEntry) {
+  const std::string path = NewMap(testing::FreshDir());
+  MapStoreOptions options;
+  options.idle_truncate_ms = 60'000;  // the WAL is read below
+  {
+    auto store = MapStore::Open(path, options);
+    ASSERT_TRUE(store.ok());
+    WriteBatch b;
+    for (int id = 1; id <= 600; ++id) b.delta.upserted_nodes.push_back(MakeNode(id, id % 3));
+    ASSERT_TRUE((*store)->Apply({b}).ok());
+  }  // closed: checkpointed, the WAL emptied
+  auto store = MapStore::Open(path, options);
+  ASSERT_TRUE(store.ok());
+  // Nodes of every class, far apart in the index; seen again.
+  std::vector<core::Node> seen;
+  for (int id : {3, 100, 200, 301, 400, 502}) {
+    core::Node n = MakeNode(id, id % 3);
+    n.observations += 1;
+    n.mean_score += 0.01;
+    n.last_seen.sec += 60;
+    n.last_robot = "r9";
+    seen.push_back(n);
+  }
+  WriteBatch observe;
+  observe.delta.upserted_nodes = seen;
+  ASSERT_TRUE((*store)->Apply({observe}).ok());
+  const auto pages = WalPagesByTree(path);
+  EXPECT_GT(pages.count("nodes") ? pages.at("nodes") : 0, 0);
+  EXPECT_EQ(pages.count("nodes_by_class"), 0u) << "an observation rewrote index pages";
+  auto map = (*store)->Load();
+  ASSERT_TRUE(map.ok());
+  for (const core::Node& n : seen) ExpectNodeEq(*map->graph.FindNode(n.id), n);
+
+  // A class change and a retirement reach the index.
+  core::Node moved = MakeNode(100, 2);  // class 100 % 3 = 1 before
+  core::Node retired = MakeNode(200, 200 % 3);
+  retired.state = core::NodeState::kRetired;
+  WriteBatch change;
+  change.delta.upserted_nodes = {moved, retired};
+  ASSERT_TRUE((*store)->Apply({change}).ok());
+  const auto ids = [&](std::optional<core::ClassId> cls, core::NodeState state) {
+    std::set<std::int64_t> out;
+    auto page = (*store)->NodesByClass(cls, state, core::NodeId{}, 10000);
+    EXPECT_TRUE(page.ok());
+    for (const core::Node& n : *page) out.insert(n.id.value);
+    return out;
+  };
+  EXPECT_EQ(ids(core::ClassId{2}, core::NodeState::kActive).count(100), 1u);
+  EXPECT_EQ(ids(core::ClassId{1}, core::NodeState::kActive).count(100), 0u);
+  EXPECT_EQ(ids(core::ClassId{200 % 3}, core::NodeState::kRetired).count(200), 1u);
+  EXPECT_EQ(ids(core::ClassId{200 % 3}, core::NodeState::kActive).count(200), 0u);
+  (*store)->Close();
+  auto reopened = MapStore::Open(path);
+  ASSERT_TRUE(reopened.ok());
+  auto again = (*reopened)->Load();
+  ASSERT_TRUE(again.ok());
+  ExpectNodeEq(*again->graph.FindNode(core::NodeId{100}), moved);
+  ExpectNodeEq(*again->graph.FindNode(core::NodeId{200}), retired);
+  ExpectNodeEq(*again->graph.FindNode(core::NodeId{301}), seen[3]);
+  EXPECT_EQ(testing::IntegrityCheck(path), "ok");
 }
 
 // Many threads submitting at once: every callback runs after a commit with

@@ -36,7 +36,8 @@ TEST(MigrationsTest, EmbeddedFilesAreNumberedInOrder) {
     EXPECT_EQ(LatestVersion(schema), static_cast<int>(list.size()));
     for (std::size_t i = 0; i < list.size(); ++i) {
       EXPECT_EQ(list[i].version, static_cast<int>(i + 1));
-      EXPECT_NE(std::string(list[i].sql).find("CREATE"), std::string::npos) << list[i].name;
+      const std::string sql = list[i].sql;
+      EXPECT_TRUE(sql.find("CREATE") != std::string::npos || sql.find("DROP") != std::string::npos) << list[i].name;
     }
   }
 }
@@ -49,6 +50,8 @@ TEST(MigrationsTest, FreshFileGetsLatestSchema) {
   EXPECT_EQ(Int(db, "PRAGMA user_version"), LatestVersion(Schema::kMap));
   EXPECT_EQ(Int(db, "PRAGMA application_id"), kMapApplicationId);
   EXPECT_EQ(Int(db, "SELECT count(*) FROM sqlite_schema WHERE name = 'layouts'"), 1);
+  EXPECT_EQ(Int(db, "SELECT count(*) FROM sqlite_schema WHERE name = 'nodes_by_last_seen'"), 0);
+  EXPECT_EQ(Int(db, "SELECT count(*) FROM sqlite_schema WHERE name = 'nodes_by_class'"), 1);
   // Applying again is a no-op.
   ASSERT_TRUE(ApplyMigrations(db, Schema::kMap).ok());
   EXPECT_EQ(Int(db, "PRAGMA user_version"), LatestVersion(Schema::kMap));

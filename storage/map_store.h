@@ -129,8 +129,12 @@ struct MapStoreOptions {
   std::int64_t journal_size_limit = 64ll << 20;
   // The checkpointer runs a PASSIVE checkpoint after a commit once the WAL
   // holds at least this many bytes (0 = after every commit). Fewer
-  // checkpoints mean fewer fsyncs competing with the commits' own.
-  std::int64_t checkpoint_wal_bytes = 4ll << 20;
+  // checkpoints mean fewer fsyncs competing with the commits' own, and a
+  // page the fleet rewrites many times is copied to the file once per
+  // checkpoint: at 32 robots × 30 frames/s the disk took 105 MB/s at 4 MiB,
+  // 66 at 16 (docs/STORAGE.md "Write volume"). Recovery after a crash reads
+  // at most about this much WAL.
+  std::int64_t checkpoint_wal_bytes = 16ll << 20;
   // Idle time after the last commit before the checkpointer runs TRUNCATE.
   int idle_truncate_ms = 200;
   // SQLite VFS to open every connection with ("" = default); tests plug a

@@ -1,15 +1,45 @@
 #include "api/index_maintainer.h"
 
 #include <algorithm>
+#include <thread>
+#include <vector>
 
 #include "storage/thread_role.h"
 
 namespace oltsm::api {
 
+namespace {
+
+// The whole index built on every core (WalkIndex::Builder), for the start-up
+// and a rebuild, where nothing else is mapped meanwhile: enumerating every
+// node's walks is most of the time a restart takes before it serves (a
+// 23.5k-node map: from exec to the first answer 5.1 s with one core building,
+// 3.8–4.0 s with two: docs/PERFORMANCE.md "Seventeenth session"). The helpers
+// run at the background priority, like the rounds.
+core::Result<core::WalkIndex> BuildOnEveryCore(const core::Graph& graph, const core::WalkIndexOptions& options) {
+  const std::size_t parts = std::clamp<std::size_t>(std::thread::hardware_concurrency(), 1, 8);
+  core::WalkIndex::Builder builder(graph, options, parts);
+  std::vector<std::thread> helpers;
+  for (std::size_t k = 1; k < parts; ++k) {
+    helpers.emplace_back([&builder, k] {
+      storage::SetThreadRole("oltsm-ixbuild", storage::ThreadRole::kBackground);
+      builder.Enumerate(k);
+    });
+  }
+  builder.Enumerate(0);
+  for (std::thread& t : helpers) t.join();
+  return std::move(builder).Finish();
+}
+
+}  // namespace
+
 core::Result<std::unique_ptr<IndexMaintainer>> IndexMaintainer::Start(const core::Graph& graph,
                                                                       std::chrono::milliseconds refresh,
                                                                       PublishIndex publish) {
   std::unique_ptr<IndexMaintainer> m(new IndexMaintainer(refresh, std::move(publish)));
+  core::Result<core::WalkIndex> built = BuildOnEveryCore(graph, m->matcher_.index_options());
+  if (!built.ok()) return built.status();
+  m->matcher_.Adopt(std::move(built).value());
   core::Result<const core::WalkIndex*> index = m->matcher_.Index(graph);
   if (!index.ok()) return index.status();
   m->initial_ = std::make_shared<const core::WalkIndex>(**index);
@@ -45,7 +75,9 @@ core::Status IndexMaintainer::Rebuild(const core::Graph& graph) {
     handed_.reset();
     handed_ids_.clear();
     noted_.clear();
-    matcher_.Reset();
+    core::Result<core::WalkIndex> built = BuildOnEveryCore(graph, matcher_.index_options());
+    if (!built.ok()) return built.status();
+    matcher_.Adopt(std::move(built).value());
     core::Result<const core::WalkIndex*> index = matcher_.Index(graph);
     if (!index.ok()) return index.status();
     copy = std::make_shared<const core::WalkIndex>(**index);

@@ -76,6 +76,13 @@ class LocalizerPlaceMatcher : public PlaceMatcher {
   // The walk index kept over `graph`, flushed, built now if not yet. The
   // map's readers publish copies of it, so a map holds one index, not two.
   Result<const WalkIndex*> Index(const Graph& graph);
+  // Takes `index`, built over the graph as it is now (WalkIndex::Builder on
+  // a caller's threads), in place of any index and what was deferred.
+  void Adopt(WalkIndex index) {
+    index_ = std::move(index);
+    deferred_.clear();
+  }
+  const WalkIndexOptions& index_options() const { return index_options_; }
   // Forgets the index and what was deferred (after the graph was replaced
   // wholesale).
   void Reset() {

@@ -219,25 +219,47 @@ std::shared_ptr<const WalkIndex::Run> WalkIndex::Merge(const std::vector<const R
 }
 
 Result<WalkIndex> WalkIndex::Build(const Graph& graph, const WalkIndexOptions& options) {
-  WalkIndex index;
-  OLTSM_RETURN_IF_ERROR(index.Init(options));
-  if (graph.max_id().valid()) index.Info(graph.max_id());
-  WalkGraph walk_graph = WalkGraph::OverMap(graph);
-  Postings postings;
+  Builder builder(graph, options, 1);
+  builder.Enumerate(0);
+  return std::move(builder).Finish();
+}
+
+WalkIndex::Builder::Builder(const Graph& graph, const WalkIndexOptions& options, std::size_t parts)
+    : graph_(graph), postings_(std::max<std::size_t>(parts, 1)) {
+  status_ = index_.Init(options);
+  if (!status_.ok()) return;
+  if (graph.max_id().valid()) index_.Info(graph.max_id());
   for (NodeId id : graph.NodeIds()) {
-    index.Info(id).signature = TopologySignature(graph, id);
-    for (NodeId k : graph.Neighbours(id)) index.Union(id.value, k.value);
-    const Node* n = graph.FindNode(id);
-    if (n->state != NodeState::kActive) continue;
-    index.Info(id).indexed = true;
-    ++index.indexed_nodes_;
-    for (std::uint64_t key : index.KeysOf(walk_graph, id, &index.Info(id).bounds)) {
-      postings.emplace_back(key, static_cast<std::uint32_t>(id.value));
+    index_.Info(id).signature = TopologySignature(graph, id);
+    for (NodeId k : graph.Neighbours(id)) index_.Union(id.value, k.value);
+    if (graph.FindNode(id)->state != NodeState::kActive) continue;
+    index_.Info(id).indexed = true;
+    ++index_.indexed_nodes_;
+    roots_.push_back(id);
+  }
+  bounds_.resize(roots_.size());
+}
+
+void WalkIndex::Builder::Enumerate(std::size_t part) {
+  if (!status_.ok() || part >= parts()) return;
+  const std::size_t begin = roots_.size() * part / parts(), end = roots_.size() * (part + 1) / parts();
+  WalkGraph walk_graph = WalkGraph::OverMap(graph_);
+  Postings& out = postings_[part];
+  for (std::size_t r = begin; r < end; ++r) {
+    for (std::uint64_t key : index_.KeysOf(walk_graph, roots_[r], &bounds_[r])) {
+      out.emplace_back(key, static_cast<std::uint32_t>(roots_[r].value));
     }
   }
-  std::sort(postings.begin(), postings.end());
-  index.base_ = MakeRun(postings, 0, 0);
-  return index;
+}
+
+Result<WalkIndex> WalkIndex::Builder::Finish() && {
+  if (!status_.ok()) return status_;
+  for (std::size_t r = 0; r < roots_.size(); ++r) index_.Info(roots_[r]).bounds = bounds_[r];
+  Postings all = std::move(postings_[0]);
+  for (std::size_t k = 1; k < parts(); ++k) all.insert(all.end(), postings_[k].begin(), postings_[k].end());
+  std::sort(all.begin(), all.end());
+  index_.base_ = MakeRun(all, 0, 0);
+  return std::move(index_);
 }
 
 void WalkIndex::Compact() {

@@ -80,6 +80,8 @@ class WalkIndex {
   // Indexes every active node of `graph`. InvalidArgument for a walk length
   // outside 2..kMaxWalkLength or a class-code bound that fails.
   static Result<WalkIndex> Build(const Graph& graph, const WalkIndexOptions& options = {});
+  // Build in parts, for a caller with threads (core has none): below.
+  class Builder;
 
   // Incremental update after `changed` nodes were added, merged (pass both
   // ids), retired, restored or had an edge set or refined. Nodes whose
@@ -168,6 +170,34 @@ class WalkIndex {
   std::uint32_t generation_ = 0;
   std::size_t indexed_nodes_ = 0;
   std::size_t last_recomputed_ = 0;
+};
+
+// Build in parts. The constructor does the serial part (signatures,
+// components, the active nodes to index); Enumerate(k) the walks of the k-th
+// of `parts` equal slices of those nodes, over a WalkGraph of its own, writing
+// only that slice's postings and bounds — so the parts may run at once, one
+// per thread, while `graph` does not change; Finish sorts what they found
+// into the index. The index is the same as Build's whatever the number of
+// parts (WalkIndexTest.BuildInPartsIsTheSameIndex): a node's walks depend on
+// the graph alone. A server builds a map's index at start-up this way on
+// every core (api/index_maintainer.cc): the walks are most of the time a
+// restart takes before it serves.
+class WalkIndex::Builder {
+ public:
+  Builder(const Graph& graph, const WalkIndexOptions& options, std::size_t parts);
+  std::size_t parts() const { return postings_.size(); }
+  // Part k < parts(), once each, in any order or at once.
+  void Enumerate(std::size_t part);
+  // After every part: the index, or why it could not be built (Build's errors).
+  Result<WalkIndex> Finish() &&;
+
+ private:
+  const Graph& graph_;
+  Status status_;
+  WalkIndex index_;
+  std::vector<NodeId> roots_;                          // the nodes indexed, in id order
+  std::vector<std::array<std::uint64_t, 2>> bounds_;   // per root
+  std::vector<Postings> postings_;                     // per part
 };
 
 // The topology signature of a node: class, state and (neighbour id, bearing

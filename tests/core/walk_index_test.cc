@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <optional>
 #include <random>
+#include <string>
+#include <thread>
 
 #include "core/localizer_place_matcher.h"
 #include "tests/core/test_worlds.h"
@@ -215,6 +217,47 @@ TEST(WalkIndexTest, DescriptorBoundIsTheCapthWalksHash) {
   expect_bounds(*index);
   EXPECT_EQ(index->DescriptorBound(w.ids[40], 0), ~std::uint64_t{0});
   EXPECT_EQ(index->DescriptorBound(NodeId{999999}, 0), ~std::uint64_t{0});
+}
+
+// Built in parts — run in any order, or at once on as many threads — the
+// index is Build's: the same postings for every node's walks, the same
+// descriptor bounds, components and counts (retired nodes included).
+TEST(WalkIndexTest, BuildInPartsIsTheSameIndex) {
+  testing::World w = testing::RandomWorld(600, 31);
+  Graph& g = w.graph;
+  for (int k = 0; k < 600; k += 41) g.MutableNode(w.ids[static_cast<std::size_t>(k)])->state = NodeState::kRetired;
+  Result<WalkIndex> whole = WalkIndex::Build(g);
+  ASSERT_TRUE(whole.ok());
+  auto expect_same = [&](const WalkIndex& parts, const std::string& how) {
+    EXPECT_EQ(parts.indexed_nodes(), whole->indexed_nodes()) << how;
+    EXPECT_EQ(parts.posting_count(), whole->posting_count()) << how;
+    for (NodeId id : g.NodeIds()) {
+      EXPECT_EQ(PostingsOf(parts, g, id), PostingsOf(*whole, g, id)) << how << " node " << id.value;
+      for (std::size_t l = 0; l < 2; ++l) EXPECT_EQ(parts.DescriptorBound(id, l), whole->DescriptorBound(id, l)) << how;
+      EXPECT_EQ(parts.ComponentOf(id), whole->ComponentOf(id)) << how;
+    }
+  };
+  for (std::size_t n : {1u, 2u, 3u, 7u}) {
+    WalkIndex::Builder backwards(g, {}, n);
+    for (std::size_t k = n; k-- > 0;) backwards.Enumerate(k);
+    Result<WalkIndex> built = std::move(backwards).Finish();
+    ASSERT_TRUE(built.ok());
+    expect_same(*built, std::to_string(n) + " parts, last first");
+  }
+  WalkIndex::Builder threaded(g, {}, 3);
+  std::vector<std::thread> threads;
+  for (std::size_t k = 0; k < 3; ++k) threads.emplace_back([&threaded, k] { threaded.Enumerate(k); });
+  for (std::thread& t : threads) t.join();
+  Result<WalkIndex> built = std::move(threaded).Finish();
+  ASSERT_TRUE(built.ok());
+  expect_same(*built, "3 parts on 3 threads");
+  // Build's errors.
+  WalkIndexOptions bad;
+  bad.walks.length = 12;
+  WalkIndex::Builder refused(g, bad, 2);
+  refused.Enumerate(0);
+  refused.Enumerate(1);
+  EXPECT_EQ(std::move(refused).Finish().status().code(), StatusCode::kInvalidArgument);
 }
 
 // A refinement that keeps every bearing sector does not touch the index; one

@@ -255,8 +255,14 @@ void WalkIndex::Builder::Enumerate(std::size_t part) {
 Result<WalkIndex> WalkIndex::Builder::Finish() && {
   if (!status_.ok()) return status_;
   for (std::size_t r = 0; r < roots_.size(); ++r) index_.Info(roots_[r]).bounds = bounds_[r];
+  std::size_t total = 0;
+  for (const Postings& part : postings_) total += part.size();
   Postings all = std::move(postings_[0]);
-  for (std::size_t k = 1; k < parts(); ++k) all.insert(all.end(), postings_[k].begin(), postings_[k].end());
+  all.reserve(total);
+  for (std::size_t k = 1; k < parts(); ++k) {
+    all.insert(all.end(), postings_[k].begin(), postings_[k].end());
+    Postings().swap(postings_[k]);  // each part's memory goes as it is copied
+  }
   std::sort(all.begin(), all.end());
   index_.base_ = MakeRun(all, 0, 0);
   return std::move(index_);

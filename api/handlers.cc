@@ -58,6 +58,8 @@ MapRuntimeOptions App::RuntimeOptions() const {
   o.loop_closure = options_.loop_closure;
   o.async_relocalization = options_.async_relocalization;
   o.index_refresh_ms = options_.index_refresh_ms;
+  o.index_shed_refresh_ms = options_.index_shed_refresh_ms;
+  o.shed_hold_ms = options_.shed_hold_ms;
   o.layout_refresh_ms = options_.layout_refresh_ms;
   o.max_queue_delay_ms = options_.max_queue_delay_ms;
   o.admission.target_ms = options_.admission_target_ms;

@@ -35,8 +35,9 @@ core::Result<core::WalkIndex> BuildOnEveryCore(const core::Graph& graph, const c
 
 core::Result<std::unique_ptr<IndexMaintainer>> IndexMaintainer::Start(const core::Graph& graph,
                                                                       std::chrono::milliseconds refresh,
-                                                                      PublishIndex publish) {
-  std::unique_ptr<IndexMaintainer> m(new IndexMaintainer(refresh, std::move(publish)));
+                                                                      PublishIndex publish,
+                                                                      std::chrono::milliseconds shed_refresh) {
+  std::unique_ptr<IndexMaintainer> m(new IndexMaintainer(refresh, shed_refresh, std::move(publish)));
   core::Result<core::WalkIndex> built = BuildOnEveryCore(graph, m->matcher_.index_options());
   if (!built.ok()) return built.status();
   m->matcher_.Adopt(std::move(built).value());
@@ -54,12 +55,13 @@ void IndexMaintainer::Note(const core::GraphDelta& delta) {
   core::AppendTouchedNodes(delta, &noted_);
 }
 
-std::optional<std::chrono::steady_clock::time_point> IndexMaintainer::Offer(const core::Graph& graph) {
+std::optional<std::chrono::steady_clock::time_point> IndexMaintainer::Offer(const core::Graph& graph, bool shedding) {
   std::lock_guard lock(mutex_);
   if (noted_.empty() || stop_) return std::nullopt;
   const auto now = std::chrono::steady_clock::now();
   if (busy_ || handed_) return now + std::max(refresh_, std::chrono::milliseconds(5));  // a round is running: offer again later
-  if (now < next_due_) return next_due_;
+  const auto due = last_round_end_ + (shedding ? shed_refresh_ : refresh_);
+  if (now < due) return due;
   handed_ = graph;  // copy-on-write: cheap until the strand writes again
   handed_ids_.swap(noted_);
   noted_.clear();
@@ -120,7 +122,7 @@ void IndexMaintainer::Run() {
     {
       std::lock_guard lock(mutex_);
       busy_ = false;
-      next_due_ = std::chrono::steady_clock::now() + refresh_;
+      last_round_end_ = std::chrono::steady_clock::now();
     }
     cv_.notify_all();  // a Rebuild may be waiting
   }

@@ -19,6 +19,7 @@
 // lead it by frames not yet committed; it holds only keys and node ids, and
 // the localizer drops postings of nodes its graph snapshot does not hold.
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <functional>
@@ -43,9 +44,12 @@ class IndexMaintainer {
   // Builds the index over `graph` now (on the caller's thread) and starts the
   // maintainer thread. `publish` runs on that thread after each round (and
   // from Rebuild on the caller's); it must not call back into this object.
+  // `shed_refresh` (≥ refresh) spaces the rounds instead while the map sheds
+  // its background work (Offer's `shedding`).
   static core::Result<std::unique_ptr<IndexMaintainer>> Start(const core::Graph& graph,
                                                               std::chrono::milliseconds refresh,
-                                                              PublishIndex publish);
+                                                              PublishIndex publish,
+                                                              std::chrono::milliseconds shed_refresh = {});
   ~IndexMaintainer();  // Stop()s
   IndexMaintainer(const IndexMaintainer&) = delete;
   IndexMaintainer& operator=(const IndexMaintainer&) = delete;
@@ -59,7 +63,11 @@ class IndexMaintainer {
   // maintainer when a round is due and it is idle; otherwise does nothing
   // and costs a lock. Returns when the next round is due if one is pending
   // and not handed over yet (the strand offers again then, even if idle).
-  std::optional<std::chrono::steady_clock::time_point> Offer(const core::Graph& graph);
+  // A round is due `refresh` after the last one ended, or `shed_refresh`
+  // after it while `shedding` (the map refuses frames past capacity: the
+  // rounds, a large share of a core at a fleet's rate, give their CPU to the
+  // frames, and each folds more changes into one recomputation of a region).
+  std::optional<std::chrono::steady_clock::time_point> Offer(const core::Graph& graph, bool shedding = false);
 
   // Strand: replaces the index with one built over `graph` (after the graph
   // was replaced wholesale), waiting for a running round; publishes it.
@@ -79,11 +87,12 @@ class IndexMaintainer {
   std::size_t recomputed_nodes() const;
 
  private:
-  IndexMaintainer(std::chrono::milliseconds refresh, PublishIndex publish)
-      : refresh_(refresh), publish_(std::move(publish)) {}
+  IndexMaintainer(std::chrono::milliseconds refresh, std::chrono::milliseconds shed_refresh, PublishIndex publish)
+      : refresh_(refresh), shed_refresh_(std::max(refresh, shed_refresh)), publish_(std::move(publish)) {}
   void Run();
 
   const std::chrono::milliseconds refresh_;
+  const std::chrono::milliseconds shed_refresh_;
   const PublishIndex publish_;
   std::shared_ptr<const core::WalkIndex> initial_;
 
@@ -95,7 +104,7 @@ class IndexMaintainer {
   std::vector<core::NodeId> handed_ids_;  // its touched ids
   bool busy_ = false;
   bool stop_ = false;
-  std::chrono::steady_clock::time_point next_due_{};
+  std::chrono::steady_clock::time_point last_round_end_{};
   std::size_t rounds_ = 0;
   std::size_t recomputed_ = 0;
   std::thread thread_;

@@ -38,7 +38,8 @@ core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRec
   // never recomputes walks (DESIGN §4).
   auto maintainer = IndexMaintainer::Start(
       rt->mapper_->graph(), std::chrono::milliseconds(std::max(options.index_refresh_ms, 0)),
-      [raw = rt.get()](std::shared_ptr<const core::WalkIndex> index) { raw->PublishIndex(std::move(index)); });
+      [raw = rt.get()](std::shared_ptr<const core::WalkIndex> index) { raw->PublishIndex(std::move(index)); },
+      std::chrono::milliseconds(std::max(options.index_shed_refresh_ms, 0)));
   if (!maintainer.ok()) return maintainer.status();
   rt->maintainer_ = std::move(*maintainer);
   if (options.loop_closure) {
@@ -203,9 +204,27 @@ void MapRuntime::EditGraph(GraphEdit edit, std::function<void(core::Result<std::
   if (!posted.ok()) (*shared_done)(posted);
 }
 
+void MapRuntime::NoteOverload() {
+  last_overload_.store(std::chrono::steady_clock::now().time_since_epoch().count(), std::memory_order_relaxed);
+}
+
+void MapRuntime::UpdateShedding() {
+  const std::int64_t last = last_overload_.load(std::memory_order_relaxed);
+  const auto now = std::chrono::steady_clock::now();
+  const bool shed = options_.shed_hold_ms > 0 && last != std::numeric_limits<std::int64_t>::min() &&
+                    now - std::chrono::steady_clock::time_point(std::chrono::steady_clock::duration(last)) <
+                        std::chrono::milliseconds(options_.shed_hold_ms);
+  if (shed == shedding_) return;
+  shedding_ = shed;
+  if (shed) shed_entered_.fetch_add(1, std::memory_order_relaxed);
+  shedding_seen_.store(shed, std::memory_order_relaxed);
+  mapper_->SetShedding(shed);
+}
+
 core::Status MapRuntime::Offer() {
   if (options_.admission.target_ms <= 0 || admission_.Admit(std::chrono::steady_clock::now())) return core::Status();
   admission_refused_.fetch_add(1, std::memory_order_relaxed);
+  NoteOverload();
   return core::Unavailable(admission_refusal_, static_cast<int>(options_.admission.interval_ms));
 }
 
@@ -226,6 +245,7 @@ void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) 
     std::lock_guard lock(queue_mutex_);
     if (closing_) return pending->done(core::Unavailable("map is closing", 1000));
     if (queued_frames_ + n > options_.max_queued_frames) {
+      NoteOverload();
       return pending->done(core::Unavailable("map writer is over capacity", 100));
     }
     // queued work = (frames queued) · (strand time per frame)
@@ -235,6 +255,7 @@ void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) 
     constexpr std::size_t kAdmissionFloorFrames = 64;
     if (options_.max_queue_delay_ms > 0 && queued_frames_ >= kAdmissionFloorFrames &&
         queued_us > 1000.0 * options_.max_queue_delay_ms) {
+      NoteOverload();
       return pending->done(core::Unavailable(
           "map writer is over capacity: " + std::to_string(queued_frames_) + " frames (about " +
               std::to_string(static_cast<int>(queued_us / 1000.0)) + " ms of mapping) are queued ahead",
@@ -258,7 +279,8 @@ void MapRuntime::RunStrand() {
         // Idle with index changes noted: hand them over when due.
         if (!queue_cv_.wait_until(lock, *index_due_, ready)) {
           lock.unlock();
-          index_due_ = maintainer_->Offer(mapper_->graph());
+          UpdateShedding();
+          index_due_ = maintainer_->Offer(mapper_->graph(), shedding_);
           continue;
         }
       } else {
@@ -278,6 +300,7 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
     std::lock_guard lock(queue_mutex_);
     queued_frames_ -= pending->frames.size();
   }
+  UpdateShedding();
   auto outcomes = std::make_shared<std::vector<FrameOutcome>>();
   storage::WriteBatch batch;
   std::map<std::string, storage::RobotRecord> robot_rows;
@@ -332,7 +355,7 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
   if (!failure.ok() && outcomes->empty()) return pending->done(failure);
 
   for (auto& [_, row] : robot_rows) batch.robots.push_back(std::move(row));
-  index_due_ = maintainer_->Offer(mapper_->graph());
+  index_due_ = maintainer_->Offer(mapper_->graph(), shedding_);
   if (!pending->frames.empty()) {
     // cost ← 0.9 · cost + 0.1 · (strand time of this batch / its frames)
     const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - started).count() /

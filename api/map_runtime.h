@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <deque>
 #include <functional>
+#include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -115,6 +116,16 @@ struct MapRuntimeOptions {
   // the index is copied into a snapshot at most this often (DESIGN §4:
   // mapping cost per frame must not grow with the map). 0 = every snapshot.
   int index_refresh_ms = 500;
+  // Shedding (DESIGN §8): once the map refuses a frame past capacity (by
+  // admission or by queued work), its background work gives way to the
+  // frames for shed_hold_ms after the last such refusal — index rounds at
+  // most every index_shed_refresh_ms (the index then trails the graph by up
+  // to that), each session's loop-closure checks at most every
+  // core::MapperOptions::loop_closure_shed_frames (120) of its frames.
+  // Relocalization, localization and exports are not shed. shed_hold_ms 0 =
+  // never shed.
+  int index_shed_refresh_ms = 4000;
+  int shed_hold_ms = 5000;
   // The published component frames (api/layout_publisher.h) are solved at
   // most this often (ms), and only when a reader asks for newer ones.
   // 0 = none published: every query solves its regions and its anchor's
@@ -160,6 +171,10 @@ class MapRuntime {
   // Thread-safe.
   double admission_refuse_fraction() { return admission_.RefuseFractionAt(std::chrono::steady_clock::now()); }
   std::uint64_t admission_refused() const { return admission_refused_.load(std::memory_order_relaxed); }
+  // Whether the map sheds its background work now (MapRuntimeOptions::
+  // shed_hold_ms), and how often it began to since it was opened.
+  bool shedding() const { return shedding_seen_.load(std::memory_order_relaxed); }
+  std::uint64_t shed_episodes() const { return shed_entered_.load(std::memory_order_relaxed); }
   double admission_median_delay_ms() const { return admission_.last_median_ms(); }
   std::size_t queued_frames() const;
 
@@ -191,6 +206,11 @@ class MapRuntime {
              std::unique_ptr<core::Mapper> mapper);
   void RunStrand();
   void ProcessOnStrand(std::shared_ptr<Pending> pending);
+  // A frame was refused past capacity (any thread).
+  void NoteOverload();
+  // Strand: shedding_ as of now (on within shed_hold_ms of the last
+  // refusal past capacity), passed on to the mapper.
+  void UpdateShedding();
   void Publish(std::shared_ptr<MapSnapshot> snapshot);
   // The maintainer's newest index replaces the published one (any thread).
   void PublishIndex(std::shared_ptr<const core::WalkIndex> index);
@@ -243,6 +263,12 @@ class MapRuntime {
   SojournAdmission admission_;
   std::atomic<std::uint64_t> admission_refused_{0};
   std::string admission_refusal_;  // Offer's problem detail
+  // The last refusal past capacity (steady-clock ticks; I/O threads and the
+  // strand write it), and whether the strand sheds (strand only).
+  std::atomic<std::int64_t> last_overload_{std::numeric_limits<std::int64_t>::min()};
+  bool shedding_ = false;  // strand only
+  std::atomic<bool> shedding_seen_{false};  // the strand's shedding_, for /metrics
+  std::atomic<std::uint64_t> shed_entered_{0};  // times shedding began
   std::thread strand_;
 
   std::shared_ptr<const MapSnapshot> snapshot_;  // std::atomic_load / atomic_store

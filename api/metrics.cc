@@ -95,6 +95,17 @@ struct ServiceMetrics::Impl {
           .Name("oltsm_map_queued_frames")
           .Help("Frames admitted and waiting for the map's strand")
           .Register(registry);
+  prometheus::Family<prometheus::Gauge>& shedding =
+      prometheus::BuildGauge()
+          .Name("oltsm_map_shedding")
+          .Help("1 while the map sheds its background work (index rounds and loop-closure checks spaced out) after "
+                "refusing frames past capacity, else 0")
+          .Register(registry);
+  prometheus::Family<prometheus::Gauge>& shed_episodes =
+      prometheus::BuildGauge()
+          .Name("oltsm_map_shed_episodes")
+          .Help("Times the map began to shed its background work since it was opened")
+          .Register(registry);
   prometheus::Gauge& localize_nice = prometheus::BuildGauge()
                                          .Name("oltsm_localize_thread_nice")
                                          .Help("Nice value the localize threads run at (-10, or 0 when raising "
@@ -179,12 +190,15 @@ void ServiceMetrics::SetLayoutGauges(const std::string& map, std::int64_t revisi
 }
 
 void ServiceMetrics::SetAdmissionGauges(const std::string& map, double refuse_fraction, std::uint64_t refused,
-                                        double median_delay_ms, std::size_t queued_frames) {
+                                        double median_delay_ms, std::size_t queued_frames, bool shedding,
+                                        std::uint64_t shed_episodes) {
   const prometheus::Labels labels{{"map", impl_->MapLabel(map)}};
   impl_->admission_refuse_fraction.Add(labels).Set(refuse_fraction);
   impl_->admission_refused.Add(labels).Set(static_cast<double>(refused));
   impl_->admission_delay.Add(labels).Set(median_delay_ms / 1000.0);
   impl_->queued_frames.Add(labels).Set(static_cast<double>(queued_frames));
+  impl_->shedding.Add(labels).Set(shedding ? 1.0 : 0.0);
+  impl_->shed_episodes.Add(labels).Set(static_cast<double>(shed_episodes));
 }
 
 void ServiceMetrics::SetLocalizeNice(int nice) { impl_->localize_nice.Set(nice); }

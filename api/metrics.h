@@ -19,7 +19,8 @@
 //                                                    gauges, set from the snapshots at each scrape
 //   oltsm_map_admission_refuse_fraction{map}, oltsm_map_admission_refused_frames{map},
 //   oltsm_map_admission_delay_seconds{map},
-//   oltsm_map_queued_frames{map}                      gauges of admission, set at each scrape
+//   oltsm_map_queued_frames{map}, oltsm_map_shedding{map},
+//   oltsm_map_shed_episodes{map}                     gauges of admission, set at each scrape
 //   oltsm_localize_thread_nice                       nice value of the localize threads (−10, or 0
 //                                                    when raising priorities is not permitted)
 //
@@ -69,10 +70,11 @@ class ServiceMetrics {
                        double last_solve_seconds);
   // Sets the per-map gauges of admission: the share of frames refused now
   // (admission by sojourn), those it refused since the map was opened, the
-  // median delay d (api/admission.h) it last saw, and the frames queued for the
-  // map's strand.
+  // median delay d (api/admission.h) it last saw, the frames queued for the
+  // map's strand, whether it sheds its background work and how often it began to.
   void SetAdmissionGauges(const std::string& map, double refuse_fraction, std::uint64_t refused,
-                          double median_delay_ms, std::size_t queued_frames);
+                          double median_delay_ms, std::size_t queued_frames, bool shedding = false,
+                          std::uint64_t shed_episodes = 0);
   // Sets the nice value the localize threads run at (App::localize_nice).
   void SetLocalizeNice(int nice);
   // The Prometheus text exposition (format 0.0.4) of everything above.

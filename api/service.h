@@ -25,6 +25,8 @@ struct ServiceOptions {
   bool loop_closure = false;   // MapRuntimeOptions::loop_closure for every map
   bool async_relocalization = false;  // MapRuntimeOptions::async_relocalization for every map
   int index_refresh_ms = 500;  // MapRuntimeOptions::index_refresh_ms for every map
+  int index_shed_refresh_ms = 4000;  // MapRuntimeOptions::index_shed_refresh_ms for every map
+  int shed_hold_ms = 5000;           // MapRuntimeOptions::shed_hold_ms for every map
   int layout_refresh_ms = 1000;  // MapRuntimeOptions::layout_refresh_ms for every map
   int max_queue_delay_ms = 40; // MapRuntimeOptions::max_queue_delay_ms for every map
   // MapRuntimeOptions::admission.target_ms for every map (0: off; the

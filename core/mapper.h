@@ -49,6 +49,15 @@ struct MapperOptions {
   // was checked at once. 1.0 s was too sparse for ConfirmPlace on the fleet
   // run (docs/MAPPING.md "Loop closure reads the published index").
   double loop_closure_min_interval_s = 0.5;
+  // While the map sheds its background work (SetShedding: the server past
+  // capacity), a session's loop-closure checks are at least this many of its
+  // frames apart as well (4 s at 30 frames/s). The checks' answers take a
+  // fifth to a third of a core at a fleet's rate; past capacity that CPU goes
+  // to the frames (the robots' data), a check costs each frame a bounded
+  // share, and a loop closes a few seconds later. Frames, not stamp seconds:
+  // what is shed is work per frame admitted. Relocalization of NEW and LOST
+  // sessions is never spaced out.
+  int loop_closure_shed_frames = 120;
   // The compass bias is tracked across frames (core/heading_bias.h); off,
   // each frame corrects only the yaw error it measures itself.
   bool track_heading_bias = true;
@@ -118,6 +127,11 @@ class Mapper {
   // the strand" says why that is the server's default).
   void SetAsyncPlaceMatcher(std::unique_ptr<AsyncPlaceMatcher> matcher) { async_matcher_ = std::move(matcher); }
   AsyncPlaceMatcher* async_place_matcher() const { return async_matcher_.get(); }
+  // Whether loop-closure checks are spaced by loop_closure_shed_frames too
+  // (on) or by loop_closure_min_interval_s alone (off, the default); from the
+  // next frame.
+  void SetShedding(bool on) { shedding_ = on; }
+  bool shedding() const { return shedding_; }
   // What `robot_id`'s detector reports and sees (DESIGN §3.7).
   void SetDetectorProfile(const std::string& robot_id, DetectorProfile profile);
 
@@ -203,6 +217,7 @@ class Mapper {
   ComponentLayouts layouts_;
   std::unique_ptr<PlaceMatcher> matcher_;
   std::unique_ptr<AsyncPlaceMatcher> async_matcher_;
+  bool shedding_ = false;
   // Queries handed to async_matcher_, by ticket, with their answer once
   // finished; dropped when applied or when the session ends.
   struct QueryInFlight {

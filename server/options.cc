@@ -44,6 +44,16 @@ CommandLine ParseCommandLine(int argc, char** argv) {
                  "most milliseconds the localization index trails the map (0: every snapshot)")
       ->capture_default_str()
       ->check(CLI::Range(0, 60000));
+  app.add_option("--shed-hold-ms", options.shed_hold_ms,
+                 "after a map refuses a frame past capacity, its background work gives way to the frames for this "
+                 "long: index rounds at most every --index-shed-refresh-ms, each robot's loop-closure checks at "
+                 "most every 120 of its frames (0: never shed; docs/SERVER.md)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 600000));
+  app.add_option("--index-shed-refresh-ms", options.index_shed_refresh_ms,
+                 "most milliseconds the localization index trails the map while the map sheds")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 600000));
   app.add_option("--layout-refresh-ms", options.layout_refresh_ms,
                  "most often (ms) the component frames that localization answers and exports are placed in "
                  "are re-solved, in the background and only when asked for (0: none published, every query "

@@ -20,6 +20,8 @@ struct ServerOptions {
   bool loop_closure = true;               // --loop-closure / --no-loop-closure
   bool async_relocalization = true;       // --async-relocalization / --no-async-relocalization
   int index_refresh_ms = 500;             // --index-refresh-ms
+  int index_shed_refresh_ms = 4000;       // --index-shed-refresh-ms
+  int shed_hold_ms = 5000;                // --shed-hold-ms
   int layout_refresh_ms = 1000;           // --layout-refresh-ms
   int max_queue_delay_ms = 40;            // --max-queue-delay-ms
   double admission_target_ms = 0.7;       // --admission-target-ms (0: off)

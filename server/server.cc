@@ -61,6 +61,8 @@ int RunServer(const ServerOptions& options) {
   service_options.loop_closure = options.loop_closure;
   service_options.async_relocalization = options.async_relocalization;
   service_options.index_refresh_ms = options.index_refresh_ms;
+  service_options.index_shed_refresh_ms = options.index_shed_refresh_ms;
+  service_options.shed_hold_ms = options.shed_hold_ms;
   service_options.layout_refresh_ms = options.layout_refresh_ms;
   service_options.max_queue_delay_ms = options.max_queue_delay_ms;
   service_options.admission_target_ms = options.admission_target_ms;

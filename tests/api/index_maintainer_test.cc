@@ -157,6 +157,43 @@ TEST(IndexMaintainerTest, OfferBeforeTheRoundIsDueWaits) {
   EXPECT_FALSE((*m)->current());  // the second change waits for its round
 }
 
+// Intent: while the map sheds, a round is due shed_refresh after the last
+// one, not refresh; once it stops shedding the noted change is handed over
+// at once.
+TEST(IndexMaintainerTest, SheddingSpacesTheRounds) {
+  std::vector<core::NodeId> ids;
+  core::Graph g = Chain(&ids);
+  Published published;
+  auto m = IndexMaintainer::Start(g, 0ms, published.Sink(), 60s);
+  ASSERT_TRUE(m.ok());
+  core::GraphDelta first;
+  const core::NodeId a = AddObject(g, 1);
+  first.upserted_nodes.push_back(*g.FindNode(a));
+  Connect(g, ids[2], a, Eigen::Vector3d(0, 3, 0), &first);
+  (*m)->Note(first);
+  // The first round: none has ended yet, so it is due however the map sheds.
+  EXPECT_FALSE((*m)->Offer(g, true).has_value());
+  ASSERT_TRUE(published.WaitFor(1));
+  for (int k = 0; k < 500 && !(*m)->current(); ++k) std::this_thread::sleep_for(10ms);
+  ASSERT_TRUE((*m)->current());
+
+  core::GraphDelta second;
+  const core::NodeId b = AddObject(g, 2);
+  second.upserted_nodes.push_back(*g.FindNode(b));
+  Connect(g, ids[3], b, Eigen::Vector3d(0, -3, 0), &second);
+  (*m)->Note(second);
+  const auto due = (*m)->Offer(g, true);
+  ASSERT_TRUE(due.has_value());
+  EXPECT_GT(*due - std::chrono::steady_clock::now(), 30s);
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(published.count(), 1u);
+  EXPECT_FALSE((*m)->current());
+  // Not shedding: refresh 0, due at once.
+  EXPECT_FALSE((*m)->Offer(g, false).has_value());
+  ASSERT_TRUE(published.WaitFor(2));
+  EXPECT_EQ((*m)->rounds(), 2u);
+}
+
 // Intent: an offer with nothing noted hands nothing over.
 TEST(IndexMaintainerTest, NothingNotedNothingHandedOver) {
   std::vector<core::NodeId> ids;

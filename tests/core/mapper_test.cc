@@ -438,6 +438,43 @@ TEST(MapperTest, LoopClosesWithQueriesAnsweredOffTheMappersThread) {
   EXPECT_EQ(mapper->layouts().component_count(), 1u);
 }
 
+// Intent: while the map sheds its background work (the server past
+// capacity, MapRuntime), a session's loop-closure checks are at least
+// loop_closure_shed_frames of its frames apart; without shedding they come
+// as often as the stamp interval and the answers allow.
+TEST(MapperTest, SheddingSpacesLoopClosureChecksByFrames) {
+  World world = LoopWorld();
+  Renderer r(world, sim::RealisticSensor(), 12);
+  const std::vector<SimFrame> frames =
+      RenderRun(r, sim::Polyline({{0, 0}, {30, 0}, {30, 20}, {0, 20}, {0, 0}, {30, 0}}, 1.0, 10.0), "r1", "b1", 0);
+  const MapperOptions defaults;
+  auto checks = [&](bool shed) {
+    auto mapper = NewMapper(false);
+    mapper->SetAsyncPlaceMatcher(std::make_unique<ThreadedPlaceMatcher>());
+    mapper->SetShedding(shed);
+    EXPECT_EQ(mapper->shedding(), shed);
+    std::vector<std::size_t> at;
+    for (std::size_t k = 0; k < frames.size(); ++k) {
+      auto res = mapper->ProcessFrame(frames[k].frame);
+      EXPECT_TRUE(res.ok()) << res.status().ToString();
+      if (res.ok() && res->loop_closure_checked) at.push_back(k);
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    return at;
+  };
+  const std::vector<std::size_t> shed = checks(true), full = checks(false);
+  std::printf("loop-closure checks over %zu frames: %zu shedding, %zu not\n", frames.size(), shed.size(),
+              full.size());
+  ASSERT_GE(shed.size(), 2u);
+  for (std::size_t k = 1; k < shed.size(); ++k) {
+    EXPECT_GE(shed[k] - shed[k - 1], static_cast<std::size_t>(defaults.loop_closure_shed_frames)) << k;
+  }
+  EXPECT_GT(full.size(), 2 * shed.size());
+  std::size_t closest = frames.size();
+  for (std::size_t k = 1; k < full.size(); ++k) closest = std::min(closest, full[k] - full[k - 1]);
+  EXPECT_LT(closest, static_cast<std::size_t>(defaults.loop_closure_shed_frames));
+}
+
 // With the async matcher alone, relocalization is answered off the mapper's
 // thread too: a second robot starting on robot r1's mapped loop hands its
 // queries over, holds its tentatives while they are out, and ties into r1's

@@ -146,7 +146,9 @@ if ADMISSION == "off":
         fail("admission off: /metrics must count 0 refusals for map hall")
     if gauge("oltsm_map_admission_delay_seconds") != 0:
         fail("admission off: nothing measured, the median delay on /metrics must be 0")
-    ok(f"admission off: {len(answers)} frames in {FLOOD_S:.0f} s, none refused")
+    if gauge("oltsm_map_shedding") != 0 or gauge("oltsm_map_shed_episodes") != 0:
+        fail("admission off: nothing refused, so the background work must never have been shed")
+    ok(f"admission off: {len(answers)} frames in {FLOOD_S:.0f} s, none refused, nothing shed")
     sys.exit(0)
 if not refused or by_status.get(200, 0) == 0:
     fail(f"admission on: want some frames refused and some admitted: {by_status}")
@@ -167,6 +169,13 @@ if counted != len(refused):
     fail(f"oltsm_map_admission_refused_frames {counted}, the flood saw {len(refused)} refusals")
 ok(f"/metrics: oltsm_map_admission_refused_frames {counted:.0f}, "
    f"refuse fraction {gauge('oltsm_map_admission_refuse_fraction'):.2f}")
+
+# Refusing past capacity, the map sheds its background work (index rounds and
+# loop-closure checks spaced out, --shed-hold-ms after the last refusal).
+if gauge("oltsm_map_shedding") != 1 or gauge("oltsm_map_shed_episodes") < 1:
+    fail(f"refusing past capacity, the map must shed: oltsm_map_shedding {gauge('oltsm_map_shedding')}, "
+         f"oltsm_map_shed_episodes {gauge('oltsm_map_shed_episodes')}")
+ok(f"/metrics: shedding 1 after the refusals ({gauge('oltsm_map_shed_episodes'):.0f} episode(s))")
 
 # A refused frame changed nothing: the last committed seq is the last admitted one.
 for r in robots:
@@ -248,3 +257,12 @@ async def stream():
 
 time.sleep(3.0)
 asyncio.run(stream())
+
+# The hold over (admission_test.sh starts this server with --shed-hold-ms
+# 2000), a frame finds the map no longer shedding.
+time.sleep(2.5)
+status, _, _ = request("POST", "/v1/maps/hall/frames", frame("trickle", "after-hold", 1))
+if status != 200 or gauge("oltsm_map_shedding") != 0:
+    fail(f"2.5 s after the last refusal (hold 2 s) the map must have stopped shedding: frame {status}, "
+         f"oltsm_map_shedding {gauge('oltsm_map_shedding')}")
+ok("2.5 s after the last refusal: no longer shedding")

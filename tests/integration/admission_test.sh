@@ -4,6 +4,8 @@
 # 503, Retry-After and a problem body, and applies nothing it refused; the
 # same flood on a server with admission off (--admission-target-ms 0) is
 # never refused; a default server has it on (its median delay on /metrics).
+# Refusing, the map sheds its background work until the hold is over
+# (oltsm_map_shedding on /metrics); with admission off it never does.
 # usage: admission_test.sh SERVER_BINARY DATASET_TOOL BUILD_DIR
 set -euo pipefail
 SERVER=$1
@@ -25,7 +27,7 @@ stop_server
 start_server "$WORK/data-off" --tokens "$WORK/tokens.json" --admission-target-ms 0
 $PY "$(dirname "$0")/admission.py" "127.0.0.1:$PORT" "$WORK/hallway" off || fail "admission off"
 stop_server
-start_server "$WORK/data-on" --tokens "$WORK/tokens.json" --admission-target-ms 0.001
+start_server "$WORK/data-on" --tokens "$WORK/tokens.json" --admission-target-ms 0.001 --shed-hold-ms 2000
 $PY "$(dirname "$0")/admission.py" "127.0.0.1:$PORT" "$WORK/hallway" on || fail "admission on"
 stop_server
 pass "admission"

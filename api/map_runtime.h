@@ -121,7 +121,7 @@ struct MapRuntimeOptions {
   // frames for shed_hold_ms after the last such refusal — index rounds at
   // most every index_shed_refresh_ms (the index then trails the graph by up
   // to that), each session's loop-closure checks at most every
-  // core::MapperOptions::loop_closure_shed_frames (120) of its frames.
+  // core::MapperOptions::loop_closure_shed_interval_s (2 s) of its stamps.
   // Relocalization, localization and exports are not shed. shed_hold_ms 0 =
   // never shed.
   int index_shed_refresh_ms = 4000;

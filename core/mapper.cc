@@ -862,11 +862,13 @@ Result<MappingResult> Mapper::ProcessFrame(const Frame& frame) {
 
   // 6. Loop closure: every N frames, and after promotions — at most once per
   //    loop_closure_min_interval_s of the session's time (while shedding,
-  //    and once per loop_closure_shed_frames of its frames).
+  //    per loop_closure_shed_interval_s).
   if (w.promotions > 0) s.loop_check_owed = true;
+  const double loop_interval_s =
+      shedding_ ? std::max(options_.loop_closure_min_interval_s, options_.loop_closure_shed_interval_s)
+                : options_.loop_closure_min_interval_s;
   const bool loop_due = (s.loop_check_owed || s.frames_since_loop_check >= th.loop_closure_every) &&
-                        frame.stamp.seconds() - s.last_loop_check_s >= options_.loop_closure_min_interval_s &&
-                        (!shedding_ || s.frames_since_loop_check >= options_.loop_closure_shed_frames);
+                        frame.stamp.seconds() - s.last_loop_check_s >= loop_interval_s;
   if (async_matcher_) {
     OLTSM_RETURN_IF_ERROR(AsyncLoopClosure(s, loop_due, w));
   } else if (loop_due) {

@@ -50,14 +50,16 @@ struct MapperOptions {
   // run (docs/MAPPING.md "Loop closure reads the published index").
   double loop_closure_min_interval_s = 0.5;
   // While the map sheds its background work (SetShedding: the server past
-  // capacity), a session's loop-closure checks are at least this many of its
-  // frames apart as well (4 s at 30 frames/s). The checks' answers take a
-  // fifth to a third of a core at a fleet's rate; past capacity that CPU goes
-  // to the frames (the robots' data), a check costs each frame a bounded
-  // share, and a loop closes a few seconds later. Frames, not stamp seconds:
-  // what is shed is work per frame admitted. Relocalization of NEW and LOST
-  // sessions is never spaced out.
-  int loop_closure_shed_frames = 120;
+  // capacity), a session's loop-closure checks run at least this far apart
+  // instead (stamp seconds). The checks' answers take a fifth to a third of a
+  // core at a fleet's rate; past capacity that CPU goes to the frames (the
+  // robots' data). Not further: a loop is confirmed by two checks that see
+  // the same place, so checks must come closer than the time a robot takes
+  // to pass a place. On the loop run (1 m/s, 10 frames/s, 80 objects) checks
+  // 2 s apart closed every loop in five of five runs; 3 s apart left 0 or 3
+  // duplicates, 6 s 1, 12 s 32 (MapperTest.SheddingSpacesLoopClosureChecks). Relocalization of
+  // NEW and LOST sessions is never spaced out.
+  double loop_closure_shed_interval_s = 2.0;
   // The compass bias is tracked across frames (core/heading_bias.h); off,
   // each frame corrects only the yaw error it measures itself.
   bool track_heading_bias = true;
@@ -127,9 +129,9 @@ class Mapper {
   // the strand" says why that is the server's default).
   void SetAsyncPlaceMatcher(std::unique_ptr<AsyncPlaceMatcher> matcher) { async_matcher_ = std::move(matcher); }
   AsyncPlaceMatcher* async_place_matcher() const { return async_matcher_.get(); }
-  // Whether loop-closure checks are spaced by loop_closure_shed_frames too
-  // (on) or by loop_closure_min_interval_s alone (off, the default); from the
-  // next frame.
+  // Whether loop-closure checks are spaced by loop_closure_shed_interval_s
+  // (on) or loop_closure_min_interval_s (off, the default); from the next
+  // frame.
   void SetShedding(bool on) { shedding_ = on; }
   bool shedding() const { return shedding_; }
   // What `robot_id`'s detector reports and sees (DESIGN §3.7).

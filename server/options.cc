@@ -47,7 +47,7 @@ CommandLine ParseCommandLine(int argc, char** argv) {
   app.add_option("--shed-hold-ms", options.shed_hold_ms,
                  "after a map refuses a frame past capacity, its background work gives way to the frames for this "
                  "long: index rounds at most every --index-shed-refresh-ms, each robot's loop-closure checks at "
-                 "most every 120 of its frames (0: never shed; docs/SERVER.md)")
+                 "most every 2 s of its stamps (0: never shed; docs/SERVER.md)")
       ->capture_default_str()
       ->check(CLI::Range(0, 600000));
   app.add_option("--index-shed-refresh-ms", options.index_shed_refresh_ms,

@@ -440,39 +440,58 @@ TEST(MapperTest, LoopClosesWithQueriesAnsweredOffTheMappersThread) {
 
 // Intent: while the map sheds its background work (the server past
 // capacity, MapRuntime), a session's loop-closure checks are at least
-// loop_closure_shed_frames of its frames apart; without shedding they come
-// as often as the stamp interval and the answers allow.
-TEST(MapperTest, SheddingSpacesLoopClosureChecksByFrames) {
+// loop_closure_shed_interval_s of its stamps apart; without shedding they
+// come as often as loop_closure_min_interval_s and the answers allow. The
+// loop still closes: no more duplicates than without. (Checks 3 s apart
+// left 0 or 3 duplicates on this run, 12 s apart 32 of 80 objects.)
+TEST(MapperTest, SheddingSpacesLoopClosureChecks) {
   World world = LoopWorld();
   Renderer r(world, sim::RealisticSensor(), 12);
   const std::vector<SimFrame> frames =
       RenderRun(r, sim::Polyline({{0, 0}, {30, 0}, {30, 20}, {0, 20}, {0, 0}, {30, 0}}, 1.0, 10.0), "r1", "b1", 0);
   const MapperOptions defaults;
-  auto checks = [&](bool shed) {
+  struct Run {
+    std::vector<double> checks_at_s;
+    MapScore score;
+    int merged = 0;
+  };
+  auto run = [&](bool shed) {
+    Run out;
     auto mapper = NewMapper(false);
     mapper->SetAsyncPlaceMatcher(std::make_unique<ThreadedPlaceMatcher>());
     mapper->SetShedding(shed);
     EXPECT_EQ(mapper->shedding(), shed);
-    std::vector<std::size_t> at;
-    for (std::size_t k = 0; k < frames.size(); ++k) {
-      auto res = mapper->ProcessFrame(frames[k].frame);
+    Scorer scorer;
+    for (const SimFrame& f : frames) {
+      auto res = mapper->ProcessFrame(f.frame);
       EXPECT_TRUE(res.ok()) << res.status().ToString();
-      if (res.ok() && res->loop_closure_checked) at.push_back(k);
+      if (!res.ok()) break;
+      scorer.Record(f, *res);
+      out.merged += static_cast<int>(res->merged.size());
+      if (res->loop_closure_checked) out.checks_at_s.push_back(f.frame.stamp.seconds());
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
-    return at;
+    out.score = scorer.Score(mapper->graph());
+    return out;
   };
-  const std::vector<std::size_t> shed = checks(true), full = checks(false);
-  std::printf("loop-closure checks over %zu frames: %zu shedding, %zu not\n", frames.size(), shed.size(),
-              full.size());
-  ASSERT_GE(shed.size(), 2u);
-  for (std::size_t k = 1; k < shed.size(); ++k) {
-    EXPECT_GE(shed[k] - shed[k - 1], static_cast<std::size_t>(defaults.loop_closure_shed_frames)) << k;
+  const Run shed = run(true), full = run(false);
+  std::printf("loop-closure checks over %zu frames: %zu shedding (%d nodes, %d duplicates, %d merges), "
+              "%zu not (%d nodes, %d duplicates, %d merges)\n",
+              frames.size(), shed.checks_at_s.size(), shed.score.nodes, shed.score.duplicates, shed.merged,
+              full.checks_at_s.size(), full.score.nodes, full.score.duplicates, full.merged);
+  ASSERT_GE(shed.checks_at_s.size(), 2u);
+  for (std::size_t k = 1; k < shed.checks_at_s.size(); ++k) {
+    EXPECT_GE(shed.checks_at_s[k] - shed.checks_at_s[k - 1], defaults.loop_closure_shed_interval_s - 1e-6) << k;
   }
-  EXPECT_GT(full.size(), 2 * shed.size());
-  std::size_t closest = frames.size();
-  for (std::size_t k = 1; k < full.size(); ++k) closest = std::min(closest, full[k] - full[k - 1]);
-  EXPECT_LT(closest, static_cast<std::size_t>(defaults.loop_closure_shed_frames));
+  double closest = 1e9;
+  for (std::size_t k = 1; k < full.checks_at_s.size(); ++k) {
+    closest = std::min(closest, full.checks_at_s[k] - full.checks_at_s[k - 1]);
+  }
+  EXPECT_LT(closest, defaults.loop_closure_shed_interval_s);
+  EXPECT_GT(full.checks_at_s.size(), shed.checks_at_s.size() * 5 / 4);
+  EXPECT_GT(shed.merged, 0);
+  EXPECT_LE(shed.score.duplicates, full.score.duplicates);
+  EXPECT_LE(shed.score.duplicate_rate(), 0.03);
 }
 
 // With the async matcher alone, relocalization is answered off the mapper's

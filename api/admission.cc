@@ -71,6 +71,11 @@ double SojournAdmission::last_median_ms() const {
   return last_median_ms_;
 }
 
+int SojournAdmission::slow_run() const {
+  std::lock_guard lock(mutex_);
+  return slow_run_;
+}
+
 double SojournAdmission::refuse_fraction() const {
   std::lock_guard lock(mutex_);
   return p_;

@@ -95,6 +95,10 @@ class SojournAdmission {
   // d_med of the last interval that had commits (whatever their number; 0
   // before the first): what an operator compares the target with.
   double last_median_ms() const;
+  // Slow intervals in a row (d_med > target with at least n_min commits) up
+  // to the last one closed: the map sheds its background work after 2
+  // (MapRuntime), before admission refuses any frame after k = 5.
+  int slow_run() const;
 
  private:
   void Roll(Clock::time_point now);  // closes intervals that ended before `now`

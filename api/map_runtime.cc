@@ -11,6 +11,15 @@
 
 namespace oltsm::api {
 
+namespace {
+
+// Slow admission intervals in a row (api/admission.h) after which a map
+// sheds its background work, though admission refuses only after 5: a
+// standing delay is met first with the work nobody waits for.
+constexpr int kShedAfterSlowIntervals = 2;
+
+}  // namespace
+
 // One SubmitFrames call travelling through the strand and the commit.
 struct MapRuntime::Pending {
   std::vector<core::Frame> frames;
@@ -437,6 +446,9 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
         // is waiting — for the strand, for a busy writer, for a core.
         if (options_.admission.target_ms > 0) {
           admission_.Observe(pending->admitted, disk.durable_at, disk.total_ms() + pending->mapping_ms);
+          // Shed first, refuse later: two slow intervals in a row are enough
+          // to give the background's CPU to the frames.
+          if (admission_.slow_run() >= kShedAfterSlowIntervals) NoteOverload();
         }
         for (const FrameOutcome& o : *outcomes) {
           if (!o.duplicate) committed_[o.robot_id] = {o.boot_id, o.seq};

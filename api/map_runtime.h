@@ -117,8 +117,9 @@ struct MapRuntimeOptions {
   // mapping cost per frame must not grow with the map). 0 = every snapshot.
   int index_refresh_ms = 500;
   // Shedding (DESIGN §8): once the map refuses a frame past capacity (by
-  // admission or by queued work), its background work gives way to the
-  // frames for shed_hold_ms after the last such refusal — index rounds at
+  // admission or by queued work), or admission sees its delay over target
+  // two intervals in a row (it refuses after five), its background work
+  // gives way to the frames for shed_hold_ms after the last such sign — index rounds at
   // most every index_shed_refresh_ms (the index then trails the graph by up
   // to that), each session's loop-closure checks at most every
   // core::MapperOptions::loop_closure_shed_interval_s (2 s) of its stamps.

@@ -112,6 +112,22 @@ TEST(SojournAdmissionTest, RefusesOnlyAfterSlowIntervalsInARow) {
   EXPECT_NEAR(Offer(a, t, 1, 100, milliseconds(20)), 0.1, 0.011);
 }
 
+// slow_run counts the slow intervals in a row up to the last one closed (the
+// map sheds its background work from 2, MapRuntime): a fast interval resets it.
+TEST(SojournAdmissionTest, SlowRunCountsSlowIntervalsInARow) {
+  SojournAdmission a;
+  Clock::time_point t{};
+  EXPECT_EQ(a.slow_run(), 0);
+  Offer(a, t, 3, 100, milliseconds(20));
+  // The third interval's commits are still open (they close with the next
+  // offer): two closed, both slow.
+  EXPECT_EQ(a.slow_run(), 2);
+  Offer(a, t, 1, 100, milliseconds(20));
+  EXPECT_EQ(a.slow_run(), 3);
+  Offer(a, t, 3, 100, microseconds(300));
+  EXPECT_EQ(a.slow_run(), 0);
+}
+
 // The median, not the minimum, decides: a majority of slow commits with a
 // few fast ones is a standing delay; a few slow ones among fast ones is not.
 TEST(SojournAdmissionTest, TheMedianDecides) {

@@ -37,12 +37,13 @@ void SojournAdmission::Roll(Clock::time_point now) {
   }
 }
 
-void SojournAdmission::Observe(Clock::time_point admitted, Clock::time_point now, double service_ms) {
+int SojournAdmission::Observe(Clock::time_point admitted, Clock::time_point now, double service_ms) {
   std::lock_guard lock(mutex_);
   Roll(now);
   // d = s − w − m
   const double sojourn_ms = std::chrono::duration<double, std::milli>(now - admitted).count();
   delays_ms_.push_back(static_cast<float>(std::max(0.0, sojourn_ms - service_ms)));
+  return slow_run_;
 }
 
 bool SojournAdmission::Admit(Clock::time_point now) {

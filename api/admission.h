@@ -84,7 +84,8 @@ class SojournAdmission {
   // `service_ms` of that was not waiting: the WAL sync's share
   // (MapStore::DiskWait) and the strand's own time on them. Calls come in
   // commit order.
-  void Observe(Clock::time_point admitted, Clock::time_point now, double service_ms = 0.0);
+  // Returns slow_run() as of `now`.
+  int Observe(Clock::time_point admitted, Clock::time_point now, double service_ms = 0.0);
   // Whether a frame offered at `now` is admitted.
   bool Admit(Clock::time_point now);
   // The current refusal fraction p.

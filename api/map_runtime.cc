@@ -445,10 +445,11 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
         // disk), less the disk's share and their own mapping: what is left
         // is waiting — for the strand, for a busy writer, for a core.
         if (options_.admission.target_ms > 0) {
-          admission_.Observe(pending->admitted, disk.durable_at, disk.total_ms() + pending->mapping_ms);
+          const int slow_run =
+              admission_.Observe(pending->admitted, disk.durable_at, disk.total_ms() + pending->mapping_ms);
           // Shed first, refuse later: two slow intervals in a row are enough
           // to give the background's CPU to the frames.
-          if (admission_.slow_run() >= kShedAfterSlowIntervals) NoteOverload();
+          if (slow_run >= kShedAfterSlowIntervals) NoteOverload();
         }
         for (const FrameOutcome& o : *outcomes) {
           if (!o.duplicate) committed_[o.robot_id] = {o.boot_id, o.seq};

@@ -119,12 +119,12 @@ struct MapRuntimeOptions {
   // Shedding (DESIGN §8): once the map refuses a frame past capacity (by
   // admission or by queued work), or admission sees its delay over target
   // two intervals in a row (it refuses after five), its background work
-  // gives way to the frames for shed_hold_ms after the last such sign — index rounds at
-  // most every index_shed_refresh_ms (the index then trails the graph by up
-  // to that), each session's loop-closure checks at most every
-  // core::MapperOptions::loop_closure_shed_interval_s (2 s) of its stamps.
-  // Relocalization, localization and exports are not shed. shed_hold_ms 0 =
-  // never shed.
+  // gives way to the frames until shed_hold_ms after the last such sign:
+  // index rounds at most every index_shed_refresh_ms (the index then trails
+  // the graph by up to that), each session's loop-closure checks at most
+  // every core::MapperOptions::loop_closure_shed_interval_s (2 s) of its
+  // stamps. Relocalization, localization and exports are not shed.
+  // shed_hold_ms 0 = never shed.
   int index_shed_refresh_ms = 4000;
   int shed_hold_ms = 5000;
   // The published component frames (api/layout_publisher.h) are solved at
@@ -207,10 +207,11 @@ class MapRuntime {
              std::unique_ptr<core::Mapper> mapper);
   void RunStrand();
   void ProcessOnStrand(std::shared_ptr<Pending> pending);
-  // A frame was refused past capacity (any thread).
+  // A sign of overload: a frame refused past capacity, or admission's delay
+  // over target two intervals in a row (any thread).
   void NoteOverload();
-  // Strand: shedding_ as of now (on within shed_hold_ms of the last
-  // refusal past capacity), passed on to the mapper.
+  // Strand: shedding_ as of now (on within shed_hold_ms of the last sign of
+  // overload), passed on to the mapper.
   void UpdateShedding();
   void Publish(std::shared_ptr<MapSnapshot> snapshot);
   // The maintainer's newest index replaces the published one (any thread).
@@ -264,8 +265,8 @@ class MapRuntime {
   SojournAdmission admission_;
   std::atomic<std::uint64_t> admission_refused_{0};
   std::string admission_refusal_;  // Offer's problem detail
-  // The last refusal past capacity (steady-clock ticks; I/O threads and the
-  // strand write it), and whether the strand sheds (strand only).
+  // The last sign of overload (steady-clock ticks; I/O threads and the
+  // commit callbacks write it), and whether the strand sheds (strand only).
   std::atomic<std::int64_t> last_overload_{std::numeric_limits<std::int64_t>::min()};
   bool shedding_ = false;  // strand only
   std::atomic<bool> shedding_seen_{false};  // the strand's shedding_, for /metrics

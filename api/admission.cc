@@ -14,14 +14,16 @@ void SojournAdmission::Roll(Clock::time_point now) {
   while (now - interval_start_ >= interval) {
     bool slow = false;
     if (!delays_ms_.empty()) {
-      // d_med = median of d over the interval's commits
-      auto mid = delays_ms_.begin() + static_cast<std::ptrdiff_t>(delays_ms_.size() / 2);
+      // d_q = the q-quantile of d over the interval's commits
+      const auto rank = std::min(delays_ms_.size() - 1, static_cast<std::size_t>(std::clamp(options_.quantile, 0.0, 1.0) *
+                                                                                 static_cast<double>(delays_ms_.size())));
+      auto mid = delays_ms_.begin() + static_cast<std::ptrdiff_t>(rank);
       std::nth_element(delays_ms_.begin(), mid, delays_ms_.end());
-      last_median_ms_ = *mid;
+      last_delay_ms_ = *mid;
       slow = static_cast<int>(delays_ms_.size()) >= std::max(1, options_.min_commits) && *mid > options_.target_ms;
     }
     // Refusing starts after k slow intervals in a row; then per interval
-    // p ← min(p_max, p + Δ) if d_med > target, else max(0, p − Δ/2).
+    // p ← min(p_max, p + Δ) if d_q > target, else max(0, p − Δ/2).
     slow_run_ = slow ? slow_run_ + 1 : 0;
     if (slow && (p_ > 0.0 || slow_run_ >= std::max(1, options_.enter_after))) {
       p_ = std::min(options_.max_refuse, p_ + options_.step);
@@ -67,9 +69,9 @@ double SojournAdmission::RefuseFractionAt(Clock::time_point now) {
   return p_;
 }
 
-double SojournAdmission::last_median_ms() const {
+double SojournAdmission::last_delay_ms() const {
   std::lock_guard lock(mutex_);
-  return last_median_ms_;
+  return last_delay_ms_;
 }
 
 int SojournAdmission::slow_run() const {

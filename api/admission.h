@@ -66,12 +66,13 @@
 namespace oltsm::api {
 
 struct SojournAdmissionOptions {
-  double target_ms = 0.7;     // median delay d tolerated
+  double target_ms = 0.8;     // the interval's quantile q of the delay d tolerated
   double interval_ms = 100.0; // I
   double step = 0.1;          // Δ
   double max_refuse = 0.95;   // p_max
   int min_commits = 20;       // n_min per interval (200 requests/s at I = 100 ms)
   int enter_after = 5;        // k: slow intervals in a row before the first refusal
+  double quantile = 0.75;     // q: the quantile of d per interval compared with the target
 };
 
 // Thread-safe.
@@ -93,10 +94,10 @@ class SojournAdmission {
   // p as of `now`: the intervals ended since the last offer or commit are
   // closed first (an idle map's p decays though nothing is offered).
   double RefuseFractionAt(Clock::time_point now);
-  // d_med of the last interval that had commits (whatever their number; 0
+  // d_q of the last interval that had commits (whatever their number; 0
   // before the first): what an operator compares the target with.
-  double last_median_ms() const;
-  // Slow intervals in a row (d_med > target with at least n_min commits) up
+  double last_delay_ms() const;
+  // Slow intervals in a row (d_q > target with at least n_min commits) up
   // to the last one closed: the map sheds its background work after 2
   // (MapRuntime), before admission refuses any frame after k = 5.
   int slow_run() const;
@@ -111,7 +112,7 @@ class SojournAdmission {
   std::vector<float> delays_ms_;  // d of the current interval's commits
   int slow_run_ = 0;  // slow intervals in a row
   double p_ = 0.0;
-  double last_median_ms_ = 0.0;
+  double last_delay_ms_ = 0.0;
   double credit_ = 0.0;
 };
 

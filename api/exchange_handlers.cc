@@ -273,7 +273,7 @@ void App::Metrics(RequestContext, Respond respond) {
     const auto current = frames.Current();
     metrics->SetLayoutGauges(name, current ? current->revision : 0, frames.solves(), frames.last_solve_seconds());
     metrics->SetAdmissionGauges(name, runtime->admission_refuse_fraction(), runtime->admission_refused(),
-                                runtime->admission_median_delay_ms(), runtime->queued_frames(), runtime->shedding(),
+                                runtime->admission_delay_ms(), runtime->queued_frames(), runtime->shedding(),
                                 runtime->shed_episodes());
   }
   respond(TextResponse(200, MetricsContentType(), metrics->Text()));

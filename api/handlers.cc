@@ -63,6 +63,7 @@ MapRuntimeOptions App::RuntimeOptions() const {
   o.layout_refresh_ms = options_.layout_refresh_ms;
   o.max_queue_delay_ms = options_.max_queue_delay_ms;
   o.admission.target_ms = options_.admission_target_ms;
+  o.admission.quantile = options_.admission_quantile;
   return o;
 }
 

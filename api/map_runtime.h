@@ -176,7 +176,7 @@ class MapRuntime {
   // shed_hold_ms), and how often it began to since it was opened.
   bool shedding() const { return shedding_seen_.load(std::memory_order_relaxed); }
   std::uint64_t shed_episodes() const { return shed_entered_.load(std::memory_order_relaxed); }
-  double admission_median_delay_ms() const { return admission_.last_median_ms(); }
+  double admission_delay_ms() const { return admission_.last_delay_ms(); }
   std::size_t queued_frames() const;
 
   // Applies validated frames in order on the strand and answers once they

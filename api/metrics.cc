@@ -86,9 +86,9 @@ struct ServiceMetrics::Impl {
   prometheus::Family<prometheus::Gauge>& admission_delay =
       prometheus::BuildGauge()
           .Name("oltsm_map_admission_delay_seconds")
-          .Help("Median time from admission to durable commit, less the wait on the WAL sync and the strand's own "
-                "mapping, of the requests committed in the last 100 ms interval that had any (what "
-                "--admission-target-ms is compared with)")
+          .Help("The --admission-quantile (0.75) of the time from admission to durable commit, less the wait on the "
+                "WAL sync and the strand's own mapping, over the requests committed in the last 100 ms interval that "
+                "had any (what --admission-target-ms is compared with)")
           .Register(registry);
   prometheus::Family<prometheus::Gauge>& queued_frames =
       prometheus::BuildGauge()
@@ -190,12 +190,12 @@ void ServiceMetrics::SetLayoutGauges(const std::string& map, std::int64_t revisi
 }
 
 void ServiceMetrics::SetAdmissionGauges(const std::string& map, double refuse_fraction, std::uint64_t refused,
-                                        double median_delay_ms, std::size_t queued_frames, bool shedding,
+                                        double delay_ms, std::size_t queued_frames, bool shedding,
                                         std::uint64_t shed_episodes) {
   const prometheus::Labels labels{{"map", impl_->MapLabel(map)}};
   impl_->admission_refuse_fraction.Add(labels).Set(refuse_fraction);
   impl_->admission_refused.Add(labels).Set(static_cast<double>(refused));
-  impl_->admission_delay.Add(labels).Set(median_delay_ms / 1000.0);
+  impl_->admission_delay.Add(labels).Set(delay_ms / 1000.0);
   impl_->queued_frames.Add(labels).Set(static_cast<double>(queued_frames));
   impl_->shedding.Add(labels).Set(shedding ? 1.0 : 0.0);
   impl_->shed_episodes.Add(labels).Set(static_cast<double>(shed_episodes));

@@ -73,7 +73,7 @@ class ServiceMetrics {
   // median delay d (api/admission.h) it last saw, the frames queued for the
   // map's strand, whether it sheds its background work and how often it began to.
   void SetAdmissionGauges(const std::string& map, double refuse_fraction, std::uint64_t refused,
-                          double median_delay_ms, std::size_t queued_frames, bool shedding = false,
+                          double delay_ms, std::size_t queued_frames, bool shedding = false,
                           std::uint64_t shed_episodes = 0);
   // Sets the nice value the localize threads run at (App::localize_nice).
   void SetLocalizeNice(int nice);

@@ -29,9 +29,11 @@ struct ServiceOptions {
   int shed_hold_ms = 5000;           // MapRuntimeOptions::shed_hold_ms for every map
   int layout_refresh_ms = 1000;  // MapRuntimeOptions::layout_refresh_ms for every map
   int max_queue_delay_ms = 40; // MapRuntimeOptions::max_queue_delay_ms for every map
-  // MapRuntimeOptions::admission.target_ms for every map (0: off; the
-  // server's --admission-target-ms defaults to 0.7).
+  // MapRuntimeOptions::admission.target_ms and .quantile for every map (0:
+  // off; the server's --admission-target-ms defaults to 0.8, its
+  // --admission-quantile to 0.75).
   double admission_target_ms = 0.0;
+  double admission_quantile = 0.75;
   int localize_lanes = 1;      // threads of one POST /localize (api/helper_lanes.h; 1: its own alone)
 };
 

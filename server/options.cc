@@ -68,9 +68,13 @@ CommandLine ParseCommandLine(int argc, char** argv) {
   app.add_option("--admission-target-ms", options.admission_target_ms,
                  "refuse a growing share of frames (503, Retry-After) while admitted frames wait longer than "
                  "this from admission to durable commit, beyond their wait on the WAL sync and their own "
-                 "mapping, in median over 100 ms intervals (0: off; docs/SERVER.md)")
+                 "mapping, at the --admission-quantile of 100 ms intervals (0: off; docs/SERVER.md)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1000.0));
+  app.add_option("--admission-quantile", options.admission_quantile,
+                 "the quantile of each interval's delays that --admission-target-ms is compared with")
+      ->capture_default_str()
+      ->check(CLI::Range(0.5, 0.99));
   app.add_option("--localize-lanes", options.localize_lanes,
                  "threads one POST /localize spreads its pair scores over (1: its own thread alone; the "
                  "answer is the same, docs/SERVER.md)")

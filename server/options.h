@@ -24,7 +24,8 @@ struct ServerOptions {
   int shed_hold_ms = 5000;                // --shed-hold-ms
   int layout_refresh_ms = 1000;           // --layout-refresh-ms
   int max_queue_delay_ms = 40;            // --max-queue-delay-ms
-  double admission_target_ms = 0.7;       // --admission-target-ms (0: off)
+  double admission_target_ms = 0.8;       // --admission-target-ms (0: off)
+  double admission_quantile = 0.75;       // --admission-quantile
   int localize_lanes = 2;                 // --localize-lanes
   ServerLimits limits;
 };

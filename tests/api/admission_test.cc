@@ -128,22 +128,30 @@ TEST(SojournAdmissionTest, SlowRunCountsSlowIntervalsInARow) {
   EXPECT_EQ(a.slow_run(), 0);
 }
 
-// The median, not the minimum, decides: a majority of slow commits with a
-// few fast ones is a standing delay; a few slow ones among fast ones is not.
-TEST(SojournAdmissionTest, TheMedianDecides) {
-  SojournAdmission slow_majority;
-  SojournAdmission slow_minority;
-  Commits majority, minority;
-  Clock::time_point t{};
-  for (int i = 0; i < 1000; ++i) {
-    t += milliseconds(1);
-    majority.Until(slow_majority, t);
-    minority.Until(slow_minority, t);
-    if (slow_majority.Admit(t)) majority.due.emplace(t + (i % 10 < 6 ? milliseconds(20) : microseconds(500)), Commits::Admitted{t});
-    if (slow_minority.Admit(t)) minority.due.emplace(t + (i % 10 < 4 ? milliseconds(20) : microseconds(500)), Commits::Admitted{t});
-  }
-  EXPECT_GT(slow_majority.refuse_fraction(), 0.3);
-  EXPECT_EQ(slow_minority.refuse_fraction(), 0.0);
+// The interval's 75th percentile decides, not its minimum nor its median: a
+// third of the commits slow is a standing delay (its median is fast); a
+// fifth slow is not. With quantile 0.5 (the rule until the eighteenth
+// session) the third slow is not either.
+TEST(SojournAdmissionTest, TheQuantileDecides) {
+  auto refused = [](double quantile, int slow_of_10) {
+    SojournAdmissionOptions o;
+    o.quantile = quantile;
+    SojournAdmission a(o);
+    Commits c;
+    Clock::time_point t{};
+    for (int i = 0; i < 1000; ++i) {
+      t += milliseconds(1);
+      c.Until(a, t);
+      if (a.Admit(t)) c.due.emplace(t + (i % 10 < slow_of_10 ? milliseconds(20) : microseconds(500)), Commits::Admitted{t});
+    }
+    return a.refuse_fraction();
+  };
+  ASSERT_EQ(SojournAdmissionOptions{}.quantile, 0.75);
+  EXPECT_GT(refused(0.75, 6), 0.3);
+  EXPECT_GT(refused(0.75, 3), 0.0);
+  EXPECT_EQ(refused(0.75, 2), 0.0);
+  EXPECT_EQ(refused(0.5, 3), 0.0);
+  EXPECT_GT(refused(0.5, 6), 0.3);
 }
 
 // Fewer than n_min commits per interval are never refused, however slow:

@@ -27,13 +27,13 @@
 // has its interval medians at nominal load and past capacity, with a 0.3
 // and a 5.6 ms sync).
 //
-// The interval's median, not its minimum, decides: CPU contention does not
-// leave a standing queue (the fastest frame of an interval still commits at
-// once) but it moves the whole distribution. Per interval I with at least
-// n_min commits:
+// A high quantile of the interval, not its minimum, decides: CPU contention
+// does not leave a standing queue (the fastest frame of an interval still
+// commits at once) but it moves the whole distribution, its upper part most.
+// Per interval I with at least n_min commits:
 //
-//   d_med = median of d over the requests committed in I
-//   p    ← min(p_max, p + Δ)   if d_med > target      (standing delay: refuse more)
+//   d_q = the q-quantile of d over the requests committed in I   (q = 0.75)
+//   p    ← min(p_max, p + Δ)   if d_q > target        (standing delay: refuse more)
 //   p    ← max(0, p − Δ / 2)   otherwise, or fewer than n_min commits (recovering)
 //
 // except that while p = 0 refusing starts only after k = 5 slow intervals
@@ -43,14 +43,16 @@
 // stalls made the nominal 32 × 30 refuse 56 frames in one 60 s run — a rate
 // past capacity makes nearly all of them slow.
 //
-// The target is 0.7 ms (the server's --admission-target-ms). Interval
-// medians of d at the nominal 32 robots × 30 frames/s are ≤ 0.45 ms at p90 on
-// this machine's disk and ≤ 0.70 with a 5 ms fsync; past capacity (64 × 30)
-// they are 0.68 at p10 and 1.36 at p50 here, 0.95 and 1.39 on the slow disk.
-// At 1 ms (the fifteenth session's target) between a tenth and a half of the
-// overload's intervals fell below it, p eased off in them, and the admitted frames
-// missed 20 ms at p99 in most runs; at 0.7 nearly every overload interval is
-// above it (docs/PERFORMANCE.md "Sixteenth session").
+// The target is 0.8 ms on the 75th percentile (the server's
+// --admission-target-ms, --admission-quantile). Until the eighteenth session
+// it was 0.7 on the median: interval medians of d at the nominal 32 robots ×
+// 30 frames/s were ≤ 0.45 ms at p90 on this machine's disk and ≤ 0.70 with a
+// 5 ms fsync, past capacity (64 × 30) 0.68 at p10 and 1.36 at p50. Once past
+// capacity the map shed its background work (MapRuntime), the overload's
+// medians fell to 0.47 at p50 — most intervals "fast" while the admitted
+// frames' p99 passed 20 ms. The 75th percentiles separate the two: nominal
+// 0.42 at p90 (0.75 with a 5 ms fsync), 64 × 30 0.93 at p50
+// (docs/PERFORMANCE.md "Eighteenth session").
 //
 // A fraction p of the frames offered is refused, spread evenly (an
 // accumulator, not a coin: deterministic and fair across robots sending in

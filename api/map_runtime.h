@@ -89,11 +89,11 @@ struct MapRuntimeOptions {
   // backlog). 0 = only max_queued_frames bounds the queue.
   int max_queue_delay_ms = 40;
   // Admission by sojourn (api/admission.h, Offer): a fraction of the frames
-  // offered is refused while admitted requests' median time from admission
+  // offered is refused while admitted requests' 75th-percentile time from admission
   // to durable commit, less their wait on the WAL sync and their own mapping
   // (the delay d of api/admission.h), over an interval exceeds
   // admission.target_ms. target_ms 0 = off (here; the server turns
-  // it on, --admission-target-ms 0.7). A client that keeps several frames in
+  // it on, --admission-target-ms 0.8). A client that keeps several frames in
   // flight must expect a refused frame's successors to commit before it is
   // re-sent (the re-sent frame is then a duplicate: docs/API.md).
   SojournAdmissionOptions admission{0.0};
@@ -167,7 +167,7 @@ class MapRuntime {
   // again. Thread-safe.
   core::Status Offer();
   // What admission does (for /metrics): the share p of offers it refuses
-  // now, the offers it refused since the map was opened, the median delay d
+  // now, the offers it refused since the map was opened, the delay d_q
   // it last saw and the frames queued for the strand.
   // Thread-safe.
   double admission_refuse_fraction() { return admission_.RefuseFractionAt(std::chrono::steady_clock::now()); }

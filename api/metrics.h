@@ -70,7 +70,7 @@ class ServiceMetrics {
                        double last_solve_seconds);
   // Sets the per-map gauges of admission: the share of frames refused now
   // (admission by sojourn), those it refused since the map was opened, the
-  // median delay d (api/admission.h) it last saw, the frames queued for the
+  // delay d_q (api/admission.h) it last saw, the frames queued for the
   // map's strand, whether it sheds its background work and how often it began to.
   void SetAdmissionGauges(const std::string& map, double refuse_fraction, std::uint64_t refused,
                           double delay_ms, std::size_t queued_frames, bool shedding = false,

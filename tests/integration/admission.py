@@ -20,7 +20,7 @@ With ADMISSION=on the server runs with a target far below any commit time
   slow_down of reason "capacity" (one message per frame).
 With ADMISSION=off (--admission-target-ms 0) the same flood is never
 refused and nothing is measured. With ADMISSION=default (no flag: on, 0.7 ms)
-the median delay is on /metrics and a robot at 10 frames/s is never refused.
+the delay it compares (its 75th percentile) is on /metrics and a robot at 10 frames/s is never refused.
 
 usage: admission.py HOST:PORT DATASET_DIR on|off|default
 """
@@ -100,15 +100,15 @@ def trickle(boot, where):
 
 
 if ADMISSION == "default":
-    # On by default: the median delay it compares with its target is on
+    # On by default: the delay (75th percentile) it compares with its target is on
     # /metrics once frames commit; a robot at 10 frames/s is never refused.
     trickle("t", "default server")
     delay = gauge("oltsm_map_admission_delay_seconds")
     if not 0 < delay < 1:
-        fail(f"default server: admission must be on (a median delay on /metrics), got {delay}")
+        fail(f"default server: admission must be on (a delay on /metrics), got {delay}")
     if gauge("oltsm_map_admission_refused_frames") != 0:
         fail("default server: nothing refused at 10 frames/s")
-    ok(f"default server: admission on (median delay net of the disk {1000 * delay:.2f} ms), "
+    ok(f"default server: admission on (75th-percentile delay net of the disk {1000 * delay:.2f} ms), "
        "20 frames at 10/s all admitted")
     sys.exit(0)
 
@@ -145,7 +145,7 @@ if ADMISSION == "off":
     if 'oltsm_map_admission_refused_frames{map="hall"} 0' not in text:
         fail("admission off: /metrics must count 0 refusals for map hall")
     if gauge("oltsm_map_admission_delay_seconds") != 0:
-        fail("admission off: nothing measured, the median delay on /metrics must be 0")
+        fail("admission off: nothing measured, the delay on /metrics must be 0")
     if gauge("oltsm_map_shedding") != 0 or gauge("oltsm_map_shed_episodes") != 0:
         fail("admission off: nothing refused, so the background work must never have been shed")
     ok(f"admission off: {len(answers)} frames in {FLOOD_S:.0f} s, none refused, nothing shed")

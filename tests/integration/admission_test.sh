@@ -3,7 +3,7 @@
 # frames against a target below any commit time is refused in part, with
 # 503, Retry-After and a problem body, and applies nothing it refused; the
 # same flood on a server with admission off (--admission-target-ms 0) is
-# never refused; a default server has it on (its median delay on /metrics).
+# never refused; a default server has it on (its delay on /metrics).
 # Refusing, the map sheds its background work until the hold is over
 # (oltsm_map_shedding on /metrics); with admission off it never does.
 # usage: admission_test.sh SERVER_BINARY DATASET_TOOL BUILD_DIR

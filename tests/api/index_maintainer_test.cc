@@ -71,6 +71,14 @@ core::Graph Chain(std::vector<core::NodeId>* ids) {
   return g;
 }
 
+// A new object of class `cls` joined to `to` by `d`, noted in `delta`.
+core::NodeId AddJoined(core::Graph& g, int cls, core::NodeId to, const Eigen::Vector3d& d, core::GraphDelta* delta) {
+  const core::NodeId n = AddObject(g, cls);
+  delta->upserted_nodes.push_back(*g.FindNode(n));
+  Connect(g, to, n, d, delta);
+  return n;
+}
+
 // Whether `index` posts `node` under the key of one of its own walks.
 bool Posts(const core::WalkIndex& index, const core::Graph& g, core::NodeId node) {
   core::WalkGraph wg = core::WalkGraph::OverMap(g);
@@ -130,17 +138,13 @@ TEST(IndexMaintainerTest, OfferBeforeTheRoundIsDueWaits) {
   auto m = IndexMaintainer::Start(g, 60s, published.Sink());
   ASSERT_TRUE(m.ok());
   core::GraphDelta first;
-  const core::NodeId a = AddObject(g, 1);
-  first.upserted_nodes.push_back(*g.FindNode(a));
-  Connect(g, ids[2], a, Eigen::Vector3d(0, 3, 0), &first);
+  AddJoined(g, 1, ids[2], Eigen::Vector3d(0, 3, 0), &first);
   (*m)->Note(first);
   EXPECT_FALSE((*m)->Offer(g).has_value());
   ASSERT_TRUE(published.WaitFor(1));
 
   core::GraphDelta second;
-  const core::NodeId b = AddObject(g, 2);
-  second.upserted_nodes.push_back(*g.FindNode(b));
-  Connect(g, ids[3], b, Eigen::Vector3d(0, -3, 0), &second);
+  AddJoined(g, 2, ids[3], Eigen::Vector3d(0, -3, 0), &second);
   (*m)->Note(second);
   // The round's end may race the offer: retry until the due time is the interval's.
   std::optional<std::chrono::steady_clock::time_point> due;
@@ -167,9 +171,7 @@ TEST(IndexMaintainerTest, SheddingSpacesTheRounds) {
   auto m = IndexMaintainer::Start(g, 0ms, published.Sink(), 60s);
   ASSERT_TRUE(m.ok());
   core::GraphDelta first;
-  const core::NodeId a = AddObject(g, 1);
-  first.upserted_nodes.push_back(*g.FindNode(a));
-  Connect(g, ids[2], a, Eigen::Vector3d(0, 3, 0), &first);
+  AddJoined(g, 1, ids[2], Eigen::Vector3d(0, 3, 0), &first);
   (*m)->Note(first);
   // The first round: none has ended yet, so it is due however the map sheds.
   EXPECT_FALSE((*m)->Offer(g, true).has_value());
@@ -178,9 +180,7 @@ TEST(IndexMaintainerTest, SheddingSpacesTheRounds) {
   ASSERT_TRUE((*m)->current());
 
   core::GraphDelta second;
-  const core::NodeId b = AddObject(g, 2);
-  second.upserted_nodes.push_back(*g.FindNode(b));
-  Connect(g, ids[3], b, Eigen::Vector3d(0, -3, 0), &second);
+  AddJoined(g, 2, ids[3], Eigen::Vector3d(0, -3, 0), &second);
   (*m)->Note(second);
   const auto due = (*m)->Offer(g, true);
   ASSERT_TRUE(due.has_value());

@@ -15,8 +15,9 @@ void SojournAdmission::Roll(Clock::time_point now) {
     bool slow = false;
     if (!delays_ms_.empty()) {
       // d_q = the q-quantile of d over the interval's commits
-      const auto rank = std::min(delays_ms_.size() - 1, static_cast<std::size_t>(std::clamp(options_.quantile, 0.0, 1.0) *
-                                                                                 static_cast<double>(delays_ms_.size())));
+      const double q = std::clamp(options_.quantile, 0.0, 1.0);
+      const auto rank =
+          std::min(delays_ms_.size() - 1, static_cast<std::size_t>(q * static_cast<double>(delays_ms_.size())));
       auto mid = delays_ms_.begin() + static_cast<std::ptrdiff_t>(rank);
       std::nth_element(delays_ms_.begin(), mid, delays_ms_.end());
       last_delay_ms_ = *mid;

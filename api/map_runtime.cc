@@ -223,10 +223,9 @@ void MapRuntime::UpdateShedding() {
   const bool shed = options_.shed_hold_ms > 0 && last != std::numeric_limits<std::int64_t>::min() &&
                     now - std::chrono::steady_clock::time_point(std::chrono::steady_clock::duration(last)) <
                         std::chrono::milliseconds(options_.shed_hold_ms);
-  if (shed == shedding_) return;
-  shedding_ = shed;
+  if (shed == shedding()) return;
+  shedding_.store(shed, std::memory_order_relaxed);
   if (shed) shed_entered_.fetch_add(1, std::memory_order_relaxed);
-  shedding_seen_.store(shed, std::memory_order_relaxed);
   mapper_->SetShedding(shed);
 }
 
@@ -289,7 +288,7 @@ void MapRuntime::RunStrand() {
         if (!queue_cv_.wait_until(lock, *index_due_, ready)) {
           lock.unlock();
           UpdateShedding();
-          index_due_ = maintainer_->Offer(mapper_->graph(), shedding_);
+          index_due_ = maintainer_->Offer(mapper_->graph(), shedding());
           continue;
         }
       } else {
@@ -364,7 +363,7 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
   if (!failure.ok() && outcomes->empty()) return pending->done(failure);
 
   for (auto& [_, row] : robot_rows) batch.robots.push_back(std::move(row));
-  index_due_ = maintainer_->Offer(mapper_->graph(), shedding_);
+  index_due_ = maintainer_->Offer(mapper_->graph(), shedding());
   if (!pending->frames.empty()) {
     // cost ← 0.9 · cost + 0.1 · (strand time of this batch / its frames)
     const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - started).count() /

@@ -174,7 +174,7 @@ class MapRuntime {
   std::uint64_t admission_refused() const { return admission_refused_.load(std::memory_order_relaxed); }
   // Whether the map sheds its background work now (MapRuntimeOptions::
   // shed_hold_ms), and how often it began to since it was opened.
-  bool shedding() const { return shedding_seen_.load(std::memory_order_relaxed); }
+  bool shedding() const { return shedding_.load(std::memory_order_relaxed); }
   std::uint64_t shed_episodes() const { return shed_entered_.load(std::memory_order_relaxed); }
   double admission_delay_ms() const { return admission_.last_delay_ms(); }
   std::size_t queued_frames() const;
@@ -210,8 +210,8 @@ class MapRuntime {
   // A sign of overload: a frame refused past capacity, or admission's delay
   // over target two intervals in a row (any thread).
   void NoteOverload();
-  // Strand: shedding_ as of now (on within shed_hold_ms of the last sign of
-  // overload), passed on to the mapper.
+  // Strand: whether the map sheds as of now (within shed_hold_ms of the last
+  // sign of overload), passed on to the mapper.
   void UpdateShedding();
   void Publish(std::shared_ptr<MapSnapshot> snapshot);
   // The maintainer's newest index replaces the published one (any thread).
@@ -266,10 +266,10 @@ class MapRuntime {
   std::atomic<std::uint64_t> admission_refused_{0};
   std::string admission_refusal_;  // Offer's problem detail
   // The last sign of overload (steady-clock ticks; I/O threads and the
-  // commit callbacks write it), and whether the strand sheds (strand only).
+  // commit callbacks write it), and whether the map sheds (the strand writes
+  // it, /metrics reads it).
   std::atomic<std::int64_t> last_overload_{std::numeric_limits<std::int64_t>::min()};
-  bool shedding_ = false;  // strand only
-  std::atomic<bool> shedding_seen_{false};  // the strand's shedding_, for /metrics
+  std::atomic<bool> shedding_{false};
   std::atomic<std::uint64_t> shed_entered_{0};  // times shedding began
   std::thread strand_;
 

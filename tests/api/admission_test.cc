@@ -142,7 +142,8 @@ TEST(SojournAdmissionTest, TheQuantileDecides) {
     for (int i = 0; i < 1000; ++i) {
       t += milliseconds(1);
       c.Until(a, t);
-      if (a.Admit(t)) c.due.emplace(t + (i % 10 < slow_of_10 ? milliseconds(20) : microseconds(500)), Commits::Admitted{t});
+      const Clock::duration sojourn = i % 10 < slow_of_10 ? Clock::duration(milliseconds(20)) : microseconds(500);
+      if (a.Admit(t)) c.due.emplace(t + sojourn, Commits::Admitted{t});
     }
     return a.refuse_fraction();
   };

@@ -114,6 +114,19 @@ class HttpRemote : public RemoteOurs {
       if (attempt >= 200) return core::Internal(fmt::format("export still at an older revision than {}", revision));
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
+    // Localization reads the walk index, which follows the map on a thread of
+    // its own and may trail it (docs/API.md `index_current`: by up to a round,
+    // 4 s while the server sheds its background work): the queries wait until
+    // it holds every frame, as they wait above for the export.
+    for (int attempt = 0;; ++attempt) {
+      auto r = http_->Get("/v1/maps/" + map_);
+      if (!r.ok()) return r.status();
+      if (!r->ok()) return Refused("GET map", *r);
+      const json view = ParseOrNull(r->body);
+      if (!view.is_discarded() && view.value("index_current", false)) break;
+      if (attempt >= 400) return core::Internal("the map's walk index did not catch up with it in 20 s");
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
     for (const json& n : exported.value("nodes", json::array())) {
       RemoteMap::Node node;
       node.id = n.value("id", std::int64_t{0});

@@ -7,6 +7,7 @@ add_executable(oltsm-load
   recorder.cc
   schedule.cc
   server_metrics.cc
+  stall_witness.cc
   workload.cc
 )
 target_include_directories(oltsm-load PRIVATE ${OLTSM_SOURCE_ROOT})

@@ -9,6 +9,7 @@
 
 #include "clients/load/schedule.h"
 #include "clients/load/server_metrics.h"
+#include "clients/load/stall_witness.h"
 
 namespace oltsm::load {
 
@@ -24,13 +25,42 @@ Clock::duration Seconds(double s) {
 
 double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
+double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
+
+// {"witness", "threshold_ms", "count", "total_ms", "max_ms", "windows": [{"at_s", "ms"}, ...]}
+// of a phase's stall windows (at most the first 50 listed), at_s from `start`.
+json StallsJson(const StallWitness& witness, const std::vector<StallWindow>& windows, Clock::time_point start) {
+  json out = {{"witness", !witness.running()    ? "off"
+                          : witness.real_time() ? "SCHED_FIFO"
+                                                : "SCHED_OTHER (not real time: nothing excluded)"},
+              {"threshold_ms", Ms(witness.threshold())},
+              {"count", windows.size()}};
+  double total = 0, longest = 0;
+  json list = json::array();
+  for (const StallWindow& w : windows) {
+    const double ms = Ms(w.to - w.from);
+    total += ms;
+    longest = std::max(longest, ms);
+    if (list.size() < 50) list.push_back({{"at_s", Ms(w.from - start) / 1000.0}, {"ms", ms}});
+  }
+  out["total_ms"] = total;
+  out["max_ms"] = longest;
+  out["windows"] = std::move(list);
+  return out;
+}
+
 // Drives the phases on one I/O thread: connect every connection, run a
 // phase on all of them, report, pause, next.
 class Runner {
  public:
   Runner(asio::io_context& io, const RunOptions& options, std::vector<std::shared_ptr<Connection>> robots,
-         std::shared_ptr<Connection> localizer)
-      : options_(options), io_(io), robots_(std::move(robots)), localizer_(std::move(localizer)), gap_timer_(io) {}
+         std::shared_ptr<Connection> localizer, const StallWitness& witness)
+      : options_(options),
+        io_(io),
+        robots_(std::move(robots)),
+        localizer_(std::move(localizer)),
+        witness_(witness),
+        gap_timer_(io) {}
 
   json Go() {
     NextPhase();
@@ -93,6 +123,10 @@ class Runner {
     if (--running_ > 0) return;
     const Phase& phase = options_.phases[phase_];
     const double wall = Since(start_);
+    // Requests overlapping a stall of the machine are split off only when the
+    // witness could not have been delayed by the load itself.
+    const std::vector<StallWindow> stalls = witness_.Between(start_, Clock::now());
+    const std::vector<StallWindow>* exclude = witness_.real_time() ? &stalls : nullptr;
     json report = {{"phase", phase_},
                    {"transport", options_.transport == Transport::kHttp ? "http" : "websocket"},
                    {"robots", robots_.size()},
@@ -101,10 +135,11 @@ class Runner {
                    {"duration_s", phase.duration_s},
                    {"wall_s", wall},
                    {"connect_errors", connect_errors_},
-                   {"frames", frames_.Summary()}};
+                   {"frames", frames_.Summary(exclude)},
+                   {"host_stalls", StallsJson(witness_, stalls, start_)}};
     const json& ok = report["frames"]["ok"];
     report["ok_fps"] = ok.value("count", 0) / phase.duration_s;
-    if (localizer_) report["localize"] = localize_.Summary();
+    if (localizer_) report["localize"] = localize_.Summary(exclude);
     const double client_cpu = ProcessCpuSeconds("self") - client_cpu0_;
     report["client"] = {{"cpu_s", client_cpu}, {"cpu_pct", 100.0 * client_cpu / wall}};
     if (!options_.server_pid.empty()) {
@@ -144,6 +179,7 @@ class Runner {
   asio::io_context& io_;
   std::vector<std::shared_ptr<Connection>> robots_;
   std::shared_ptr<Connection> localizer_;
+  const StallWitness& witness_;
   asio::steady_timer gap_timer_;
   json reports_ = json::array();
   std::size_t phase_ = 0;
@@ -179,7 +215,9 @@ core::Result<json> Run(const RunOptions& options, std::vector<RobotWork> robots,
     Endpoint ep{options.host, options.port, "/v1/maps/" + options.map + "/localize", options.localize_token};
     localizer = std::make_shared<Connection>(io, Transport::kHttp, ep, std::move(localize));
   }
-  Runner runner(io, options, std::move(conns), std::move(localizer));
+  const StallWitness witness(std::chrono::microseconds(std::llround(options.stall_period_ms * 1000)),
+                             std::chrono::microseconds(std::llround(options.stall_threshold_ms * 1000)));
+  Runner runner(io, options, std::move(conns), std::move(localizer), witness);
   return runner.Go();
 }
 

@@ -34,6 +34,10 @@ struct RunOptions {
   std::string server_pid;     // for CPU and RSS; empty = not reported
   double localize_rate = 0;   // localization requests/s during each phase; 0 = none
   std::string localize_token;
+  // The host-stall witness (stall_witness.h): a wake-up this much late is a
+  // stall window; 0 = no witness.
+  double stall_threshold_ms = 10;
+  double stall_period_ms = 2;
 };
 
 // Runs the phases; returns one report per phase (see docs/LOAD.md for the

@@ -58,6 +58,9 @@ int main(int argc, char** argv) {
   app.add_option("--localize-rate", run.localize_rate, "localization requests/s during each phase");
   app.add_option("--localize-windows", localize_windows, "distinct localization windows, cycled");
   app.add_option("--localize-token", run.localize_token, "bearer token of the localization connection");
+  app.add_option("--stall-threshold-ms", run.stall_threshold_ms,
+                 "a host-stall witness wake-up this late is a stall (docs/LOAD.md); 0 = no witness")
+      ->check(CLI::Range(0.0, 10000.0));
   app.add_option("--out", out_path, "also write the JSON report here");
   CLI11_PARSE(app, argc, argv);
 

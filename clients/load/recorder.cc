@@ -13,6 +13,7 @@ using nlohmann::json;
 void Recorder::Record(int status, std::int64_t latency_us, bool retry_after,
                       std::chrono::steady_clock::time_point scheduled, Sent sent) {
   latencies_us_[status].push_back(latency_us);
+  spans_.push_back({status, scheduled, latency_us});
   if (retry_after) ++retry_after_[status];
   if (sent.latency_us >= 0) {
     from_send_us_[status].push_back(sent.latency_us);
@@ -58,7 +59,16 @@ json Percentiles(std::vector<std::int64_t>& us) {
   return out;
 }
 
-json Recorder::Summary() const {
+json Recorder::Summary(const std::vector<StallWindow>* stalls) const {
+  std::map<int, std::vector<std::int64_t>> clear_us;
+  std::map<int, std::int64_t> touched;
+  if (stalls) {
+    for (const Span& s : spans_) {
+      const auto answered = s.scheduled + std::chrono::microseconds(std::max<std::int64_t>(s.latency_us, 0));
+      if (OverlapsStall(*stalls, s.scheduled, answered)) ++touched[s.status];
+      else clear_us[s.status].push_back(s.latency_us);
+    }
+  }
   json by_status = json::object();
   json ok = {{"count", 0}};
   for (auto [status, v] : latencies_us_) {  // copies: Percentiles sorts
@@ -73,6 +83,10 @@ json Recorder::Summary() const {
       p["from_send_alone"] = Percentiles(alone);
       auto b = behind_.find(status);
       p["sent_behind"] = b == behind_.end() ? 0 : b->second;
+    }
+    if (stalls) {
+      p["clear_of_stalls"] = Percentiles(clear_us[status]);
+      p["touched_by_stalls"] = touched[status];
     }
     if (status == 200) ok = p;
     by_status[status == kNoAnswer ? std::string("no_answer") : std::to_string(status)] = p;

@@ -12,6 +12,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "clients/load/stall_witness.h"
+
 namespace oltsm::load {
 
 // Status used for an answer that never came (connection lost or the phase's
@@ -54,10 +56,20 @@ class Recorder {
   //  "server_timing": {"queued": {...}, "compute": {...}} (when answers had it)}
   // — per second of scheduled send: the 200s' latencies and the count of
   // every other answer (refusals, no answer), so a stall shows when it was.
-  nlohmann::json Summary() const;
+  // With `stalls` (a real-time witness's windows, sorted; stall_witness.h)
+  // each status also gets "clear_of_stalls": {...} — the requests whose
+  // span from scheduled send to answer overlaps no window — and
+  // "touched_by_stalls": n, the others.
+  nlohmann::json Summary(const std::vector<StallWindow>* stalls = nullptr) const;
 
  private:
+  struct Span {
+    int status;
+    std::chrono::steady_clock::time_point scheduled;
+    std::int64_t latency_us;
+  };
   std::int64_t scheduled_ = 0;
+  std::vector<Span> spans_;  // every answer, for the stall split
   std::map<int, std::vector<std::int64_t>> latencies_us_;  // by status
   std::map<int, std::int64_t> retry_after_;                // by status
   std::map<int, std::vector<std::int64_t>> from_send_us_;   // by status: Sent::latency_us

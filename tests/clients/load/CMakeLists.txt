@@ -6,9 +6,11 @@ add_executable(oltsm_load_tests
   recorder_test.cc
   schedule_test.cc
   server_metrics_test.cc
+  stall_witness_test.cc
   ${OLTSM_SOURCE_ROOT}/clients/load/recorder.cc
   ${OLTSM_SOURCE_ROOT}/clients/load/schedule.cc
   ${OLTSM_SOURCE_ROOT}/clients/load/server_metrics.cc
+  ${OLTSM_SOURCE_ROOT}/clients/load/stall_witness.cc
 )
 target_include_directories(oltsm_load_tests PRIVATE ${OLTSM_SOURCE_ROOT})
 target_link_libraries(oltsm_load_tests PRIVATE oltsm::core oltsm::api Boost::headers nlohmann_json::nlohmann_json

@@ -5,9 +5,10 @@ import sys
 if sys.argv[1] == "--header":
     print("| run | robots × fps | offered/s | ok/s | ok p50 / p99 / max ms (p99 from the hand-over) "
           "| refused (status: n, p99 ms, p99 from the hand-over, with Retry-After) | client send lag p99 ms "
+          "| host stalls: n, max ms; p99 ms clear of them (ok; refused by status) "
           "| no answer | server CPU % | client CPU % | server RSS MiB (peak) | localize p50 / p99 ms (server: queued, compute p50 / p99) "
           "| server-side ≤ 5 ms (class: n, share) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     sys.exit(0)
 name, path = sys.argv[1], sys.argv[2]
 for r in json.load(open(path)):
@@ -24,6 +25,16 @@ for r in json.load(open(path)):
     okl = (f"{ok.get('p50_ms', 0):.1f} / {ok.get('p99_ms', 0):.1f} / {ok.get('max_ms', 0):.1f} "
            f"({handed(f['by_status'].get('200', {}))})" if ok["count"] else "–")
     lag = f.get("send_lag_ms", {})
+    # Host stalls (clients/load/stall_witness.h): the p99s of the requests in
+    # flight during none, when the witness was real-time.
+    hs = r.get("host_stalls", {})
+    stalls = "–"
+    if hs.get("witness") == "SCHED_FIFO":
+        clear = [f"{v['clear_of_stalls'].get('p99_ms', 0):.1f}" + ("" if s == "200" else f" ({s})")
+                 for s, v in f["by_status"].items() if s != "no_answer" and v.get("clear_of_stalls", {}).get("count")]
+        stalls = f"{hs['count']}, {hs['max_ms']:.0f}; " + ", ".join(clear)
+    elif hs:
+        stalls = f"{hs['count']}, {hs.get('max_ms', 0):.0f}; witness not real-time"
     srv = r.get("server", {})
     loc = r.get("localize")
     locs = f"{loc['ok'].get('p50_ms', 0):.1f} / {loc['ok'].get('p99_ms', 0):.1f} ({loc['ok']['count']})" if loc else ""
@@ -33,6 +44,6 @@ for r in json.load(open(path)):
     sl = r.get("server_latency", {})
     server_side = ", ".join(f"{c}: {v['count']:.0f}, {100 * v['le_ms'].get('5', 0):.1f} %" for c, v in sorted(sl.items()))
     print(f"| {name} {r['transport']} | {r['robots']} × {r['rate_per_robot']:g} | {r['offered_fps']:g} | "
-          f"{r['ok_fps']:.0f} | {okl} | {refused or '–'} | {lag.get('p99_ms', 0):.1f} | {no_answer} | {srv.get('cpu_pct', 0):.0f} | "
+          f"{r['ok_fps']:.0f} | {okl} | {refused or '–'} | {lag.get('p99_ms', 0):.1f} | {stalls} | {no_answer} | {srv.get('cpu_pct', 0):.0f} | "
           f"{r['client']['cpu_pct']:.1f} | {srv.get('rss_kib', 0) / 1024:.0f} ({srv.get('peak_rss_kib', 0) / 1024:.0f}) | {locs} | {server_side} |",
           flush=True)

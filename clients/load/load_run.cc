@@ -27,13 +27,14 @@ double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::
 
 double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
 
-// {"witness", "threshold_ms", "count", "total_ms", "max_ms", "windows": [{"at_s", "ms"}, ...]}
+// {"witness", "threshold_ms", "cpus", "count", "total_ms", "max_ms", "windows": [{"at_s", "ms", "cpu"}, ...]}
 // of a phase's stall windows (at most the first 50 listed), at_s from `start`.
 json StallsJson(const StallWitness& witness, const std::vector<StallWindow>& windows, Clock::time_point start) {
   json out = {{"witness", !witness.running()    ? "off"
                           : witness.real_time() ? "SCHED_FIFO"
                                                 : "SCHED_OTHER (not real time: nothing excluded)"},
               {"threshold_ms", Ms(witness.threshold())},
+              {"cpus", witness.cpus()},
               {"count", windows.size()}};
   double total = 0, longest = 0;
   json list = json::array();
@@ -41,7 +42,7 @@ json StallsJson(const StallWitness& witness, const std::vector<StallWindow>& win
     const double ms = Ms(w.to - w.from);
     total += ms;
     longest = std::max(longest, ms);
-    if (list.size() < 50) list.push_back({{"at_s", Ms(w.from - start) / 1000.0}, {"ms", ms}});
+    if (list.size() < 50) list.push_back({{"at_s", Ms(w.from - start) / 1000.0}, {"ms", ms}, {"cpu", w.cpu}});
   }
   out["total_ms"] = total;
   out["max_ms"] = longest;

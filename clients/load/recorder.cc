@@ -63,9 +63,10 @@ json Recorder::Summary(const std::vector<StallWindow>* stalls) const {
   std::map<int, std::vector<std::int64_t>> clear_us;
   std::map<int, std::int64_t> touched;
   if (stalls) {
+    const std::vector<StallWindow> merged = MergeStalls(*stalls);
     for (const Span& s : spans_) {
       const auto answered = s.scheduled + std::chrono::microseconds(std::max<std::int64_t>(s.latency_us, 0));
-      if (OverlapsStall(*stalls, s.scheduled, answered)) ++touched[s.status];
+      if (OverlapsStall(merged, s.scheduled, answered)) ++touched[s.status];
       else clear_us[s.status].push_back(s.latency_us);
     }
   }

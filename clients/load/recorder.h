@@ -56,7 +56,7 @@ class Recorder {
   //  "server_timing": {"queued": {...}, "compute": {...}} (when answers had it)}
   // — per second of scheduled send: the 200s' latencies and the count of
   // every other answer (refusals, no answer), so a stall shows when it was.
-  // With `stalls` (a real-time witness's windows, sorted; stall_witness.h)
+  // With `stalls` (a real-time witness's windows, of any CPU; stall_witness.h)
   // each status also gets "clear_of_stalls": {...} — the requests whose
   // span from scheduled send to answer overlaps no window — and
   // "touched_by_stalls": n, the others.

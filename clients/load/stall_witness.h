@@ -8,17 +8,24 @@
 // then; every request in flight waits it out, and in a 10 s phase one 100 ms
 // stall is a percent of the requests: the phase's p99.
 //
-// The witness is one thread at SCHED_FIFO (the lowest real-time priority,
-// above every ordinary thread of the client and the server): it sleeps
-// `period` at a time and records each wake-up more than `threshold` late as a
-// stall window [when it should have woken, when it did]. Ordinary threads
-// cannot delay it, however busy the cores are, so a window is the host's (or
-// the kernel's), not the load's. Without the privilege for SCHED_FIFO
-// (CAP_SYS_NICE or RLIMIT_RTPRIO) it runs as an ordinary thread, says so
-// (real_time() false), and its windows then cannot tell the host from the
-// load: reports exclude nothing then.
+// The witness is one thread per CPU the process may run on, each pinned to
+// its CPU, at SCHED_FIFO (the lowest real-time priority, above every
+// ordinary thread of the client and the server): it sleeps `period` at a
+// time and records each wake-up more than `threshold` late as a stall window
+// [when it should have woken, when it did]. One per CPU because a host stops
+// one vCPU as often as all: the threads the guest believes running there
+// (the map's strand, say) are frozen with it while a witness on the other
+// vCPU sees nothing. Ordinary threads cannot delay a witness, however busy
+// the cores are; what can is the host, and kernel work that does not yield
+// (this guest's kernel is PREEMPT_NONE: a long page-fault or madvise storm
+// holds its CPU; docs/PERFORMANCE.md "Nineteenth session" found the server's
+// exports doing that). So a window is a stall of the machine, not of the
+// load's ordinary scheduling — but not always the host's. Without the
+// privilege for SCHED_FIFO (CAP_SYS_NICE or RLIMIT_RTPRIO) the threads run
+// as ordinary ones, say so (real_time() false), and their windows then
+// cannot tell a stall from the load: reports exclude nothing then.
 //
-// Cost: one wake-up per period (2 ms: 500/s, microseconds each).
+// Cost: one wake-up per period and CPU (2 ms: 500/s each, microseconds each).
 
 #include <atomic>
 #include <chrono>
@@ -31,37 +38,43 @@ namespace oltsm::load {
 struct StallWindow {
   std::chrono::steady_clock::time_point from;  // when the witness should have woken
   std::chrono::steady_clock::time_point to;    // when it did
+  int cpu = -1;                                // the CPU whose witness saw it
 };
 
 class StallWitness {
  public:
-  // Starts the thread. A zero threshold starts nothing (no windows, not real time).
+  // Starts the threads. A zero threshold starts nothing (no windows, not real time).
   StallWitness(std::chrono::microseconds period, std::chrono::microseconds threshold);
   ~StallWitness();  // stops and joins
   StallWitness(const StallWitness&) = delete;
   StallWitness& operator=(const StallWitness&) = delete;
 
-  // The windows that overlap [from, to], in time order. Thread-safe.
+  // The windows that overlap [from, to], sorted by `from` (those of
+  // different CPUs may overlap each other). Thread-safe.
   std::vector<StallWindow> Between(std::chrono::steady_clock::time_point from,
                                    std::chrono::steady_clock::time_point to) const;
-  // Whether the thread runs at SCHED_FIFO (known once it started: the
-  // constructor waits for that).
+  // Whether every thread runs at SCHED_FIFO on its CPU (known once they
+  // started: the constructor waits for that).
   bool real_time() const { return real_time_; }
-  bool running() const { return thread_.joinable(); }
+  bool running() const { return !threads_.empty(); }
+  std::size_t cpus() const { return threads_.size(); }
   std::chrono::microseconds threshold() const { return threshold_; }
 
  private:
-  void Run(std::chrono::microseconds period);
+  void Run(int cpu, std::chrono::microseconds period);
 
   const std::chrono::microseconds threshold_;
   std::atomic<bool> stop_{false};
   bool real_time_ = false;
   mutable std::mutex mutex_;
   std::vector<StallWindow> windows_;  // guarded by mutex_
-  std::thread thread_;
+  std::vector<std::thread> threads_;
 };
 
-// Whether [from, to] overlaps one of `windows` (sorted by `from`, disjoint).
+// The union of `windows` (any order, may overlap): disjoint, sorted.
+std::vector<StallWindow> MergeStalls(std::vector<StallWindow> windows);
+
+// Whether [from, to] overlaps one of `windows` (disjoint and sorted: MergeStalls).
 bool OverlapsStall(const std::vector<StallWindow>& windows, std::chrono::steady_clock::time_point from,
                    std::chrono::steady_clock::time_point to);
 

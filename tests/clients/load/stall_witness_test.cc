@@ -46,6 +46,31 @@ TEST(StallWitnessTest, AStoppedProcessIsAStall) {
   EXPECT_TRUE(witness.Between(before - milliseconds(1000), before - milliseconds(500)).empty());
 }
 
+// One witness per CPU the process may use, each on its own CPU.
+TEST(StallWitnessTest, OneWitnessPerCpu) {
+  cpu_set_t allowed;
+  CPU_ZERO(&allowed);
+  ASSERT_EQ(sched_getaffinity(0, sizeof allowed, &allowed), 0);
+  const StallWitness witness(std::chrono::microseconds(2000), std::chrono::microseconds(10000));
+  EXPECT_EQ(witness.cpus(), static_cast<std::size_t>(CPU_COUNT(&allowed)));
+}
+
+// Windows of two CPUs that overlap count once, as their union.
+TEST(StallWitnessTest, MergeTakesTheUnion) {
+  const Clock::time_point t0 = Clock::now();
+  const std::vector<StallWindow> merged = MergeStalls({{t0 + milliseconds(50), t0 + milliseconds(60), 1},
+                                                       {t0 + milliseconds(10), t0 + milliseconds(20), 0},
+                                                       {t0 + milliseconds(15), t0 + milliseconds(30), 1}});
+  ASSERT_EQ(merged.size(), 2u);
+  EXPECT_EQ(merged[0].from, t0 + milliseconds(10));
+  EXPECT_EQ(merged[0].to, t0 + milliseconds(30));
+  EXPECT_EQ(merged[0].cpu, -1);
+  EXPECT_EQ(merged[1].from, t0 + milliseconds(50));
+  EXPECT_EQ(merged[1].cpu, 1);
+  EXPECT_FALSE(OverlapsStall(merged, t0 + milliseconds(31), t0 + milliseconds(49)));
+  EXPECT_TRUE(OverlapsStall(merged, t0 + milliseconds(25), t0 + milliseconds(26)));
+}
+
 TEST(StallWitnessTest, AZeroThresholdStartsNothing) {
   const StallWitness witness(std::chrono::microseconds(2000), std::chrono::microseconds(0));
   EXPECT_FALSE(witness.running());
@@ -78,7 +103,9 @@ TEST(StallWitnessTest, TheRecorderSplitsOffRequestsInFlightDuringAStall) {
   r.Record(200, 90000, false, t0 + milliseconds(200));  // in flight across the stall
   r.Record(200, 30000, false, t0 + milliseconds(301));  // after it: counted
   r.Record(429, 80000, true, t0 + milliseconds(210));
-  const std::vector<StallWindow> stalls = {{t0 + milliseconds(205), t0 + milliseconds(285)}};
+  // Two CPUs' windows, overlapping, out of order.
+  const std::vector<StallWindow> stalls = {{t0 + milliseconds(240), t0 + milliseconds(285), 1},
+                                           {t0 + milliseconds(205), t0 + milliseconds(250), 0}};
 
   const nlohmann::json plain = r.Summary();
   EXPECT_FALSE(plain["by_status"]["200"].contains("clear_of_stalls"));

@@ -25,6 +25,7 @@
 #include "api/metrics.h"
 #include "api/openapi_doc.h"
 #include "api/problem.h"
+#include "storage/allocator.h"
 #include "core/edge_rule.h"
 #include "core/session.h"
 
@@ -77,6 +78,9 @@ void App::Export(RequestContext ctx, Respond respond) {
   // Solved and serialized on the export thread (kMaxQueuedExports).
   auto task = [rt = *runtime, format = std::move(format), respond](bool run) {
     if (!run) return respond(ProblemResponse(core::Unavailable("the service is shutting down")));
+    // Tens of MB allocated and freed per export: their pages stay with this
+    // thread's arena for the next (storage/allocator.h).
+    storage::KeepFreedPagesOnThisThread();
     auto snap = rt->snapshot();
     // The published frames when they are of this revision; else solved here
     // and offered, so answers that follow are placed in the frames exported.

@@ -7,6 +7,7 @@ add_library(oltsm_storage
   migrations.cc
   sqlite_util.cc
   thread_role.cc
+  allocator.cc
 )
 add_library(oltsm::storage ALIAS oltsm_storage)
 target_include_directories(oltsm_storage PUBLIC ${OLTSM_SOURCE_ROOT})

@@ -13,3 +13,12 @@ target_compile_definitions(oltsm_storage_tests PRIVATE
 target_link_libraries(oltsm_storage_tests PRIVATE oltsm::storage GTest::gtest_main oltsm_warnings)
 gtest_discover_tests(oltsm_storage_tests TEST_PREFIX "storage." DISCOVERY_TIMEOUT 60
   PROPERTIES TIMEOUT 120)
+
+# storage/allocator.h against jemalloc, linked as oltsm-server links it
+# (the other test binaries keep glibc's malloc). Not built without it.
+if(OLTSM_SERVER_MALLOC)
+  add_executable(oltsm_allocator_tests allocator_test.cc)
+  target_link_libraries(oltsm_allocator_tests PRIVATE oltsm::storage GTest::gtest_main ${OLTSM_SERVER_MALLOC}
+                        oltsm_warnings)
+  gtest_discover_tests(oltsm_allocator_tests TEST_PREFIX "storage." DISCOVERY_TIMEOUT 60)
+endif()

@@ -25,9 +25,9 @@
 #include "api/metrics.h"
 #include "api/openapi_doc.h"
 #include "api/problem.h"
-#include "storage/allocator.h"
 #include "core/edge_rule.h"
 #include "core/session.h"
+#include "storage/allocator.h"
 
 namespace oltsm::api {
 

@@ -12,8 +12,8 @@
 // was stopped 10–56 ms about 1.5 times per export, and the export itself took
 // 0.31–0.35 s instead of 0.13–0.16 s. Keeping every freed page in the whole
 // process (jemalloc's dirty_decay_ms:-1) cured it but raised the resident
-// set to its peak for good and, in two of two full load runs, admitted fewer
-// frames past capacity; so only such a thread keeps its pages, in an arena
+// set to its peak for good and, in two full load runs against two without,
+// admitted fewer frames past capacity; so only such a thread keeps its pages, in an arena
 // of its own.
 
 namespace oltsm::storage {

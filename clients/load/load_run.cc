@@ -137,7 +137,7 @@ class Runner {
                    {"wall_s", wall},
                    {"connect_errors", connect_errors_},
                    {"frames", frames_.Summary(exclude)},
-                   {"host_stalls", StallsJson(witness_, stalls, start_)}};
+                   {"machine_stalls", StallsJson(witness_, stalls, start_)}};
     const json& ok = report["frames"]["ok"];
     report["ok_fps"] = ok.value("count", 0) / phase.duration_s;
     if (localizer_) report["localize"] = localize_.Summary(exclude);

@@ -5,7 +5,7 @@ import sys
 if sys.argv[1] == "--header":
     print("| run | robots × fps | offered/s | ok/s | ok p50 / p99 / max ms (p99 from the hand-over) "
           "| refused (status: n, p99 ms, p99 from the hand-over, with Retry-After) | client send lag p99 ms "
-          "| host stalls: n, max ms; p99 ms clear of them (ok; refused by status) "
+          "| machine stalls: n, max ms; p99 ms clear of them (ok; refused by status) "
           "| no answer | server CPU % | client CPU % | server RSS MiB (peak) | localize p50 / p99 ms (server: queued, compute p50 / p99) "
           "| server-side ≤ 5 ms (class: n, share) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
@@ -25,9 +25,9 @@ for r in json.load(open(path)):
     okl = (f"{ok.get('p50_ms', 0):.1f} / {ok.get('p99_ms', 0):.1f} / {ok.get('max_ms', 0):.1f} "
            f"({handed(f['by_status'].get('200', {}))})" if ok["count"] else "–")
     lag = f.get("send_lag_ms", {})
-    # Host stalls (clients/load/stall_witness.h): the p99s of the requests in
+    # Machine stalls (clients/load/stall_witness.h): the p99s of the requests in
     # flight during none, when the witness was real-time.
-    hs = r.get("host_stalls", {})
+    hs = r.get("machine_stalls", {})
     stalls = "–"
     if hs.get("witness") == "SCHED_FIFO":
         clear = [f"{v['clear_of_stalls'].get('p99_ms', 0):.1f}" + ("" if s == "200" else f" ({s})")

@@ -18,10 +18,10 @@ void SojournAdmission::Roll(Clock::time_point now) {
       const double q = std::clamp(options_.quantile, 0.0, 1.0);
       const auto rank =
           std::min(delays_ms_.size() - 1, static_cast<std::size_t>(q * static_cast<double>(delays_ms_.size())));
-      auto mid = delays_ms_.begin() + static_cast<std::ptrdiff_t>(rank);
-      std::nth_element(delays_ms_.begin(), mid, delays_ms_.end());
-      last_delay_ms_ = *mid;
-      slow = static_cast<int>(delays_ms_.size()) >= std::max(1, options_.min_commits) && *mid > options_.target_ms;
+      auto at = delays_ms_.begin() + static_cast<std::ptrdiff_t>(rank);
+      std::nth_element(delays_ms_.begin(), at, delays_ms_.end());
+      last_delay_ms_ = *at;
+      slow = static_cast<int>(delays_ms_.size()) >= std::max(1, options_.min_commits) && *at > options_.target_ms;
     }
     // Refusing starts after k slow intervals in a row; then per interval
     // p ← min(p_max, p + Δ) if d_q > target, else max(0, p − Δ/2).

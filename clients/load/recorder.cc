@@ -12,7 +12,6 @@ using nlohmann::json;
 
 void Recorder::Record(int status, std::int64_t latency_us, bool retry_after,
                       std::chrono::steady_clock::time_point scheduled, Sent sent) {
-  latencies_us_[status].push_back(latency_us);
   spans_.push_back({status, scheduled, latency_us});
   if (retry_after) ++retry_after_[status];
   if (sent.latency_us >= 0) {
@@ -36,11 +35,7 @@ void Recorder::ServerTiming(double queued_ms, double compute_ms) {
 }
 
 std::int64_t Recorder::answered() const {
-  std::int64_t n = 0;
-  for (const auto& [status, v] : latencies_us_) {
-    if (status != kNoAnswer) n += static_cast<std::int64_t>(v.size());
-  }
-  return n;
+  return std::count_if(spans_.begin(), spans_.end(), [](const Span& s) { return s.status != kNoAnswer; });
 }
 
 json Percentiles(std::vector<std::int64_t>& us) {
@@ -60,19 +55,20 @@ json Percentiles(std::vector<std::int64_t>& us) {
 }
 
 json Recorder::Summary(const std::vector<StallWindow>* stalls) const {
+  std::map<int, std::vector<std::int64_t>> latencies_us;  // by status
   std::map<int, std::vector<std::int64_t>> clear_us;
   std::map<int, std::int64_t> touched;
-  if (stalls) {
-    const std::vector<StallWindow> merged = MergeStalls(*stalls);
-    for (const Span& s : spans_) {
-      const auto answered = s.scheduled + std::chrono::microseconds(std::max<std::int64_t>(s.latency_us, 0));
-      if (OverlapsStall(merged, s.scheduled, answered)) ++touched[s.status];
-      else clear_us[s.status].push_back(s.latency_us);
-    }
+  const std::vector<StallWindow> merged = stalls ? MergeStalls(*stalls) : std::vector<StallWindow>{};
+  for (const Span& s : spans_) {
+    latencies_us[s.status].push_back(s.latency_us);
+    if (!stalls) continue;
+    const auto answered = s.scheduled + std::chrono::microseconds(std::max<std::int64_t>(s.latency_us, 0));
+    if (OverlapsStall(merged, s.scheduled, answered)) ++touched[s.status];
+    else clear_us[s.status].push_back(s.latency_us);
   }
   json by_status = json::object();
   json ok = {{"count", 0}};
-  for (auto [status, v] : latencies_us_) {  // copies: Percentiles sorts
+  for (auto& [status, v] : latencies_us) {
     json p = Percentiles(v);
     auto it = retry_after_.find(status);
     p["retry_after"] = it == retry_after_.end() ? 0 : it->second;

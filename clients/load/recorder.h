@@ -69,8 +69,7 @@ class Recorder {
     std::int64_t latency_us;
   };
   std::int64_t scheduled_ = 0;
-  std::vector<Span> spans_;  // every answer, for the stall split
-  std::map<int, std::vector<std::int64_t>> latencies_us_;  // by status
+  std::vector<Span> spans_;  // every answer
   std::map<int, std::int64_t> retry_after_;                // by status
   std::map<int, std::vector<std::int64_t>> from_send_us_;   // by status: Sent::latency_us
   std::map<int, std::vector<std::int64_t>> alone_us_;       // by status: those not sent behind

@@ -253,6 +253,7 @@ void App::Stats(RequestContext ctx, Respond respond) {
                              {"robots_by_state", robots_by_state},
                              {"file_bytes", stats->file_bytes},
                              {"wal_bytes", stats->wal_bytes},
+                             {"redo_bytes", stats->redo_bytes},
                              {"read_only", (*runtime)->store().read_only()}}));
 }
 

@@ -64,6 +64,7 @@ MapRuntimeOptions App::RuntimeOptions() const {
   o.max_queue_delay_ms = options_.max_queue_delay_ms;
   o.admission.target_ms = options_.admission_target_ms;
   o.admission.quantile = options_.admission_quantile;
+  o.store.redo_log = options_.redo_log;
   return o;
 }
 

@@ -75,6 +75,10 @@ CommandLine ParseCommandLine(int argc, char** argv) {
                  "the quantile of each interval's delays that --admission-target-ms is compared with")
       ->capture_default_str()
       ->check(CLI::Range(0.5, 0.99));
+  app.add_flag("--redo-log,!--no-redo-log", options.redo_log,
+               "acknowledge a frame once its rows are appended to the map's redo log and synced, and fold "
+               "acknowledged frames into the map file about once a second (on by default; --no-redo-log commits "
+               "every group of frames to the map file's WAL before it is acknowledged; docs/STORAGE.md)");
   app.add_option("--localize-lanes", options.localize_lanes,
                  "threads one POST /localize spreads its pair scores over (1: its own thread alone; the "
                  "answer is the same, docs/SERVER.md)")

@@ -27,6 +27,7 @@ struct ServerOptions {
   double admission_target_ms = 0.8;       // --admission-target-ms (0: off)
   double admission_quantile = 0.75;       // --admission-quantile
   int localize_lanes = 2;                 // --localize-lanes
+  bool redo_log = true;                   // --redo-log / --no-redo-log
   ServerLimits limits;
 };
 

@@ -2,9 +2,11 @@
 # and the migration runner (DESIGN §6, docs/STORAGE.md). May include only std,
 # core/, storage/, <sqlite3.h>, a few POSIX headers and Eigen (layering test).
 add_library(oltsm_storage
+  batch_codec.cc
   catalog.cc
   map_store.cc
   migrations.cc
+  redo_log.cc
   sqlite_util.cc
   thread_role.cc
   allocator.cc

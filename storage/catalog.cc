@@ -20,7 +20,7 @@ core::Status MakeDir(const std::string& path) {
 }
 
 void RemoveFileSet(const std::string& path) {
-  for (const char* suffix : {"", "-wal", "-shm", "-journal"}) ::unlink((path + suffix).c_str());
+  for (const char* suffix : {"", "-wal", "-shm", "-journal", "-redo0", "-redo1"}) ::unlink((path + suffix).c_str());
 }
 
 

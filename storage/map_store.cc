@@ -17,7 +17,9 @@
 #include <thread>
 #include <utility>
 
+#include "storage/batch_codec.h"
 #include "storage/migrations.h"
+#include "storage/redo_log.h"
 #include "storage/sqlite_util.h"
 #include "storage/thread_role.h"
 
@@ -101,11 +103,32 @@ struct MapStore::Impl {
   mutable std::mutex read_mutex;  // guards read_db
   sqlite3* read_db = nullptr;
 
-  // Writer-thread state: prepared statements and the class table as committed.
+  // Writer-thread state: prepared statements (the folder's with the redo
+  // log) and the class table as committed (as appended, with the redo log).
   Stmt update_node, upsert_node, upsert_edge, delete_edge, upsert_alias, delete_node, delete_edges_i, delete_edges_j,
-      upsert_robot, insert_class, upsert_layout, delete_layout, bump_revision;
+      upsert_robot, insert_class, upsert_layout, delete_layout, bump_revision, set_revision;
   std::set<std::string> class_names;
   std::int64_t class_count = 0;
+
+  // Redo log (options.redo_log). The writer appends; the sync thread (or
+  // the writer) hands each synced record's batches to the folder.
+  std::unique_ptr<RedoLog> redo;
+  std::int64_t appended_revision = 0;  // writer thread: the last record's revision
+  std::int64_t fold_class_count = 0;   // folder thread: the class table as folded
+  std::mutex fold_mutex;  // guards fold_queue, folded_revision, fold_wanted, fold_stop, fold_failed
+  std::condition_variable fold_cv;       // to the folder: work, a reader waiting, stop
+  std::condition_variable folded_cv;     // to readers: a fold ended
+  struct Acked {
+    std::int64_t revision;
+    std::vector<WriteBatch> batches;
+    Clock::time_point at;
+  };
+  std::deque<Acked> fold_queue;
+  std::int64_t folded_revision = 0;  // in the map file (durably, with kFull)
+  std::int64_t fold_wanted = 0;      // a reader waits for this revision
+  bool fold_stop = false;
+  bool fold_failed = false;
+  std::thread folder;
 
   std::mutex queue_mutex;  // guards queue, queued_batches, closing
   std::condition_variable queue_cv;
@@ -121,8 +144,10 @@ struct MapStore::Impl {
     bool written = false;
     Clock::time_point committed;
     Clock::time_point synced;     // pipelined: the WAL sync that covers it returned
-    sqlite3_file* wal = nullptr;  // the writer connection's WAL handle
+    sqlite3_file* wal = nullptr;  // the writer connection's WAL handle, or the redo log file appended to
     CommitInfo info;
+    // Redo log: the record's batches, folded once it is synced.
+    std::vector<WriteBatch> redo_batches;
   };
 
   // Pipelined sync (options.pipelined_sync with Durability::kFull).
@@ -182,7 +207,19 @@ struct MapStore::Impl {
   // only when `adds_classes`.
   core::Status Validate(const std::vector<WriteBatch>& batches, std::int64_t& class_count_io,
                         std::set<std::string>& names_io, bool adds_classes) const;
-  core::Status WriteOne(const WriteBatch& b);
+  // Writes one batch's rows; new classes take ids from `next_class`, and
+  // are added to `names` when given.
+  core::Status WriteOne(const WriteBatch& b, std::int64_t& next_class, std::set<std::string>* names);
+  // Redo log: appends the accepted jobs' batches as one record.
+  void AppendGroup(std::vector<Job>& accepted, std::size_t batches, Clock::time_point begin,
+                   Clock::time_point oldest, std::int64_t class_count_after, std::set<std::string>* names_after);
+  // Applies `records` to the map file in one transaction that also sets the
+  // revision to the last one's.
+  core::Status Fold(const std::vector<Acked>& records, std::set<std::string>* names);
+  void FolderLoop();
+  // Returns once every batch acknowledged before the call is in the map file
+  // (or folding failed, or the store closed).
+  void FoldNow();
   static Committed Outcome(std::vector<Job> jobs, core::Status status);
   // Answers `c` now (not pipelined) or hands it to the sync thread, which
   // answers every outcome in the order it was handed over.
@@ -252,6 +289,7 @@ core::Status MapStore::Impl::Prepare() {
   OLTSM_RETURN_IF_ERROR(prep(delete_layout, "DELETE FROM layouts WHERE component = ?1"));
   OLTSM_RETURN_IF_ERROR(
       prep(bump_revision, "UPDATE meta SET value = value + 1 WHERE key = 'revision' RETURNING value"));
+  OLTSM_RETURN_IF_ERROR(prep(set_revision, "UPDATE meta SET value = ?1 WHERE key = 'revision'"));
   return core::Status::Ok();
 }
 
@@ -323,14 +361,14 @@ void BindNode(Stmt& s, const core::Node& n) {
 
 }  // namespace
 
-core::Status MapStore::Impl::WriteOne(const WriteBatch& b) {
+core::Status MapStore::Impl::WriteOne(const WriteBatch& b, std::int64_t& next_class, std::set<std::string>* names) {
   sqlite3* db = writer_db;
   for (const std::string& c : b.new_classes) {
-    insert_class.Bind(1, class_count);
+    insert_class.Bind(1, next_class);
     insert_class.Bind(2, c);
     OLTSM_RETURN_IF_ERROR(insert_class.Run(db, "insert class"));
-    ++class_count;
-    class_names.insert(c);
+    ++next_class;
+    if (names) names->insert(c);
   }
   for (const core::Node& n : b.delta.upserted_nodes) {
     // Pages written per frame (docs/STORAGE.md "Write volume"): in place when
@@ -506,6 +544,10 @@ void MapStore::Impl::CommitGroup(std::vector<Job>& jobs) {
     accepted.push_back(std::move(j));
   }
   if (accepted.empty()) return;
+  if (redo) {
+    AppendGroup(accepted, batches, begin, oldest, count, names_copied ? &names : nullptr);
+    return;
+  }
 
   const std::int64_t class_count_before = class_count;
   std::set<std::string> class_names_before;
@@ -514,7 +556,7 @@ void MapStore::Impl::CommitGroup(std::vector<Job>& jobs) {
   core::Status s = Exec(writer_db, "BEGIN IMMEDIATE");
   for (std::size_t k = 0; s.ok() && k < accepted.size(); ++k) {
     for (const WriteBatch& b : accepted[k].batches) {
-      s = WriteOne(b);
+      s = WriteOne(b, class_count, &class_names);
       if (!s.ok()) break;
     }
   }
@@ -569,6 +611,144 @@ void MapStore::Impl::CommitGroup(std::vector<Job>& jobs) {
   Answer(std::move(c));
 }
 
+void MapStore::Impl::AppendGroup(std::vector<Job>& accepted, std::size_t batches, Clock::time_point begin,
+                                 Clock::time_point oldest, std::int64_t class_count_after,
+                                 std::set<std::string>* names_after) {
+  std::vector<WriteBatch> all;
+  all.reserve(batches);
+  for (Job& j : accepted) {
+    for (WriteBatch& b : j.batches) all.push_back(std::move(b));
+  }
+  std::string payload;
+  EncodeBatches(all, payload);
+  const std::int64_t rev = appended_revision + 1;
+  const Clock::time_point written = Clock::now();
+  auto file = redo->Append(rev, payload);
+  core::Status s = file.ok() ? core::Status::Ok() : file.status();
+  Clock::time_point committed = Clock::now();
+  if (s.ok() && !pipelined && options.durability == Durability::kFull) {
+    // Serial: the append's own fsync, as COMMIT's with FULL.
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex);
+      DiskWaitBegins(committed);
+    }
+    const int rc = (*file)->pMethods->xSync(*file, SQLITE_SYNC_NORMAL);
+    if (rc != SQLITE_OK) s = core::Internal("sync failed (SQLite error " + std::to_string(rc) + ")");
+    committed = Clock::now();
+    std::lock_guard<std::mutex> lock(queue_mutex);
+    DiskWaitEnds(committed);
+  }
+  if (!s.ok()) {
+    // As after a failed COMMIT: never acknowledged, read-only until a
+    // restart (which folds whatever of the log the disk kept).
+    read_only.store(true);
+    Answer(Outcome(std::move(accepted), core::Unavailable("redo log write failed, map is now read-only: " + s.message(),
+                                                          kReadOnlyRetryAfterMs)));
+    return;
+  }
+  appended_revision = rev;
+  class_count = class_count_after;
+  if (names_after) class_names = std::move(*names_after);
+  Committed c;
+  c.jobs = std::move(accepted);
+  c.written = true;
+  c.committed = committed;
+  c.wal = *file;
+  c.redo_batches = std::move(all);
+  c.info.batches = static_cast<int>(batches);
+  c.info.revision = rev;
+  c.info.queue_ms = Ms(begin - oldest);
+  c.info.write_ms = Ms(written - begin);
+  c.info.commit_ms = Ms(committed - written);
+  if (options.commit_observer) c.info.wal_bytes = redo->bytes();
+  Answer(std::move(c));
+}
+
+core::Status MapStore::Impl::Fold(const std::vector<Acked>& records, std::set<std::string>* names) {
+  if (records.empty()) return core::Status::Ok();
+  std::int64_t next_class = fold_class_count;
+  core::Status s = Exec(writer_db, "BEGIN IMMEDIATE");
+  for (const Acked& r : records) {
+    for (const WriteBatch& b : r.batches) {
+      if (!s.ok()) break;
+      s = WriteOne(b, next_class, names);
+    }
+  }
+  if (s.ok()) {
+    set_revision.Bind(1, records.back().revision);
+    s = set_revision.Run(writer_db, "set revision");
+  }
+  if (s.ok()) s = Exec(writer_db, "COMMIT");
+  if (!s.ok()) {
+    if (!sqlite3_get_autocommit(writer_db)) (void)Exec(writer_db, "ROLLBACK");
+    return s;
+  }
+  fold_class_count = next_class;
+  return core::Status::Ok();
+}
+
+void MapStore::Impl::FolderLoop() {
+  SetThreadRole("oltsm-fold", ThreadRole::kRequest);
+  const auto interval = std::chrono::milliseconds(std::max(0, options.fold_interval_ms));
+  std::vector<Acked> take;
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> lock(fold_mutex);
+      for (;;) {
+        if (fold_failed) {
+          // What is acknowledged and not folded stays in the log; the next
+          // Open folds it.
+          fold_cv.wait(lock, [&] { return fold_stop; });
+          return;
+        }
+        if (fold_queue.empty()) {
+          if (fold_stop) return;
+          fold_cv.wait(lock);
+          continue;
+        }
+        if (fold_stop || fold_wanted > folded_revision) break;
+        const Clock::time_point due = fold_queue.front().at + interval;
+        if (Clock::now() >= due) break;
+        fold_cv.wait_until(lock, due);
+      }
+      take.assign(std::make_move_iterator(fold_queue.begin()), std::make_move_iterator(fold_queue.end()));
+      fold_queue.clear();
+    }
+    const core::Status s = Fold(take, nullptr);
+    const std::int64_t last = take.back().revision;
+    take.clear();
+    {
+      std::lock_guard<std::mutex> lock(fold_mutex);
+      if (s.ok()) {
+        folded_revision = last;
+      } else {
+        fold_failed = true;
+        read_only.store(true);
+      }
+    }
+    folded_cv.notify_all();
+    if (!s.ok()) continue;
+    // The fold is durable (its COMMIT synced the WAL with kFull): the log
+    // file appended to before it may be emptied. A failure leaves it to grow.
+    (void)redo->Release(last);
+    {
+      std::lock_guard<std::mutex> lock(ckpt_mutex);
+      ++commits;
+    }
+    ckpt_cv.notify_one();
+  }
+}
+
+void MapStore::Impl::FoldNow() {
+  if (!redo) return;
+  const std::int64_t target = revision.load();
+  std::unique_lock<std::mutex> lock(fold_mutex);
+  if (folded_revision >= target || fold_failed) return;
+  fold_wanted = std::max(fold_wanted, target);
+  fold_cv.notify_one();
+  folded_cv.wait(lock, [&] { return folded_revision >= target || fold_failed; });
+}
+
 MapStore::Impl::Committed MapStore::Impl::Outcome(std::vector<Job> jobs, core::Status status) {
   Committed c;
   c.jobs = std::move(jobs);
@@ -600,12 +780,23 @@ void MapStore::Impl::Finish(Committed& c, const core::Status& status) {
       if (j.done) j.done(status, revision.load(), {});
     return;
   }
-  revision.store(c.info.revision);
-  {
-    std::lock_guard<std::mutex> lock(ckpt_mutex);
-    ++commits;
+  if (redo) {
+    // Queued for the folder before the revision is published: a reader that
+    // sees the revision and waits for its fold finds it queued.
+    {
+      std::lock_guard<std::mutex> lock(fold_mutex);
+      fold_queue.push_back({c.info.revision, std::move(c.redo_batches), Clock::now()});
+    }
+    fold_cv.notify_one();
   }
-  ckpt_cv.notify_one();
+  revision.store(c.info.revision);
+  if (!redo) {
+    {
+      std::lock_guard<std::mutex> lock(ckpt_mutex);
+      ++commits;
+    }
+    ckpt_cv.notify_one();
+  }
   for (Job& j : c.jobs) {
     if (!j.done) continue;
     // The disk's share of the batch's time in the store: held back for a
@@ -632,24 +823,34 @@ void MapStore::Impl::SyncLoop() {
     }
     // One fsync covers every commit that returned before it began: their
     // WAL frames were written (to the page cache) before this call.
-    sqlite3_file* wal = nullptr;
+    // The files to sync: the WAL, or the redo log files the group's records
+    // went to (two when the log switched files within the group).
+    std::vector<sqlite3_file*> files;
+    bool missing = false;
     int written = 0;
     for (const Committed& c : group) {
-      if (c.written) {
-        wal = c.wal;
-        ++written;
+      if (!c.written) continue;
+      ++written;
+      if (!c.wal || !c.wal->pMethods) {
+        missing = true;
+      } else if (std::find(files.begin(), files.end(), c.wal) == files.end()) {
+        files.push_back(c.wal);
       }
     }
     const Clock::time_point start = Clock::now();
     core::Status synced_status;
     if (written > 0) {
-      const int rc = wal && wal->pMethods ? wal->pMethods->xSync(wal, SQLITE_SYNC_NORMAL) : SQLITE_IOERR_FSYNC;
+      int rc = missing ? SQLITE_IOERR_FSYNC : SQLITE_OK;
+      for (sqlite3_file* f : files) {
+        if (rc == SQLITE_OK) rc = f->pMethods->xSync(f, SQLITE_SYNC_NORMAL);
+      }
       if (rc != SQLITE_OK) {
         // The commits are in the file but maybe not on disk: never
         // acknowledged; a restart reloads whatever the disk kept.
         read_only.store(true);
-        synced_status = core::Unavailable(
-            "WAL sync failed (SQLite error " + std::to_string(rc) + "), map is now read-only", kReadOnlyRetryAfterMs);
+        synced_status = core::Unavailable(std::string(redo ? "redo log" : "WAL") + " sync failed (SQLite error " +
+                                              std::to_string(rc) + "), map is now read-only",
+                                          kReadOnlyRetryAfterMs);
       }
     }
     const Clock::time_point synced = Clock::now();
@@ -736,8 +937,17 @@ core::Result<std::unique_ptr<MapStore>> MapStore::Open(const std::string& path, 
   // Pipelined sync: COMMIT writes the WAL without an fsync and the sync
   // thread fsyncs it before any acknowledgement (docs/STORAGE.md).
   impl->pipelined = options.pipelined_sync && options.durability == Durability::kFull;
-  OLTSM_RETURN_IF_ERROR(
-      Exec(db, impl->pipelined ? SynchronousPragma(Durability::kNormal) : SynchronousPragma(options.durability)));
+  // With the redo log the writer connection folds, off the acknowledgement
+  // path: its COMMIT is durable (FULL) unless durability is off, since the
+  // log records a fold covers are then dropped (with kNormal the log is not
+  // synced, so what a power cut may take is what came since the last fold).
+  const char* sync_pragma = SynchronousPragma(options.durability);
+  if (options.redo_log) {
+    sync_pragma = SynchronousPragma(options.durability == Durability::kOff ? Durability::kOff : Durability::kFull);
+  } else if (impl->pipelined) {
+    sync_pragma = SynchronousPragma(Durability::kNormal);
+  }
+  OLTSM_RETURN_IF_ERROR(Exec(db, sync_pragma));
   OLTSM_RETURN_IF_ERROR(Exec(db, "PRAGMA wal_autocheckpoint = 0"));
   OLTSM_RETURN_IF_ERROR(Exec(db, limit.c_str()));
   OLTSM_RETURN_IF_ERROR(Exec(db, "PRAGMA cache_size = -16000"));
@@ -770,6 +980,52 @@ core::Result<std::unique_ptr<MapStore>> MapStore::Open(const std::string& path, 
     if (rc != SQLITE_DONE) return SqliteError(db, rc, "read class table");
   }
   OLTSM_RETURN_IF_ERROR(impl->Prepare());
+  // A log left by a run with the redo log is folded whatever this run's
+  // mode: it may hold acknowledged batches the file lacks.
+  bool left_log = false;
+  if (!options.redo_log) {
+    sqlite3_vfs* v = sqlite3_vfs_find(vfs.empty() ? nullptr : vfs.c_str());
+    for (const std::string& name : RedoLog::FileNames(path)) {
+      int exists = 0;
+      if (v && v->xAccess(v, name.c_str(), SQLITE_ACCESS_EXISTS, &exists) == SQLITE_OK && exists) left_log = true;
+    }
+  }
+  if (options.redo_log || left_log) {
+    // Recovery: the records after the map file's revision, folded now.
+    std::vector<RedoLog::Record> records;
+    auto log = RedoLog::Open(path, vfs, impl->revision.load(), options.redo_rotate_bytes, &records);
+    if (!log.ok()) return log.status();
+    impl->redo = std::move(*log);
+    std::vector<Impl::Acked> acked;
+    acked.reserve(records.size());
+    for (RedoLog::Record& r : records) {
+      auto batches = DecodeBatches(r.payload);
+      if (!batches.ok()) {
+        return core::DataLoss("redo log record " + std::to_string(r.revision) + " of " + path + ": " +
+                              batches.status().message());
+      }
+      acked.push_back({r.revision, std::move(*batches), Clock::now()});
+    }
+    impl->fold_class_count = impl->class_count;
+    if (!acked.empty()) {
+      // Durable before the log is emptied, whatever the writer runs at.
+      if (options.durability != Durability::kOff) {
+        OLTSM_RETURN_IF_ERROR(Exec(db, SynchronousPragma(Durability::kFull)));
+      }
+      if (core::Status s = impl->Fold(acked, &impl->class_names); !s.ok()) {
+        return core::Internal("folding the redo log of " + path + ": " + s.message());
+      }
+      OLTSM_RETURN_IF_ERROR(Exec(db, sync_pragma));
+      impl->class_count = impl->fold_class_count;
+      impl->revision.store(acked.back().revision);
+    }
+    OLTSM_RETURN_IF_ERROR(impl->redo->Reset());
+    impl->appended_revision = impl->folded_revision = impl->revision.load();
+    if (!options.redo_log) {
+      OLTSM_RETURN_IF_ERROR(impl->redo->Remove());
+      impl->redo.reset();
+    }
+  }
 
   auto c = OpenDatabase(path, vfs, false);
   if (!c.ok()) return c.status();
@@ -788,6 +1044,7 @@ core::Result<std::unique_ptr<MapStore>> MapStore::Open(const std::string& path, 
   impl->writer = std::thread([p] { p->WriterLoop(); });
   if (impl->pipelined) impl->syncer = std::thread([p] { p->SyncLoop(); });
   impl->checkpointer = std::thread([p] { p->CheckpointLoop(); });
+  if (impl->redo) impl->folder = std::thread([p] { p->FolderLoop(); });
   return std::unique_ptr<MapStore>(new MapStore(std::move(impl)));
 }
 
@@ -809,6 +1066,13 @@ void MapStore::Close() {
   }
   m.sync_cv.notify_all();
   if (m.syncer.joinable()) m.syncer.join();
+  // The folder folds what was acknowledged, then stops.
+  {
+    std::lock_guard<std::mutex> lock(m.fold_mutex);
+    m.fold_stop = true;
+  }
+  m.fold_cv.notify_all();
+  if (m.folder.joinable()) m.folder.join();
   {
     std::lock_guard<std::mutex> lock(m.ckpt_mutex);
     m.ckpt_stop = true;
@@ -817,6 +1081,12 @@ void MapStore::Close() {
   if (m.checkpointer.joinable()) m.checkpointer.join();
   if (!m.read_only.load() && m.writer_db) {
     (void)sqlite3_wal_checkpoint_v2(m.writer_db, nullptr, SQLITE_CHECKPOINT_TRUNCATE, nullptr, nullptr);
+  }
+  // Everything is in the map file: the log goes (kept after a failure: it
+  // may hold acknowledged batches the file lacks).
+  if (m.redo) {
+    if (!m.read_only.load()) (void)m.redo->Remove();
+    m.redo.reset();
   }
   std::lock_guard<std::mutex> lock(m.read_mutex);
   m.upsert_node = Stmt();
@@ -831,6 +1101,7 @@ void MapStore::Close() {
   m.upsert_layout = Stmt();
   m.delete_layout = Stmt();
   m.bump_revision = Stmt();
+  m.set_revision = Stmt();
   sqlite3_close_v2(m.read_db);
   sqlite3_close_v2(m.ckpt_db);
   sqlite3_close_v2(m.writer_db);
@@ -888,6 +1159,7 @@ class ReadTxn {
 }  // namespace
 
 core::Result<LoadedMap> MapStore::Load() const {
+  impl_->FoldNow();
   std::lock_guard<std::mutex> lock(impl_->read_mutex);
   sqlite3* db = impl_->read_db;
   if (!db) return core::Unavailable("map store is closed");
@@ -982,6 +1254,7 @@ core::Result<LoadedMap> MapStore::Load() const {
 }
 
 core::Result<MapStats> MapStore::Stats() const {
+  impl_->FoldNow();
   std::lock_guard<std::mutex> lock(impl_->read_mutex);
   sqlite3* db = impl_->read_db;
   if (!db) return core::Unavailable("map store is closed");
@@ -1012,6 +1285,7 @@ core::Result<MapStats> MapStore::Stats() const {
   }
   st.file_bytes = FileBytes(impl_->path);
   st.wal_bytes = FileBytes(impl_->path + "-wal");
+  if (impl_->redo) st.redo_bytes = impl_->redo->bytes();
   return st;
 }
 
@@ -1019,6 +1293,7 @@ core::Result<std::vector<core::Node>> MapStore::NodesByClass(std::optional<core:
                                                              std::optional<core::NodeState> state,
                                                              core::NodeId after, int limit) const {
   if (limit < 1 || limit > 10000) return core::InvalidArgument("limit must be in [1, 10000]", "limit");
+  impl_->FoldNow();
   std::lock_guard<std::mutex> lock(impl_->read_mutex);
   sqlite3* db = impl_->read_db;
   if (!db) return core::Unavailable("map store is closed");
@@ -1044,6 +1319,7 @@ core::Result<std::vector<core::Node>> MapStore::NodesByClass(std::optional<core:
 core::Status MapStore::Snapshot(const std::string& dest_path) const {
   const std::string tmp = dest_path + ".tmp";
   ::unlink(tmp.c_str());
+  impl_->FoldNow();  // the copy holds every batch acknowledged before the call
   {
     std::lock_guard<std::mutex> lock(impl_->read_mutex);
     sqlite3* db = impl_->read_db;

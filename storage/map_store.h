@@ -59,6 +59,7 @@ struct MapStats {
   std::int64_t revision = 0;
   std::int64_t file_bytes = 0;  // the main database file
   std::int64_t wal_bytes = 0;   // its -wal file (0 if absent)
+  std::int64_t redo_bytes = 0;  // its redo log files (0 without the redo log)
 };
 
 // Never renumber: maps to PRAGMA synchronous = FULL / NORMAL / OFF. kFull
@@ -69,6 +70,8 @@ enum class Durability { kFull, kNormal, kOff };
 
 // Timings of one transaction, for benchmarks and metrics (milliseconds,
 // steady clock).
+// With the redo log, "transaction" below is the log record and COMMIT its
+// append; folds are not reported here.
 struct CommitInfo {
   int batches = 0;               // batches in the transaction
   std::int64_t revision = 0;     // the revision it committed
@@ -110,6 +113,18 @@ struct MapStoreOptions {
   std::int64_t checkpoint_wal_bytes = 16ll << 20;
   // Idle time after the last commit before the checkpointer runs TRUNCATE.
   int idle_truncate_ms = 200;
+  // The redo log (storage/redo_log.h, docs/STORAGE.md "Redo log"): a batch
+  // is acknowledged once its encoded rows are appended to the log and synced
+  // (Durability decides the sync as it does the WAL's); the folder thread
+  // applies the acknowledged batches to the map file in one transaction at
+  // most every fold_interval_ms (at once when a reader — Load, Stats,
+  // NodesByClass, Snapshot — waits for them). false = every group of batches
+  // is one SQLite transaction on the writer thread, acknowledged after it.
+  bool redo_log = true;
+  int fold_interval_ms = 1000;
+  // The log file appended to switches once it holds this many bytes and the
+  // other is empty (a fold empties a file whose records it holds).
+  std::int64_t redo_rotate_bytes = 8ll << 20;
   // SQLite VFS to open every connection with ("" = default); tests plug a
   // fault-injecting VFS in here.
   std::string vfs_name;

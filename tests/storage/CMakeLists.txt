@@ -1,12 +1,14 @@
 # One test binary for the storage layer; every test works on real files under
 # ${CMAKE_CURRENT_BINARY_DIR}/tmp (the build tree's disk, never tmpfs).
 add_executable(oltsm_storage_tests
+  batch_codec_test.cc
   catalog_test.cc
   crash_test.cc
   fault_vfs.cc
   map_store_test.cc
   migrations_test.cc
   power_loss_test.cc
+  redo_log_test.cc
 )
 target_compile_definitions(oltsm_storage_tests PRIVATE
   OLTSM_STORAGE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")

@@ -37,9 +37,11 @@ WriteBatch BatchFor(std::int64_t k) {
 
 // The child: continue after the last committed batch, forever; report ids
 // after their commit. Never returns.
-[[noreturn]] void ChildMain(const std::string& path, int report_fd) {
+[[noreturn]] void ChildMain(const std::string& path, int report_fd, bool redo_log) {
   MapStoreOptions opt;
   opt.group_commit_window_us = 500;
+  opt.redo_log = redo_log;
+  opt.fold_interval_ms = 20;  // folds, and the log emptied, between kills
   auto store = MapStore::Open(path, opt);
   if (!store.ok()) _exit(3);
   auto map = (*store)->Load();
@@ -64,8 +66,10 @@ int Iterations() {
   return env ? std::max(1, std::atoi(env)) : 50;
 }
 
+class CrashTest : public ::testing::TestWithParam<bool> {};  // the redo log on or off
+
 // Every acknowledged batch survives SIGKILL at random moments, whole.
-TEST(CrashTest, AcknowledgedBatchesSurviveSigkill) {
+TEST_P(CrashTest, AcknowledgedBatchesSurviveSigkill) {
   const std::string dir = testing::FreshDir();
   std::string path;
   {
@@ -90,7 +94,7 @@ TEST(CrashTest, AcknowledgedBatchesSurviveSigkill) {
     ASSERT_GE(pid, 0);
     if (pid == 0) {
       ::close(fds[0]);
-      ChildMain(path, fds[1]);
+      ChildMain(path, fds[1], GetParam());
     }
     ::close(fds[1]);
     ::usleep(static_cast<useconds_t>(kill_after_us(rng)));
@@ -106,7 +110,9 @@ TEST(CrashTest, AcknowledgedBatchesSurviveSigkill) {
     if (!reported.empty()) max_reported = std::max(max_reported, *reported.rbegin());
 
     ASSERT_EQ(testing::IntegrityCheck(path), "ok") << "iteration " << it;
-    auto store = MapStore::Open(path);
+    MapStoreOptions reopen;
+    reopen.redo_log = GetParam();
+    auto store = MapStore::Open(path, reopen);
     ASSERT_TRUE(store.ok()) << store.status().ToString();
     auto map = (*store)->Load();
     ASSERT_TRUE(map.ok()) << map.status().ToString();
@@ -130,6 +136,9 @@ TEST(CrashTest, AcknowledgedBatchesSurviveSigkill) {
   EXPECT_GT(total_reported, iterations);
   RecordProperty("acknowledged_batches", static_cast<int>(total_reported));
 }
+
+INSTANTIATE_TEST_SUITE_P(Store, CrashTest, ::testing::Values(false, true),
+                         [](const ::testing::TestParamInfo<bool>& p) { return p.param ? "RedoLog" : "Wal"; });
 
 }  // namespace
 }  // namespace oltsm::storage

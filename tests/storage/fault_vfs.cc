@@ -250,6 +250,16 @@ void FaultVfs::FailWalSyncAt(std::int64_t n) {
   fail_wal_sync_at_ = n;
 }
 
+std::int64_t FaultVfs::wal_writes() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return wal_writes_;
+}
+
+std::int64_t FaultVfs::wal_syncs() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return wal_syncs_;
+}
+
 std::int64_t FaultVfs::faults_injected() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return faults_;
@@ -297,10 +307,13 @@ void FaultVfs::WriteCrashImageLocked(const std::string& db_path, const std::stri
     out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   };
   ::unlink((out_path + "-shm").c_str());
-  ::unlink((out_path + "-wal").c_str());
   if (auto it = files_.find(db_path); it != files_.end() && it->second.exists) write_file(out_path, image_of(it->second));
-  if (auto it = files_.find(db_path + "-wal"); it != files_.end() && it->second.exists) {
-    write_file(out_path + "-wal", image_of(it->second));
+  // The WAL and the redo log files (opened as WAL files are).
+  for (const char* suffix : {"-wal", "-redo0", "-redo1"}) {
+    ::unlink((out_path + suffix).c_str());
+    if (auto it = files_.find(db_path + suffix); it != files_.end() && it->second.exists) {
+      write_file(out_path + suffix, image_of(it->second));
+    }
   }
 }
 

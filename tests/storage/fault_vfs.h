@@ -2,7 +2,7 @@
 // A test VFS shim over the default unix VFS for power-loss and I/O-fault
 // tests (docs/STORAGE.md "Power loss").
 //
-// Model: for every main database and WAL file it keeps the *durable image*
+// Model: for every main database and WAL file (and redo log file) it keeps the *durable image*
 // (the content as of the file's last xSync) and the writes made since. A
 // power cut at any moment leaves the durable image plus some of those
 // pending writes: none, all, a random subset in random order, or a prefix
@@ -50,9 +50,15 @@ class FaultVfs {
   // Makes every xSync of a WAL file take `delay` longer (a slow disk).
   void SetWalSyncDelay(std::chrono::microseconds delay);
   std::int64_t faults_injected() const;
+  // xWrite and xSync calls to WAL files since Reset(): a test that fails
+  // the Nth of a run counts from these.
+  std::int64_t wal_writes() const;
+  std::int64_t wal_syncs() const;
 
-  // Writes the power-cut image of `db_path` (and of its -wal if tracked) to
-  // `out_path` (and out_path + "-wal"), removing any out_path + "-shm".
+  // Writes the power-cut image of `db_path` (and of its -wal and redo log
+  // files -redo0, -redo1 if tracked) to `out_path` (and out_path + the same
+  // suffixes), removing any out_path + "-shm". The redo log files are
+  // opened as WAL files: they count as the WAL for the faults below.
   void WriteCrashImageLocked(const std::string& db_path, const std::string& out_path, CrashMode mode,
                              std::mt19937& rng);
 

@@ -309,6 +309,7 @@ TEST(MapStoreTest, ObservationsRewriteTheNodeRowNotItsIndexEntry) {
   WriteBatch observe;
   observe.delta.upserted_nodes = seen;
   ASSERT_TRUE((*store)->Apply({observe}).ok());
+  ASSERT_TRUE((*store)->Stats().ok());  // with the redo log: folded into the file (through its WAL) first
   const auto pages = WalPagesByTree(path);
   EXPECT_GT(pages.count("nodes") ? pages.at("nodes") : 0, 0);
   EXPECT_EQ(pages.count("nodes_by_class"), 0u) << "an observation rewrote index pages";
@@ -343,6 +344,52 @@ TEST(MapStoreTest, ObservationsRewriteTheNodeRowNotItsIndexEntry) {
   ExpectNodeEq(*again->graph.FindNode(core::NodeId{200}), retired);
   ExpectNodeEq(*again->graph.FindNode(core::NodeId{301}), seen[3]);
   EXPECT_EQ(testing::IntegrityCheck(path), "ok");
+}
+
+// The redo log: batches that observe the same nodes again and again reach
+// the map file in one fold, each page once, where committing each batch to
+// SQLite wrote the pages every time (docs/STORAGE.md "Redo log").
+TEST(MapStoreTest, TheRedoLogFoldsRepeatedRowsIntoOneWriteOfTheirPages) {
+  auto node_pages = [](bool redo_log) {
+    const std::string path = NewMap(testing::FreshDir(redo_log ? "_redo" : "_wal"));
+    MapStoreOptions options;
+    options.idle_truncate_ms = 60'000;  // the WAL is read below
+    options.redo_log = redo_log;
+    options.fold_interval_ms = 60'000;  // folded when Stats asks
+    {
+      auto store = MapStore::Open(path, options);
+      EXPECT_TRUE(store.ok());
+      WriteBatch b;
+      for (int id = 1; id <= 600; ++id) b.delta.upserted_nodes.push_back(MakeNode(id, id % 3));
+      EXPECT_TRUE((*store)->Apply({b}).ok());
+    }  // closed: checkpointed, the WAL emptied
+    auto store = MapStore::Open(path, options);
+    EXPECT_TRUE(store.ok());
+    for (int k = 1; k <= 50; ++k) {
+      WriteBatch observe;
+      for (int id : {3, 100, 200, 301, 400, 502}) {
+        core::Node n = MakeNode(id, id % 3);
+        n.observations += k;
+        observe.delta.upserted_nodes.push_back(n);
+      }
+      EXPECT_TRUE((*store)->Apply({observe}).ok());  // acknowledged one at a time
+    }
+    auto st = (*store)->Stats();
+    EXPECT_TRUE(st.ok());
+    EXPECT_EQ(st->redo_bytes > 0, redo_log);  // the log is emptied only when the other file fills
+    const auto pages = WalPagesByTree(path);
+    auto map = (*store)->Load();
+    EXPECT_TRUE(map.ok());
+    EXPECT_EQ(map->graph.FindNode(core::NodeId{301})->observations, MakeNode(301, 1).observations + 50);
+    return pages.count("nodes") ? pages.at("nodes") : 0;
+  };
+  const int wal = node_pages(false);
+  const int redo = node_pages(true);
+  // Six nodes far apart: six leaf pages (and an interior one) per write.
+  EXPECT_GE(wal, 50 * 6);
+  EXPECT_GT(redo, 0);
+  EXPECT_LE(redo, 8);
+  std::printf("node pages written for 50 batches: WAL %d, redo log %d\n", wal, redo);
 }
 
 // Many threads submitting at once: every callback runs after a commit with

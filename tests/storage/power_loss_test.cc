@@ -70,10 +70,22 @@ std::int64_t QueryInt(sqlite3* db, const char* sql, bool* ok) {
   return v;
 }
 
-// Opens the image with the default VFS (running WAL recovery), checks
-// integrity and that it holds batches 1..n whole.
-ImageCheck CheckImage(const std::string& path) {
+// Opens the image with the default VFS (running WAL recovery; with the redo
+// log, a MapStore first folds the log into the file as a restart would),
+// checks integrity and that it holds batches 1..n whole.
+ImageCheck CheckImage(const std::string& path, bool redo_log) {
   ImageCheck out;
+  if (redo_log) {
+    MapStoreOptions opt;
+    opt.redo_log = true;
+    opt.durability = Durability::kOff;  // the image is scratch
+    auto store = MapStore::Open(path, opt);
+    if (!store.ok()) {
+      out.error = "open with the redo log: " + store.status().ToString();
+      return out;
+    }
+    (*store)->Close();
+  }
   sqlite3* db = nullptr;
   sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE, nullptr);
   // The image is scratch: no fsync when closing checkpoints it.
@@ -112,6 +124,7 @@ ImageCheck CheckImage(const std::string& path) {
 
 struct PowerLossResult {
   std::int64_t crash_points = 0;
+  std::int64_t submitted = 0;
   std::int64_t acked = 0;
   std::int64_t lost_points = 0;      // crash points where an acknowledged batch was missing
   std::int64_t max_lost_batches = 0;
@@ -119,9 +132,14 @@ struct PowerLossResult {
   std::vector<std::string> errors;   // integrity or partial-batch failures
 };
 
-// Runs `batches` batches (in waves of 1–4 in flight) on a store over the
-// shim; at every tracked write builds and checks a crash image.
-PowerLossResult RunPowerLoss(Durability durability, int batches, const std::string& dir) {
+// Runs batches (in waves of 1–4 in flight) on a store over the shim until
+// `min_points` tracked writes were cut (or `max_batches` ran); at every
+// tracked write builds and checks a crash image. How many writes a batch
+// makes depends on the timing of group commits and folds.
+PowerLossResult RunPowerLoss(Durability durability, std::int64_t min_points, int max_batches, const std::string& dir,
+                             bool redo_log) {
+  const int batches = max_batches;
+  std::atomic<std::int64_t> points{0};
   const std::string path = NewMapFile(dir);
   const std::string image = dir + "/image.oltsm";
   FaultVfs& vfs = FaultVfs::Get();
@@ -133,8 +151,9 @@ PowerLossResult RunPowerLoss(Durability durability, int batches, const std::stri
   vfs.SetCrashHook([&](std::int64_t index) {
     const std::int64_t acked_now = acked.load();
     vfs.WriteCrashImageLocked(path, image, static_cast<CrashMode>(index % 4), rng);
-    const ImageCheck c = CheckImage(image);
+    const ImageCheck c = CheckImage(image, redo_log);
     ++res.crash_points;
+    points.store(res.crash_points);
     if (!c.error.empty()) {
       if (res.errors.size() < 5) res.errors.push_back("write " + std::to_string(index) + ": " + c.error);
       return;
@@ -151,6 +170,9 @@ PowerLossResult RunPowerLoss(Durability durability, int batches, const std::stri
   MapStoreOptions opt;
   opt.durability = durability;
   opt.vfs_name = FaultVfs::kName;
+  opt.redo_log = redo_log;
+  opt.fold_interval_ms = 15;  // folds (db-file and WAL writes) happen within the run
+  opt.redo_rotate_bytes = 4 << 10;  // and the log switches files and empties them
   opt.group_commit_window_us = 200;
   opt.checkpoint_wal_bytes = 48 << 10;  // checkpoints (db-file writes) happen within the run
   opt.journal_size_limit = 32 << 10;
@@ -161,7 +183,7 @@ PowerLossResult RunPowerLoss(Durability durability, int batches, const std::stri
     if (!store.ok()) return res;
     std::mt19937 wave_rng(5);
     std::int64_t next = 1;
-    while (next <= batches) {
+    while (next <= batches && points.load() < min_points) {
       const int wave = 1 + static_cast<int>(wave_rng() % 4);
       std::vector<std::int64_t> ids;
       std::atomic<int> pending{0};
@@ -182,19 +204,22 @@ PowerLossResult RunPowerLoss(Durability durability, int batches, const std::stri
       if (wave_rng() % 8 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(40));  // idle: TRUNCATE
     }
     (*store)->Close();
+    res.submitted = next - 1;
   }
   vfs.SetCrashHook(nullptr);
   res.acked = acked.load();
   return res;
 }
 
+class PowerLossTest : public ::testing::TestWithParam<bool> {};  // the redo log on or off
+
 // With synchronous = FULL no acknowledged batch is lost at any of >= 1000
 // power-cut points, and every image is sound with whole batches only.
-TEST(PowerLossTest, FullDurabilityLosesNoAcknowledgedBatch) {
-  const PowerLossResult r = RunPowerLoss(Durability::kFull, 160, testing::FreshDir());
+TEST_P(PowerLossTest, FullDurabilityLosesNoAcknowledgedBatch) {
+  const PowerLossResult r = RunPowerLoss(Durability::kFull, 1000, 2000, testing::FreshDir(), GetParam());
   EXPECT_TRUE(r.errors.empty()) << r.errors.front();
   EXPECT_GE(r.crash_points, 1000);
-  EXPECT_EQ(r.acked, 160);
+  EXPECT_EQ(r.acked, r.submitted);
   EXPECT_EQ(r.lost_points, 0) << "max lost " << r.max_lost_batches;
   std::printf("FULL: %lld crash points, %lld acked, %lld points with loss\n",
               static_cast<long long>(r.crash_points), static_cast<long long>(r.acked),
@@ -203,8 +228,8 @@ TEST(PowerLossTest, FullDurabilityLosesNoAcknowledgedBatch) {
 
 // NORMAL keeps every image sound and whole; acknowledged batches since the
 // last WAL sync may be lost — measured and reported (docs/STORAGE.md).
-TEST(PowerLossTest, NormalDurabilityLossWindowIsMeasured) {
-  const PowerLossResult r = RunPowerLoss(Durability::kNormal, 100, testing::FreshDir());
+TEST_P(PowerLossTest, NormalDurabilityLossWindowIsMeasured) {
+  const PowerLossResult r = RunPowerLoss(Durability::kNormal, 500, 2000, testing::FreshDir(), GetParam());
   EXPECT_TRUE(r.errors.empty()) << r.errors.front();
   EXPECT_GE(r.crash_points, 500);
   std::printf("NORMAL: %lld crash points, %lld acked, %lld points with loss, max %lld batches, max %.1f ms\n",
@@ -218,7 +243,7 @@ TEST(PowerLossTest, NormalDurabilityLossWindowIsMeasured) {
 // Failing the Nth WAL xWrite or xSync: that batch is never acknowledged,
 // the store turns read-only and refuses later writes, and after a restart
 // the file is sound with every acknowledged batch.
-TEST(PowerLossTest, FailedWriteOrSyncTurnsReadOnlyNeverAcknowledges) {
+TEST_P(PowerLossTest, FailedWriteOrSyncTurnsReadOnlyNeverAcknowledges) {
   struct Fault {
     bool sync;
     std::int64_t n;
@@ -230,13 +255,10 @@ TEST(PowerLossTest, FailedWriteOrSyncTurnsReadOnlyNeverAcknowledges) {
     const std::string path = NewMapFile(dir);
     FaultVfs& vfs = FaultVfs::Get();
     vfs.Reset();
-    if (f.sync) {
-      vfs.FailWalSyncAt(f.n);
-    } else {
-      vfs.FailWalWriteAt(f.n);
-    }
     MapStoreOptions opt;
     opt.vfs_name = FaultVfs::kName;
+    opt.redo_log = GetParam();
+    opt.fold_interval_ms = 1000000;  // no fold writes the WAL during the run: the faults hit the log
     opt.group_commit_window_us = 0;
     opt.checkpoint_wal_bytes = 1ll << 40;  // no checkpoint syncs the WAL during the run
     opt.idle_truncate_ms = 1000000;
@@ -245,6 +267,13 @@ TEST(PowerLossTest, FailedWriteOrSyncTurnsReadOnlyNeverAcknowledges) {
     {
       auto store = MapStore::Open(path, opt);
       ASSERT_TRUE(store.ok()) << store.status().ToString();
+      // The Nth of the run's writes or syncs (opening the redo log syncs its
+      // new files first).
+      if (f.sync) {
+        vfs.FailWalSyncAt(vfs.wal_syncs() + f.n);
+      } else {
+        vfs.FailWalWriteAt(vfs.wal_writes() + f.n);
+      }
       for (std::int64_t k = 1; k <= 60; ++k) {
         auto rev = (*store)->Apply({BatchFor(k)});
         if (rev.ok()) {
@@ -268,8 +297,10 @@ TEST(PowerLossTest, FailedWriteOrSyncTurnsReadOnlyNeverAcknowledges) {
     }
     vfs.Reset();
     EXPECT_EQ(testing::IntegrityCheck(path), "ok");
-    auto store = MapStore::Open(path);
-    ASSERT_TRUE(store.ok());
+    MapStoreOptions reopen;
+    reopen.redo_log = GetParam();
+    auto store = MapStore::Open(path, reopen);
+    ASSERT_TRUE(store.ok()) << store.status().ToString();
     EXPECT_FALSE((*store)->read_only());
     auto map = (*store)->Load();
     ASSERT_TRUE(map.ok()) << map.status().ToString();
@@ -282,6 +313,9 @@ TEST(PowerLossTest, FailedWriteOrSyncTurnsReadOnlyNeverAcknowledges) {
     EXPECT_TRUE((*store)->Apply({BatchFor(n + 1)}).ok());
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(Store, PowerLossTest, ::testing::Values(false, true),
+                         [](const ::testing::TestParamInfo<bool>& p) { return p.param ? "RedoLog" : "Wal"; });
 
 }  // namespace
 }  // namespace oltsm::storage

@@ -65,6 +65,7 @@ MapRuntimeOptions App::RuntimeOptions() const {
   o.admission.target_ms = options_.admission_target_ms;
   o.admission.quantile = options_.admission_quantile;
   o.store.redo_log = options_.redo_log;
+  o.store.fold_interval_ms = options_.fold_interval_ms;
   return o;
 }
 

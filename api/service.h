@@ -36,6 +36,7 @@ struct ServiceOptions {
   double admission_quantile = 0.75;
   int localize_lanes = 1;      // threads of one POST /localize (api/helper_lanes.h; 1: its own alone)
   bool redo_log = true;        // storage::MapStoreOptions::redo_log for every map
+  int fold_interval_ms = 1000; // storage::MapStoreOptions::fold_interval_ms for every map
 };
 
 class Service {

@@ -79,6 +79,11 @@ CommandLine ParseCommandLine(int argc, char** argv) {
                "acknowledge a frame once its rows are appended to the map's redo log and synced, and fold "
                "acknowledged frames into the map file about once a second (on by default; --no-redo-log commits "
                "every group of frames to the map file's WAL before it is acknowledged; docs/STORAGE.md)");
+  app.add_option("--fold-interval-ms", options.fold_interval_ms,
+                 "with the redo log, most milliseconds an acknowledged frame waits to be folded into the map file "
+                 "(longer: fewer page writes, larger folds; docs/STORAGE.md)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 60000));
   app.add_option("--localize-lanes", options.localize_lanes,
                  "threads one POST /localize spreads its pair scores over (1: its own thread alone; the "
                  "answer is the same, docs/SERVER.md)")

@@ -28,6 +28,7 @@ struct ServerOptions {
   double admission_quantile = 0.75;       // --admission-quantile
   int localize_lanes = 2;                 // --localize-lanes
   bool redo_log = true;                   // --redo-log / --no-redo-log
+  int fold_interval_ms = 1000;            // --fold-interval-ms
   ServerLimits limits;
 };
 

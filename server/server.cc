@@ -69,6 +69,7 @@ int RunServer(const ServerOptions& options) {
   service_options.admission_quantile = options.admission_quantile;
   service_options.localize_lanes = options.localize_lanes;
   service_options.redo_log = options.redo_log;
+  service_options.fold_interval_ms = options.fold_interval_ms;
   service_options.listen_address = options.listen;
   auto opened = api::Service::Open(service_options);
   if (!opened.ok()) {

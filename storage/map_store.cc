@@ -784,7 +784,13 @@ void MapStore::Impl::Finish(Committed& c, const core::Status& status) {
     // Queued for the folder before the revision is published: a reader that
     // sees the revision and waits for its fold finds it queued.
     {
-      std::lock_guard<std::mutex> lock(fold_mutex);
+      std::unique_lock<std::mutex> lock(fold_mutex);
+      const auto backlog = static_cast<std::size_t>(std::max(1, options.max_fold_backlog));
+      if (fold_queue.size() >= backlog) {
+        fold_wanted = std::max(fold_wanted, fold_queue.back().revision);
+        fold_cv.notify_one();
+        folded_cv.wait(lock, [&] { return fold_queue.size() < backlog || fold_failed || fold_stop; });
+      }
       fold_queue.push_back({c.info.revision, std::move(c.redo_batches), Clock::now()});
     }
     fold_cv.notify_one();

@@ -125,6 +125,10 @@ struct MapStoreOptions {
   // The log file appended to switches once it holds this many bytes and the
   // other is empty (a fold empties a file whose records it holds).
   std::int64_t redo_rotate_bytes = 8ll << 20;
+  // Most acknowledged records waiting for a fold: past it, acknowledgements
+  // wait for the folder (the map's admission then sees the delay), so a
+  // folder that cannot keep up does not grow memory without bound.
+  int max_fold_backlog = 20000;
   // SQLite VFS to open every connection with ("" = default); tests plug a
   // fault-injecting VFS in here.
   std::string vfs_name;

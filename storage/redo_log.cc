@@ -180,28 +180,29 @@ core::Result<sqlite3_file*> RedoLog::Append(std::int64_t revision, std::string_v
   return f.handle;
 }
 
-core::Status RedoLog::Truncate(File& f) {
-  if (!f.handle || f.size == 0) return core::Status::Ok();
-  int rc = f.handle->pMethods->xTruncate(f.handle, 0);
-  // Synced so a crash does not bring the records back (harmless if it did:
-  // they are folded, and recovery skips revisions the map file holds).
-  if (rc == SQLITE_OK) rc = f.handle->pMethods->xSync(f.handle, SQLITE_SYNC_NORMAL);
-  if (rc != SQLITE_OK) return IoError("emptying", f.path, rc);
+void RedoLog::Recycle(File& f) {
+  // Emptied in place, not truncated: the next appends overwrite blocks the
+  // file already has, so their sync writes data only — appending past the
+  // end would make every sync commit the file's new size to the file
+  // system's journal too (as SQLite reuses its WAL). The old records left
+  // behind are all folded, and older than anything written over them, so
+  // recovery never takes one: a record there either fails its check or
+  // does not continue the revisions read before it.
   f.size = 0;
   f.first_revision = f.last_revision = 0;
-  return core::Status::Ok();
 }
 
 core::Status RedoLog::Release(std::int64_t durable_revision) {
   std::lock_guard<std::mutex> lock(mutex_);
   File& f = files_[1 - active_];
   if (f.size == 0 || f.last_revision > durable_revision) return core::Status::Ok();
-  return Truncate(f);
+  Recycle(f);
+  return core::Status::Ok();
 }
 
 core::Status RedoLog::Reset() {
   std::lock_guard<std::mutex> lock(mutex_);
-  for (File& f : files_) OLTSM_RETURN_IF_ERROR(Truncate(f));
+  for (File& f : files_) Recycle(f);
   active_ = 0;
   return core::Status::Ok();
 }

@@ -16,7 +16,7 @@
 // store uses (so fault-injecting shims see them as they see the WAL). The
 // writer appends to one; once that holds rotate_bytes and the other is empty
 // it switches; a file whose every record is folded (and the fold durable) is
-// emptied. A record:
+// emptied in place, and appends overwrite it from its start. A record:
 //
 //   u32 magic "ORL1" | u32 payload bytes | i64 revision | u32 CRC-32C of the
 //   12 bytes before it and the payload | payload
@@ -62,13 +62,15 @@ class RedoLog {
   // before it may be acknowledged. One appender at a time.
   core::Result<sqlite3_file*> Append(std::int64_t revision, std::string_view payload);
   // After every record ≤ `durable_revision` reached the map file durably:
-  // empties the file not appended to when all its records are ≤ it.
+  // empties the file not appended to when all its records are ≤ it (in
+  // place: the file keeps its blocks for the next appends).
   core::Status Release(std::int64_t durable_revision);
-  // Empties both files (everything in them is folded).
+  // Empties both files in place (everything in them is folded: recovery must
+  // be given a revision at least as new as theirs from now on).
   core::Status Reset();
   // Closes and deletes both files (everything is folded).
   core::Status Remove();
-  // Bytes in both files.
+  // Bytes of records not yet released in both files.
   std::int64_t bytes() const;
 
   // The file names of `db_path`'s log, for whoever deletes a map.
@@ -78,12 +80,12 @@ class RedoLog {
   struct File {
     std::string path;              // must outlive `handle` (SQLite keeps the pointer)
     sqlite3_file* handle = nullptr;
-    std::int64_t size = 0;
+    std::int64_t size = 0;            // bytes of records since the file was last emptied
     std::int64_t first_revision = 0;  // 0 = empty
     std::int64_t last_revision = 0;
   };
   RedoLog() = default;
-  core::Status Truncate(File& f);
+  static void Recycle(File& f);
   void CloseFiles();
 
   sqlite3_vfs* vfs_ = nullptr;

@@ -392,6 +392,38 @@ TEST(MapStoreTest, TheRedoLogFoldsRepeatedRowsIntoOneWriteOfTheirPages) {
   std::printf("node pages written for 50 batches: WAL %d, redo log %d\n", wal, redo);
 }
 
+// A folder that has not caught up holds acknowledgements back once its
+// backlog is full, and folds at once: nothing waits for the fold interval.
+TEST(MapStoreTest, AFullFoldBacklogFoldsAtOnceAndHoldsAcknowledgementsBack) {
+  const std::string path = NewMap(testing::FreshDir());
+  MapStoreOptions options;
+  options.redo_log = true;
+  options.fold_interval_ms = 600'000;
+  options.max_fold_backlog = 3;
+  options.group_commit_window_us = 0;
+  auto store = MapStore::Open(path, options);
+  ASSERT_TRUE(store.ok());
+  const auto start = std::chrono::steady_clock::now();
+  for (int k = 1; k <= 12; ++k) {
+    WriteBatch b;
+    b.delta.upserted_nodes.push_back(MakeNode(k, 0));
+    ASSERT_TRUE((*store)->Apply({b}).ok());
+  }
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(60));
+  // At most the backlog is left to fold: the file already holds the rest.
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  sqlite3_stmt* q = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT count(*) FROM nodes", -1, &q, nullptr), SQLITE_OK);
+  ASSERT_EQ(sqlite3_step(q), SQLITE_ROW);
+  EXPECT_GE(sqlite3_column_int64(q, 0), 12 - 3);
+  sqlite3_finalize(q);
+  sqlite3_close(db);
+  auto st = (*store)->Stats();
+  ASSERT_TRUE(st.ok());
+  EXPECT_EQ(st->nodes, 12);
+}
+
 // Many threads submitting at once: every callback runs after a commit with
 // a revision, batches share transactions, and all rows are there after a
 // restart.

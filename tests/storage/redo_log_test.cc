@@ -95,9 +95,10 @@ TEST(RedoLogTest, StopsAtATornOrCorruptRecord) {
 }
 
 // The appender switches files once one holds the rotation size and the other
-// is empty; Release empties a file only when the map file holds all of it;
-// recovery reads both, oldest first.
-TEST(RedoLogTest, SwitchesFilesAndReleasesFoldedOnes) {
+// is empty; Release empties a file only when the map file holds all of it,
+// in place (the next appends overwrite it from its start, and recovery never
+// takes the old records left behind); recovery reads both, oldest first.
+TEST(RedoLogTest, SwitchesFilesAndReleasesFoldedOnesInPlace) {
   const std::string db = NewDb();
   const auto names = RedoLog::FileNames(db);
   const std::int64_t rotate = 10 * 120;  // ten records of 100 bytes
@@ -107,19 +108,26 @@ TEST(RedoLogTest, SwitchesFilesAndReleasesFoldedOnes) {
   AppendRange(**log, 11, 15);  // to the second file
   EXPECT_EQ(std::filesystem::file_size(names[0]), 10u * 120);
   EXPECT_EQ(std::filesystem::file_size(names[1]), 5u * 120);
+  EXPECT_EQ((*log)->bytes(), 15 * 120);
   ExpectRevisions(Recover(db, 0, rotate), 1, 15);
   ASSERT_TRUE((*log)->Release(9).ok());  // record 10 not yet folded: kept
-  EXPECT_EQ(std::filesystem::file_size(names[0]), 10u * 120);
+  EXPECT_EQ((*log)->bytes(), 15 * 120);
   ASSERT_TRUE((*log)->Release(12).ok());
-  EXPECT_EQ(std::filesystem::file_size(names[0]), 0u);
+  EXPECT_EQ((*log)->bytes(), 5 * 120);
+  EXPECT_EQ(std::filesystem::file_size(names[0]), 10u * 120);  // emptied in place
   ExpectRevisions(Recover(db, 12, rotate), 13, 15);
   AppendRange(**log, 16, 20);  // the second file reaches the size; the first is empty: back to it
-  AppendRange(**log, 21, 22);
-  EXPECT_EQ(std::filesystem::file_size(names[0]), 2u * 120);
+  AppendRange(**log, 21, 22);  // over records 1 and 2
+  EXPECT_EQ(std::filesystem::file_size(names[0]), 10u * 120);
   EXPECT_EQ(std::filesystem::file_size(names[1]), 10u * 120);
+  EXPECT_EQ((*log)->bytes(), 12 * 120);
+  // Records 3..10 still lie after 21 and 22: they do not continue them.
   ExpectRevisions(Recover(db, 12, rotate), 13, 22);
+  ASSERT_TRUE((*log)->Release(20).ok());  // the second file, folded
+  ExpectRevisions(Recover(db, 20, rotate), 21, 22);
   ASSERT_TRUE((*log)->Reset().ok());
-  EXPECT_TRUE(Recover(db, 0, rotate).empty());
+  EXPECT_EQ((*log)->bytes(), 0);
+  EXPECT_TRUE(Recover(db, 22, rotate).empty());
   ASSERT_TRUE((*log)->Remove().ok());
   EXPECT_FALSE(std::filesystem::exists(names[0]));
   EXPECT_FALSE(std::filesystem::exists(names[1]));

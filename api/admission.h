@@ -43,6 +43,14 @@
 // stalls made the nominal 32 × 30 refuse 56 frames in one 60 s run — a rate
 // past capacity makes nearly all of them slow.
 //
+// With the map's redo log (the default since the twentieth session) the
+// server's target is 0.35 ms: the writer only appends the frame's encoded
+// rows, so a request waits less past admission at the same load — the
+// intervals' 75th percentiles were 0.10 ms at the median at 32 robots × 30
+// frames/s and 0.30–0.35 at 64 × 30, where 0.8 let the admitted frames' p99
+// reach 23–29 ms (docs/PERFORMANCE.md "Twentieth session"). The figures below
+// are the WAL mode's (--no-redo-log, where the default stays 0.8).
+//
 // The target is 0.8 ms on the 75th percentile (the server's
 // --admission-target-ms, --admission-quantile). Until the eighteenth session
 // it was 0.7 on the median: interval medians of d at the nominal 32 robots ×

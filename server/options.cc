@@ -67,9 +67,9 @@ CommandLine ParseCommandLine(int argc, char** argv) {
       ->check(CLI::Range(0, 60000));
   app.add_option("--admission-target-ms", options.admission_target_ms,
                  "refuse a growing share of frames (503, Retry-After) while admitted frames wait longer than "
-                 "this from admission to durable commit, beyond their wait on the WAL sync and their own "
-                 "mapping, at the --admission-quantile of 100 ms intervals (0: off; docs/SERVER.md)")
-      ->capture_default_str()
+                 "this from admission to durable commit, beyond their wait on the log's or WAL's sync and "
+                 "their own mapping, at the --admission-quantile of 100 ms intervals (0: off; default 0.35 "
+                 "with the redo log, 0.8 with --no-redo-log; docs/SERVER.md)")
       ->check(CLI::Range(0.0, 1000.0));
   app.add_option("--admission-quantile", options.admission_quantile,
                  "the quantile of each interval's delays that --admission-target-ms is compared with")

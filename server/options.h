@@ -24,13 +24,21 @@ struct ServerOptions {
   int shed_hold_ms = 5000;                // --shed-hold-ms
   int layout_refresh_ms = 1000;           // --layout-refresh-ms
   int max_queue_delay_ms = 40;            // --max-queue-delay-ms
-  double admission_target_ms = 0.8;       // --admission-target-ms (0: off)
+  // --admission-target-ms (0: off); unset: 0.35 with the redo log, 0.8
+  // without (AdmissionTargetMs).
+  std::optional<double> admission_target_ms;
   double admission_quantile = 0.75;       // --admission-quantile
   int localize_lanes = 2;                 // --localize-lanes
   bool redo_log = true;                   // --redo-log / --no-redo-log
   int fold_interval_ms = 1000;            // --fold-interval-ms
   ServerLimits limits;
 };
+
+// The admission target in effect: the flag's, or the default for the store's
+// mode (docs/SERVER.md: calibrated on this machine for each).
+inline double AdmissionTargetMs(const ServerOptions& o) {
+  return o.admission_target_ms ? *o.admission_target_ms : (o.redo_log ? 0.35 : 0.8);
+}
 
 // Either options to run with, or the exit code to leave with at once (0
 // after --help, non-zero after a bad argument, the reason already printed).

@@ -65,7 +65,7 @@ int RunServer(const ServerOptions& options) {
   service_options.shed_hold_ms = options.shed_hold_ms;
   service_options.layout_refresh_ms = options.layout_refresh_ms;
   service_options.max_queue_delay_ms = options.max_queue_delay_ms;
-  service_options.admission_target_ms = options.admission_target_ms;
+  service_options.admission_target_ms = AdmissionTargetMs(options);
   service_options.admission_quantile = options.admission_quantile;
   service_options.localize_lanes = options.localize_lanes;
   service_options.redo_log = options.redo_log;

@@ -6,8 +6,9 @@
 // MapStore::Submit (the call the service uses). Prints: fsync latency of DIR
 // (appending and overwriting), acknowledged frames/s with group commit vs one
 // commit per frame, p50/p99 acknowledgement latency at a paced 960 frames/s
-// for the pipelined sync (default) and the serial FULL commit, with where the
-// time went per commit (MapStoreOptions::commit_observer), and the bytes of a
+// for the redo log (default), the pipelined WAL sync and the serial FULL
+// commit, with where the time went per commit (MapStoreOptions::
+// commit_observer) and the bytes the process wrote per frame, and the bytes of a
 // 150-object / 375-edge map after checkpoint and VACUUM (default and 1 KB
 // pages) beside its JSON export (api::ExportJson, the body of
 // GET /v1/maps/{map}/export?format=json).
@@ -49,12 +50,31 @@ constexpr int kRobots = 32;
 int g_window_us = MapStoreOptions{}.group_commit_window_us;
 std::int64_t g_checkpoint_bytes = MapStoreOptions{}.checkpoint_wal_bytes;
 
-MapStoreOptions Options(bool pipelined = true) {
+MapStoreOptions Options(bool pipelined = true, bool redo_log = MapStoreOptions{}.redo_log) {
   MapStoreOptions opt;
   opt.group_commit_window_us = g_window_us;
   opt.checkpoint_wal_bytes = g_checkpoint_bytes;
   opt.pipelined_sync = pipelined;
+  opt.redo_log = redo_log;
   return opt;
+}
+
+// Bytes this process has caused to be written to storage (/proc/self/io).
+long long WriteBytes() {
+  long long v = -1;
+  if (std::FILE* f = std::fopen("/proc/self/io", "r")) {
+    char key[64];
+    long long n = 0;
+    while (std::fscanf(f, "%63s %lld", key, &n) == 2) {
+      if (std::strcmp(key, "write_bytes:") == 0) v = n;
+    }
+    std::fclose(f);
+  }
+  return v;
+}
+
+void RemoveMapFiles(const std::string& path) {
+  for (const char* s : {"", "-wal", "-shm", "-redo0", "-redo1"}) std::filesystem::remove(path + s);
 }
 
 // Collects every commit's timings (MapStoreOptions::commit_observer).
@@ -148,7 +168,7 @@ struct FrameMaker {
 };
 
 std::unique_ptr<MapStore> FreshStore(const std::string& path, MapStoreOptions opt) {
-  for (const char* s : {"", "-wal", "-shm"}) std::filesystem::remove(path + s);
+  RemoveMapFiles(path);
   auto store = MapStore::Open(path, opt);
   if (!store.ok()) {
     std::fprintf(stderr, "open %s: %s\n", path.c_str(), store.status().ToString().c_str());
@@ -255,7 +275,7 @@ double Throughput(MapStore& store, int frames, int in_flight) {
 // time to the acknowledgement. The next frame is built right after a submit,
 // before sleeping, so building it is not counted; the submit's lateness
 // (the generator's own delay on a busy machine) is printed as send lag.
-void Paced(const std::string& prefix, MapStore& store, double rate, double seconds) {
+int Paced(const std::string& prefix, MapStore& store, double rate, double seconds) {
   FrameMaker maker;
   const int frames = static_cast<int>(rate * seconds);
   std::vector<double> lat(static_cast<std::size_t>(frames), -1);
@@ -279,6 +299,7 @@ void Paced(const std::string& prefix, MapStore& store, double rate, double secon
               "%s_ack_ms_max: %.2f\n%s_send_lag_ms_p99: %.2f\n",
               p, rate, p, frames, p, Percentile(lat, 0.5), p, Percentile(lat, 0.9), p, Percentile(lat, 0.99), p,
               Percentile(lat, 1.0), p, Percentile(lag, 0.99));
+  return frames;
 }
 
 // One paced run on a fresh store, with its commit log.
@@ -290,11 +311,15 @@ void PacedRun(const std::string& prefix, const std::string& path, MapStoreOption
     std::lock_guard<std::mutex> lock(log.mu);
     log.commits.clear();  // the initial map's commit
   }
-  Paced(prefix, *store, 960.0, seconds);
+  const long long written_before = WriteBytes();
+  const int frames = Paced(prefix, *store, 960.0, seconds);
   auto st = store->Stats();
   std::printf("%s_revisions: %lld\n%s_wal_bytes_at_end: %lld\n", prefix.c_str(), static_cast<long long>(st->revision),
               prefix.c_str(), static_cast<long long>(st->wal_bytes));
   store->Close();
+  // Everything the frames cost the disk, up to the close's fold and checkpoint.
+  std::printf("%s_disk_bytes_per_frame: %.0f\n", prefix.c_str(),
+              static_cast<double>(WriteBytes() - written_before) / std::max(1, frames));
   PrintCommits(prefix, log);
 }
 
@@ -345,7 +370,7 @@ void MapBytes(const std::string& dir) {
   Exec(db, "PRAGMA journal_mode = DELETE; PRAGMA page_size = 1024; VACUUM");
   sqlite3_close(db);
   std::printf("bytes_after_checkpoint_vacuum_1k_page: %lld\n", static_cast<long long>(FileSize(path)));
-  for (const char* s : {"", "-wal", "-shm"}) std::filesystem::remove(path + s);
+  RemoveMapFiles(path);
 }
 
 }  // namespace
@@ -385,9 +410,15 @@ int main(int argc, char** argv) {
 
   const std::string path = dir + "/bench.oltsm";
   if (!paced_only) {
-    for (const bool pipelined : {true, false}) {
-      const std::string prefix = pipelined ? "group_commit" : "group_commit_serial";
-      auto store = FreshStore(path, Options(pipelined));
+    struct Mode {
+      const char* prefix;
+      bool pipelined;
+      bool redo_log;
+    };
+    for (const Mode& m : {Mode{"group_commit", true, true}, Mode{"group_commit_wal", true, false},
+                          Mode{"group_commit_serial", false, false}}) {
+      const std::string prefix = m.prefix;
+      auto store = FreshStore(path, Options(m.pipelined, m.redo_log));
       const int frames = smoke ? 3000 : 30000;
       std::printf("%s_frames: %d\n%s_in_flight: 256\n", prefix.c_str(), frames, prefix.c_str());
       std::printf("%s_acked_fps: %.0f\n", prefix.c_str(), Throughput(*store, frames, 256));
@@ -395,7 +426,7 @@ int main(int argc, char** argv) {
       std::printf("%s_revisions: %lld\n", prefix.c_str(), static_cast<long long>(st->revision));
     }
     {
-      MapStoreOptions opt = Options(false);
+      MapStoreOptions opt = Options(false, false);
       opt.group_commit_window_us = 0;
       auto store = FreshStore(path, opt);
       const int frames = smoke ? 100 : 1000;
@@ -403,17 +434,19 @@ int main(int argc, char** argv) {
       std::printf("single_commit_acked_fps: %.0f\n", Throughput(*store, frames, 1));
     }
   }
-  // The paced comparison: the default (pipelined WAL sync) against the
-  // serial FULL commit with its 2 ms window (the store before issue 5's
-  // second round) and with no window, in the same run.
-  PacedRun("paced", path, Options(true), paced_seconds);
-  PacedRun("paced_serial", path, Options(false), paced_seconds);
+  // The paced comparison: the default (the redo log) against the pipelined
+  // WAL sync (the default before the twentieth session) and the serial FULL
+  // commit with its 2 ms window (the store before issue 5's second round) and
+  // with no window, in the same run.
+  PacedRun("paced", path, Options(true, true), paced_seconds);
+  PacedRun("paced_wal", path, Options(true, false), paced_seconds);
+  PacedRun("paced_serial", path, Options(false, false), paced_seconds);
   {
-    MapStoreOptions opt = Options(false);
+    MapStoreOptions opt = Options(false, false);
     opt.group_commit_window_us = 0;
     PacedRun("paced_serial_window0", path, opt, paced_seconds);
   }
-  for (const char* s : {"", "-wal", "-shm"}) std::filesystem::remove(path + s);
+  RemoveMapFiles(path);
   if (!paced_only) MapBytes(dir);
   return 0;
 }

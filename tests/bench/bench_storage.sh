@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Storage benchmark (docs/STORAGE.md). Usage: bench_storage.sh BUILD MODE OUTDIR
 #   MODE smoke: each measurement briefly (< 1 min) and the process-crash test
-#   at 5 iterations; full: the reported numbers, plus the process-crash test at
+#   at 5 iterations (each mode: WAL and redo log); full: the reported numbers, plus the process-crash test at
 #   1000 iterations (OLTSM_CRASH_ITERATIONS; `make test` runs it at 50).
 # Files go under ./var of the repository root (the real disk, never tmpfs).
 set -euo pipefail
@@ -30,10 +30,11 @@ crash_iterations=1000
 echo "== process crash test, $crash_iterations iterations" | tee -a "$report"
 start=$(date +%s)
 OLTSM_CRASH_ITERATIONS=$crash_iterations "$build/bin/oltsm_storage_tests" \
-  --gtest_filter='CrashTest.*' --gtest_brief=1 \
+  --gtest_filter='*CrashTest.*' --gtest_brief=1 \
   --gtest_output="xml:$out/crash_test.xml" | tee -a "$report"
 echo "crash_iterations: $crash_iterations" | tee -a "$report"
-echo "crash_acknowledged_batches: $(grep -oE 'acknowledged_batches"?( value)?="[0-9]+' "$out/crash_test.xml" | grep -oE '[0-9]+$')" \
+# Both modes (Store/CrashTest.*/Wal and /RedoLog): their batches summed.
+echo "crash_acknowledged_batches: $(grep -oE 'acknowledged_batches"?( value)?="[0-9]+' "$out/crash_test.xml" | grep -oE '[0-9]+$' | awk '{s += $1} END {print s}')" \
   | tee -a "$report"
 echo "crash_seconds: $(( $(date +%s) - start ))" | tee -a "$report"
 rm -rf "$dir"

@@ -128,7 +128,7 @@ struct MapStoreOptions {
   // Most acknowledged records waiting for a fold: past it, acknowledgements
   // wait for the folder (the map's admission then sees the delay), so a
   // folder that cannot keep up does not grow memory without bound.
-  int max_fold_backlog = 20000;
+  int max_fold_backlog = 5000;
   // SQLite VFS to open every connection with ("" = default); tests plug a
   // fault-injecting VFS in here.
   std::string vfs_name;

@@ -279,6 +279,21 @@ std::map<std::string, int> WalPagesByTree(const std::string& path) {
   return out;
 }
 
+// A map of 600 nodes of three classes, written, closed (checkpointed, the
+// WAL emptied) and opened again with `options`.
+std::unique_ptr<MapStore> ReopenedWith600Nodes(const std::string& path, const MapStoreOptions& options) {
+  {
+    auto store = MapStore::Open(path, options);
+    EXPECT_TRUE(store.ok());
+    WriteBatch b;
+    for (int id = 1; id <= 600; ++id) b.delta.upserted_nodes.push_back(MakeNode(id, id % 3));
+    EXPECT_TRUE((*store)->Apply({b}).ok());
+  }
+  auto store = MapStore::Open(path, options);
+  EXPECT_TRUE(store.ok());
+  return store.ok() ? std::move(*store) : nullptr;
+}
+
 // A frame's observations change a node in place: its row is written, not
 // its entry in nodes_by_class (SQLite rewrites an index whose columns an
 // UPDATE sets, whatever their values). A change of class or state still
@@ -287,15 +302,8 @@ TEST(MapStoreTest, ObservationsRewriteTheNodeRowNotItsIndexEntry) {
   const std::string path = NewMap(testing::FreshDir());
   MapStoreOptions options;
   options.idle_truncate_ms = 60'000;  // the WAL is read below
-  {
-    auto store = MapStore::Open(path, options);
-    ASSERT_TRUE(store.ok());
-    WriteBatch b;
-    for (int id = 1; id <= 600; ++id) b.delta.upserted_nodes.push_back(MakeNode(id, id % 3));
-    ASSERT_TRUE((*store)->Apply({b}).ok());
-  }  // closed: checkpointed, the WAL emptied
-  auto store = MapStore::Open(path, options);
-  ASSERT_TRUE(store.ok());
+  auto store = ReopenedWith600Nodes(path, options);
+  ASSERT_TRUE(store);
   // Nodes of every class, far apart in the index; seen again.
   std::vector<core::Node> seen;
   for (int id : {3, 100, 200, 301, 400, 502}) {
@@ -308,12 +316,12 @@ TEST(MapStoreTest, ObservationsRewriteTheNodeRowNotItsIndexEntry) {
   }
   WriteBatch observe;
   observe.delta.upserted_nodes = seen;
-  ASSERT_TRUE((*store)->Apply({observe}).ok());
-  ASSERT_TRUE((*store)->Stats().ok());  // with the redo log: folded into the file (through its WAL) first
+  ASSERT_TRUE(store->Apply({observe}).ok());
+  ASSERT_TRUE(store->Stats().ok());  // with the redo log: folded into the file (through its WAL) first
   const auto pages = WalPagesByTree(path);
   EXPECT_GT(pages.count("nodes") ? pages.at("nodes") : 0, 0);
   EXPECT_EQ(pages.count("nodes_by_class"), 0u) << "an observation rewrote index pages";
-  auto map = (*store)->Load();
+  auto map = store->Load();
   ASSERT_TRUE(map.ok());
   for (const core::Node& n : seen) ExpectNodeEq(*map->graph.FindNode(n.id), n);
 
@@ -323,10 +331,10 @@ TEST(MapStoreTest, ObservationsRewriteTheNodeRowNotItsIndexEntry) {
   retired.state = core::NodeState::kRetired;
   WriteBatch change;
   change.delta.upserted_nodes = {moved, retired};
-  ASSERT_TRUE((*store)->Apply({change}).ok());
+  ASSERT_TRUE(store->Apply({change}).ok());
   const auto ids = [&](std::optional<core::ClassId> cls, core::NodeState state) {
     std::set<std::int64_t> out;
-    auto page = (*store)->NodesByClass(cls, state, core::NodeId{}, 10000);
+    auto page = store->NodesByClass(cls, state, core::NodeId{}, 10000);
     EXPECT_TRUE(page.ok());
     for (const core::Node& n : *page) out.insert(n.id.value);
     return out;
@@ -335,7 +343,7 @@ TEST(MapStoreTest, ObservationsRewriteTheNodeRowNotItsIndexEntry) {
   EXPECT_EQ(ids(core::ClassId{1}, core::NodeState::kActive).count(100), 0u);
   EXPECT_EQ(ids(core::ClassId{200 % 3}, core::NodeState::kRetired).count(200), 1u);
   EXPECT_EQ(ids(core::ClassId{200 % 3}, core::NodeState::kActive).count(200), 0u);
-  (*store)->Close();
+  store->Close();
   auto reopened = MapStore::Open(path);
   ASSERT_TRUE(reopened.ok());
   auto again = (*reopened)->Load();
@@ -356,15 +364,8 @@ TEST(MapStoreTest, TheRedoLogFoldsRepeatedRowsIntoOneWriteOfTheirPages) {
     options.idle_truncate_ms = 60'000;  // the WAL is read below
     options.redo_log = redo_log;
     options.fold_interval_ms = 60'000;  // folded when Stats asks
-    {
-      auto store = MapStore::Open(path, options);
-      EXPECT_TRUE(store.ok());
-      WriteBatch b;
-      for (int id = 1; id <= 600; ++id) b.delta.upserted_nodes.push_back(MakeNode(id, id % 3));
-      EXPECT_TRUE((*store)->Apply({b}).ok());
-    }  // closed: checkpointed, the WAL emptied
-    auto store = MapStore::Open(path, options);
-    EXPECT_TRUE(store.ok());
+    auto store = ReopenedWith600Nodes(path, options);
+    if (!store) return -1;
     for (int k = 1; k <= 50; ++k) {
       WriteBatch observe;
       for (int id : {3, 100, 200, 301, 400, 502}) {
@@ -372,13 +373,13 @@ TEST(MapStoreTest, TheRedoLogFoldsRepeatedRowsIntoOneWriteOfTheirPages) {
         n.observations += k;
         observe.delta.upserted_nodes.push_back(n);
       }
-      EXPECT_TRUE((*store)->Apply({observe}).ok());  // acknowledged one at a time
+      EXPECT_TRUE(store->Apply({observe}).ok());  // acknowledged one at a time
     }
-    auto st = (*store)->Stats();
+    auto st = store->Stats();
     EXPECT_TRUE(st.ok());
     EXPECT_EQ(st->redo_bytes > 0, redo_log);  // the log is emptied only when the other file fills
     const auto pages = WalPagesByTree(path);
-    auto map = (*store)->Load();
+    auto map = store->Load();
     EXPECT_TRUE(map.ok());
     EXPECT_EQ(map->graph.FindNode(core::NodeId{301})->observations, MakeNode(301, 1).observations + 50);
     return pages.count("nodes") ? pages.at("nodes") : 0;

@@ -796,13 +796,14 @@ void MapStore::Impl::Finish(Committed& c, const core::Status& status) {
     fold_cv.notify_one();
   }
   revision.store(c.info.revision);
-  if (!redo) {
-    {
-      std::lock_guard<std::mutex> lock(ckpt_mutex);
-      ++commits;
-    }
-    ckpt_cv.notify_one();
+  // Activity for the checkpointer (with the redo log the WAL grows at folds,
+  // which count too): it truncates the WAL only once writes stop, not in the
+  // second between two folds.
+  {
+    std::lock_guard<std::mutex> lock(ckpt_mutex);
+    ++commits;
   }
+  ckpt_cv.notify_one();
   for (Job& j : c.jobs) {
     if (!j.done) continue;
     // The disk's share of the batch's time in the store: held back for a

@@ -65,7 +65,53 @@ HttpResponse TextResponse(int status, std::string content_type, std::string body
 }
 
 
+// GET /stats's answer: the stored counts (after the fold of every frame
+// acknowledged before the call) beside the published snapshot's.
+HttpResponse StatsResponse(MapRuntime& rt, const std::string& map) {
+  auto stats = rt.store().Stats();
+  if (!stats.ok()) return ProblemResponse(stats.status());
+  auto snap = rt.snapshot();
+  json by_class = json::object();
+  json by_state = {{"active", 0}, {"retired", 0}};
+  for (const auto& [key, count] : stats->nodes_by_class_and_state) {
+    const auto slash = key.rfind('/');
+    const std::string cls = key.substr(0, slash);
+    const std::string state = slash == std::string::npos ? "active" : key.substr(slash + 1);
+    json& per_class = by_class[cls];
+    if (!per_class.is_object()) per_class = {{"active", 0}, {"retired", 0}};
+    per_class[state] = per_class.value(state, std::int64_t{0}) + count;
+    by_state[state] = by_state.value(state, std::int64_t{0}) + count;
+  }
+  json robots_by_state = json::object();
+  for (const auto& [_, robot] : snap->robots) {
+    const std::string state = core::SessionStateName(robot.state);
+    robots_by_state[state] = robots_by_state.value(state, 0) + 1;
+  }
+  return JsonResponse(200, {{"map", map},
+                            {"revision", stats->revision},
+                            {"snapshot_revision", snap->revision},
+                            {"nodes", snap->graph.node_count()},
+                            {"edges", snap->graph.edge_count()},
+                            {"aliases", snap->graph.alias_count()},
+                            {"stored", {{"nodes", stats->nodes}, {"edges", stats->edges}, {"aliases", stats->aliases}}},
+                            {"nodes_by_class", by_class},
+                            {"nodes_by_state", by_state},
+                            {"robots", snap->robots.size()},
+                            {"robots_by_state", robots_by_state},
+                            {"file_bytes", stats->file_bytes},
+                            {"wal_bytes", stats->wal_bytes},
+                            {"redo_bytes", stats->redo_bytes},
+                            {"read_only", rt.store().read_only()}});
+}
+
 }  // namespace
+
+void App::PostStoreRead(ComputeQueue::Task task, const Respond& respond) {
+  if (!store_read_queue_.Post(std::move(task))) {
+    respond(ProblemResponse(core::Unavailable(
+        "too many reads of map files waiting (" + std::to_string(kMaxQueuedStoreReads) + "); retry later", 1000)));
+  }
+}
 
 void App::Export(RequestContext ctx, Respond respond) {
   auto runtime = GetMap(ctx.params["map"]);
@@ -198,63 +244,41 @@ void App::Snapshot(RequestContext ctx, Respond respond) {
     ObjectReader r(*body, "");
     if (core::Status st = r.Finish(); !st.ok()) return respond(ProblemResponse(st));
   }
-  storage::MapStore& store = (*runtime)->store();
-  const std::filesystem::path dir = std::filesystem::path(catalog_->data_dir()) / "snapshots";
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) return respond(ProblemResponse(core::Internal("cannot create the snapshots directory: " + ec.message())));
-  // The file is named by the revision committed when the copy starts; a
-  // commit landing during the copy may be in it too (revision_max says so).
-  const std::int64_t revision = store.revision();
-  const std::string map = ctx.params["map"];
-  const std::filesystem::path path = dir / (map + "-" + std::to_string(revision) + ".oltsm");
-  if (core::Status st = store.Snapshot(path.string()); !st.ok()) return respond(ProblemResponse(st));
-  const std::int64_t revision_after = store.revision();
-  const auto bytes = std::filesystem::file_size(path, ec);
-  if (ec) return respond(ProblemResponse(core::Internal("snapshot written but unreadable: " + ec.message())));
-  json out = {{"map", map}, {"path", path.string()}, {"bytes", bytes}, {"revision", revision}};
-  if (revision_after != revision) out["revision_max"] = revision_after;
-  respond(JsonResponse(201, out));
+  // The copy waits for the fold of what was acknowledged and then copies
+  // the whole file: on the store-read thread.
+  auto task = [rt = *runtime, data_dir = catalog_->data_dir(), map = ctx.params["map"], respond](bool run) {
+    if (!run) return respond(ProblemResponse(core::Unavailable("the service is shutting down")));
+    storage::MapStore& store = rt->store();
+    const std::filesystem::path dir = std::filesystem::path(data_dir) / "snapshots";
+    std::error_code ec;
+    std::filesystem::create_directories(dir, ec);
+    if (ec) return respond(ProblemResponse(core::Internal("cannot create the snapshots directory: " + ec.message())));
+    // The file is named by the revision committed when the copy starts; a
+    // commit landing during the copy may be in it too (revision_max says so).
+    const std::int64_t revision = store.revision();
+    const std::filesystem::path path = dir / (map + "-" + std::to_string(revision) + ".oltsm");
+    if (core::Status st = store.Snapshot(path.string()); !st.ok()) return respond(ProblemResponse(st));
+    const std::int64_t revision_after = store.revision();
+    const auto bytes = std::filesystem::file_size(path, ec);
+    if (ec) return respond(ProblemResponse(core::Internal("snapshot written but unreadable: " + ec.message())));
+    json out = {{"map", map}, {"path", path.string()}, {"bytes", bytes}, {"revision", revision}};
+    if (revision_after != revision) out["revision_max"] = revision_after;
+    respond(JsonResponse(201, out));
+  };
+  PostStoreRead(std::move(task), respond);
 }
 
 void App::Stats(RequestContext ctx, Respond respond) {
   auto runtime = GetMap(ctx.params["map"]);
   if (!runtime.ok()) return respond(ProblemResponse(runtime.status()));
   if (core::Status st = OnlyQueryParams(ctx, {}); !st.ok()) return respond(ProblemResponse(st));
-  auto stats = (*runtime)->store().Stats();
-  if (!stats.ok()) return respond(ProblemResponse(stats.status()));
-  auto snap = (*runtime)->snapshot();
-  json by_class = json::object();
-  json by_state = {{"active", 0}, {"retired", 0}};
-  for (const auto& [key, count] : stats->nodes_by_class_and_state) {
-    const auto slash = key.rfind('/');
-    const std::string cls = key.substr(0, slash);
-    const std::string state = slash == std::string::npos ? "active" : key.substr(slash + 1);
-    json& per_class = by_class[cls];
-    if (!per_class.is_object()) per_class = {{"active", 0}, {"retired", 0}};
-    per_class[state] = per_class.value(state, std::int64_t{0}) + count;
-    by_state[state] = by_state.value(state, std::int64_t{0}) + count;
-  }
-  json robots_by_state = json::object();
-  for (const auto& [_, robot] : snap->robots) {
-    const std::string state = core::SessionStateName(robot.state);
-    robots_by_state[state] = robots_by_state.value(state, 0) + 1;
-  }
-  respond(JsonResponse(200, {{"map", ctx.params["map"]},
-                             {"revision", stats->revision},
-                             {"snapshot_revision", snap->revision},
-                             {"nodes", snap->graph.node_count()},
-                             {"edges", snap->graph.edge_count()},
-                             {"aliases", snap->graph.alias_count()},
-                             {"stored", {{"nodes", stats->nodes}, {"edges", stats->edges}, {"aliases", stats->aliases}}},
-                             {"nodes_by_class", by_class},
-                             {"nodes_by_state", by_state},
-                             {"robots", snap->robots.size()},
-                             {"robots_by_state", robots_by_state},
-                             {"file_bytes", stats->file_bytes},
-                             {"wal_bytes", stats->wal_bytes},
-                             {"redo_bytes", stats->redo_bytes},
-                             {"read_only", (*runtime)->store().read_only()}}));
+  // The stored counts wait for the fold of what was acknowledged: on the
+  // store-read thread.
+  auto task = [rt = *runtime, map = ctx.params["map"], respond](bool run) {
+    if (!run) return respond(ProblemResponse(core::Unavailable("the service is shutting down")));
+    respond(StatsResponse(*rt, map));
+  };
+  PostStoreRead(std::move(task), respond);
 }
 
 void App::Metrics(RequestContext, Respond respond) {

@@ -95,6 +95,7 @@ core::Result<std::shared_ptr<MapRuntime>> App::GetMap(const std::string& name) {
 void App::CloseAll() {
   localize_queue_.Stop();  // waiting localizations are answered 503
   export_queue_.Stop();    // and waiting exports
+  store_read_queue_.Stop();  // and waiting stats and snapshots
   std::map<std::string, std::shared_ptr<MapRuntime>> maps;
   {
     std::lock_guard lock(maps_mutex_);

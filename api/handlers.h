@@ -34,6 +34,8 @@ inline constexpr std::size_t kMaxQueuedLocalizations = 8;
 // of CPU (docs/PERFORMANCE.md "Sixteenth session"): one running and two
 // waiting bound both the wait and the memory they hold.
 inline constexpr std::size_t kMaxQueuedExports = 2;
+// GET /stats and POST /snapshot waiting for the store-read thread.
+inline constexpr std::size_t kMaxQueuedStoreReads = 8;
 
 // State shared by the handlers: the catalog, the open maps, access rules.
 class App {
@@ -99,6 +101,8 @@ class App {
   void set_shutting_down() { shutting_down_.store(true); }
 
  private:
+  // Runs `task` on the store-read thread, or answers 503 when too many wait.
+  void PostStoreRead(ComputeQueue::Task task, const Respond& respond);
   // The checks of POST /v1/maps/{map}/import that the header decides.
   core::Result<std::shared_ptr<MapRuntime>> ImportTarget(const RequestContext& ctx);
   MapRuntimeOptions RuntimeOptions() const;
@@ -140,6 +144,11 @@ class App {
   // to a second; at a normal priority it takes the cores from the fleet's
   // ingest. An operator waits for it, the robots do not.
   ComputeQueue export_queue_{"oltsm-export", kMaxQueuedExports, storage::ThreadRole::kIdle};
+  // GET /stats and POST /snapshot read the map file, after the fold of every
+  // frame acknowledged before them (storage/redo_log.h): tens of ms under the
+  // fleet's load, and a VACUUM INTO of the whole file for a snapshot. Here,
+  // not on an I/O thread, whose robots' answers would wait as long.
+  ComputeQueue store_read_queue_{"oltsm-storeread", kMaxQueuedStoreReads, storage::ThreadRole::kBackground};
 };
 
 // Adds every route of the service to `router` (the route table).

@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <numbers>
 #include <random>
+#include <tuple>
 
 #include "api/handlers.h"
 #include "api/metrics.h"
@@ -146,6 +147,44 @@ TEST(ExchangeTest, JsonExportNumbersReadBackExactly) {
 // not on the thread that handed it in (an I/O thread in the
 // server); past one running and kMaxQueuedExports waiting, exports are
 // refused 503 with Retry-After and the others still answered.
+// GET /stats and POST /snapshot read the map file after the fold of what
+// was acknowledged (storage/redo_log.h): they are answered on the store-read
+// thread, never on the thread that handed them over (an I/O thread).
+TEST(ExchangeTest, StatsAndSnapshotsRunOnTheStoreReadThread) {
+  auto s = Open(FreshDir("exchange_store_read_thread"));
+  CreateMap(*s, "hall");
+  ImportOk(*s, "hall", Survey(3));
+  for (const auto& [method, path, want] :
+       std::vector<std::tuple<std::string, std::string, int>>{{"GET", "/v1/maps/hall/stats", 200},
+                                                              {"POST", "/v1/maps/hall/snapshot", 201}}) {
+    SCOPED_TRACE(path);
+    std::mutex mutex;
+    std::condition_variable cv;
+    bool done = false;
+    int status = 0;
+    std::string thread;
+    std::string body;
+    s->Handle(Req(method, path), [&](HttpResponse r) {
+      char name[16] = {};
+      pthread_getname_np(pthread_self(), name, sizeof name);
+      std::lock_guard lock(mutex);
+      status = r.status;
+      body = r.body;
+      thread = name;
+      done = true;
+      cv.notify_all();
+    });
+    std::unique_lock lock(mutex);
+    ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(30), [&] { return done; }));
+    EXPECT_EQ(status, want) << body;
+    EXPECT_EQ(thread, "oltsm-storeread");
+  }
+  // The stored counts are the import's: folded before the answer.
+  const json stats = json::parse(s->HandleSync(Req("GET", "/v1/maps/hall/stats")).body);
+  EXPECT_EQ(stats["stored"]["nodes"], stats["nodes"]);
+  EXPECT_EQ(stats["stored"]["edges"], stats["edges"]);
+}
+
 TEST(ExchangeTest, ExportsRunOnTheExportThreadAndAreBounded) {
   auto s = Open(FreshDir("exchange_export_thread"));
   CreateMap(*s, "hall");

@@ -114,6 +114,7 @@ struct MapStore::Impl {
   // the writer) hands each synced record's batches to the folder.
   std::unique_ptr<RedoLog> redo;
   std::int64_t appended_revision = 0;  // writer thread: the last record's revision
+  std::string redo_payload;            // writer thread: the record being encoded
   std::int64_t fold_class_count = 0;   // folder thread: the class table as folded
   std::mutex fold_mutex;  // guards fold_queue, folded_revision, fold_wanted, fold_stop, fold_failed
   std::condition_variable fold_cv;       // to the folder: work, a reader waiting, stop
@@ -619,7 +620,8 @@ void MapStore::Impl::AppendGroup(std::vector<Job>& accepted, std::size_t batches
   for (Job& j : accepted) {
     for (WriteBatch& b : j.batches) all.push_back(std::move(b));
   }
-  std::string payload;
+  std::string& payload = redo_payload;  // reused: no allocation per frame
+  payload.clear();
   EncodeBatches(all, payload);
   const std::int64_t rev = appended_revision + 1;
   const Clock::time_point written = Clock::now();
@@ -729,8 +731,8 @@ void MapStore::Impl::FolderLoop() {
     folded_cv.notify_all();
     if (!s.ok()) continue;
     // The fold is durable (its COMMIT synced the WAL with kFull): the log
-    // file appended to before it may be emptied. A failure leaves it to grow.
-    (void)redo->Release(last);
+    // file appended to before it may be emptied.
+    redo->Release(last);
     {
       std::lock_guard<std::mutex> lock(ckpt_mutex);
       ++commits;
@@ -1026,7 +1028,7 @@ core::Result<std::unique_ptr<MapStore>> MapStore::Open(const std::string& path, 
       impl->class_count = impl->fold_class_count;
       impl->revision.store(acked.back().revision);
     }
-    OLTSM_RETURN_IF_ERROR(impl->redo->Reset());
+    impl->redo->Reset();
     impl->appended_revision = impl->folded_revision = impl->revision.load();
     if (!options.redo_log) {
       OLTSM_RETURN_IF_ERROR(impl->redo->Remove());

@@ -16,6 +16,11 @@
 //   - one read connection (guarded by a mutex) for Load, Stats, NodesByClass
 //     and Snapshot; WAL lets it read the last committed state while the
 //     writer's transaction is open.
+//   - with the redo log (MapStoreOptions::redo_log, storage/redo_log.h) the
+//     writer appends each group to the log instead of committing it, the
+//     sync thread syncs the log, and a folder thread commits acknowledged
+//     groups to the file on the writer connection; "COMMIT" in the rules
+//     below is then the record's append and "WAL sync" the log's sync.
 //
 // Data-loss rules: a batch is acknowledged (done(Ok, revision)) only after
 // the COMMIT holding it returned SQLITE_OK and the WAL holding that COMMIT
@@ -195,9 +200,11 @@ class MapStore {
 
   // True after a failed transaction: writes are refused until a restart.
   bool read_only() const;
-  // The revision of the last acknowledged commit. With pipelined_sync,
-  // Load/Stats/NodesByClass may already see the next commit(s) while their
-  // WAL sync runs (at most the commits of one sync ahead).
+  // The revision of the last acknowledged commit. Without the redo log and
+  // with pipelined_sync, Load/Stats/NodesByClass may already see the next
+  // commit(s) while their WAL sync runs (at most the commits of one sync
+  // ahead); with the redo log they see what was folded, which is only
+  // acknowledged batches, and at least those acknowledged before the call.
   std::int64_t revision() const;
 
   // Online snapshot of the committed state to `dest_path`: VACUUM INTO

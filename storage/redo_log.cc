@@ -192,19 +192,16 @@ void RedoLog::Recycle(File& f) {
   f.first_revision = f.last_revision = 0;
 }
 
-core::Status RedoLog::Release(std::int64_t durable_revision) {
+void RedoLog::Release(std::int64_t durable_revision) {
   std::lock_guard<std::mutex> lock(mutex_);
   File& f = files_[1 - active_];
-  if (f.size == 0 || f.last_revision > durable_revision) return core::Status::Ok();
-  Recycle(f);
-  return core::Status::Ok();
+  if (f.size > 0 && f.last_revision <= durable_revision) Recycle(f);
 }
 
-core::Status RedoLog::Reset() {
+void RedoLog::Reset() {
   std::lock_guard<std::mutex> lock(mutex_);
   for (File& f : files_) Recycle(f);
   active_ = 0;
-  return core::Status::Ok();
 }
 
 core::Status RedoLog::Remove() {

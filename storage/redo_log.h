@@ -64,10 +64,10 @@ class RedoLog {
   // After every record ≤ `durable_revision` reached the map file durably:
   // empties the file not appended to when all its records are ≤ it (in
   // place: the file keeps its blocks for the next appends).
-  core::Status Release(std::int64_t durable_revision);
+  void Release(std::int64_t durable_revision);
   // Empties both files in place (everything in them is folded: recovery must
   // be given a revision at least as new as theirs from now on).
-  core::Status Reset();
+  void Reset();
   // Closes and deletes both files (everything is folded).
   core::Status Remove();
   // Bytes of records not yet released in both files.

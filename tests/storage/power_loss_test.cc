@@ -138,14 +138,13 @@ struct PowerLossResult {
 // makes depends on the timing of group commits and folds.
 PowerLossResult RunPowerLoss(Durability durability, std::int64_t min_points, int max_batches, const std::string& dir,
                              bool redo_log) {
-  const int batches = max_batches;
   std::atomic<std::int64_t> points{0};
   const std::string path = NewMapFile(dir);
   const std::string image = dir + "/image.oltsm";
   FaultVfs& vfs = FaultVfs::Get();
   vfs.Reset();
   PowerLossResult res;
-  std::vector<Clock::time_point> ack_time(static_cast<std::size_t>(batches) + 2);
+  std::vector<Clock::time_point> ack_time(static_cast<std::size_t>(max_batches) + 2);
   std::atomic<std::int64_t> acked{0};
   std::mt19937 rng(777);
   vfs.SetCrashHook([&](std::int64_t index) {
@@ -183,11 +182,11 @@ PowerLossResult RunPowerLoss(Durability durability, std::int64_t min_points, int
     if (!store.ok()) return res;
     std::mt19937 wave_rng(5);
     std::int64_t next = 1;
-    while (next <= batches && points.load() < min_points) {
+    while (next <= max_batches && points.load() < min_points) {
       const int wave = 1 + static_cast<int>(wave_rng() % 4);
       std::vector<std::int64_t> ids;
       std::atomic<int> pending{0};
-      for (int k = 0; k < wave && next <= batches; ++k, ++next) {
+      for (int k = 0; k < wave && next <= max_batches; ++k, ++next) {
         pending.fetch_add(1);
         const std::int64_t id = next;
         (*store)->Submit(BatchFor(id), [&, id](core::Status s, std::int64_t) {

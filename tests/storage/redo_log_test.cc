@@ -110,9 +110,9 @@ TEST(RedoLogTest, SwitchesFilesAndReleasesFoldedOnesInPlace) {
   EXPECT_EQ(std::filesystem::file_size(names[1]), 5u * 120);
   EXPECT_EQ((*log)->bytes(), 15 * 120);
   ExpectRevisions(Recover(db, 0, rotate), 1, 15);
-  ASSERT_TRUE((*log)->Release(9).ok());  // record 10 not yet folded: kept
+  (*log)->Release(9);  // record 10 not yet folded: kept
   EXPECT_EQ((*log)->bytes(), 15 * 120);
-  ASSERT_TRUE((*log)->Release(12).ok());
+  (*log)->Release(12);
   EXPECT_EQ((*log)->bytes(), 5 * 120);
   EXPECT_EQ(std::filesystem::file_size(names[0]), 10u * 120);  // emptied in place
   ExpectRevisions(Recover(db, 12, rotate), 13, 15);
@@ -123,9 +123,9 @@ TEST(RedoLogTest, SwitchesFilesAndReleasesFoldedOnesInPlace) {
   EXPECT_EQ((*log)->bytes(), 12 * 120);
   // Records 3..10 still lie after 21 and 22: they do not continue them.
   ExpectRevisions(Recover(db, 12, rotate), 13, 22);
-  ASSERT_TRUE((*log)->Release(20).ok());  // the second file, folded
+  (*log)->Release(20);  // the second file, folded
   ExpectRevisions(Recover(db, 20, rotate), 21, 22);
-  ASSERT_TRUE((*log)->Reset().ok());
+  (*log)->Reset();
   EXPECT_EQ((*log)->bytes(), 0);
   EXPECT_TRUE(Recover(db, 22, rotate).empty());
   ASSERT_TRUE((*log)->Remove().ok());

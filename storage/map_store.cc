@@ -783,6 +783,7 @@ void MapStore::Impl::Finish(Committed& c, const core::Status& status) {
     return;
   }
   if (redo) {
+    bool wake_folder = false;
     // Queued for the folder before the revision is published: a reader that
     // sees the revision and waits for its fold finds it queued.
     {
@@ -794,18 +795,27 @@ void MapStore::Impl::Finish(Committed& c, const core::Status& status) {
         folded_cv.wait(lock, [&] { return fold_queue.size() < backlog || fold_failed || fold_stop; });
       }
       fold_queue.push_back({c.info.revision, std::move(c.redo_batches), Clock::now()});
+      // The folder waits for the first queued record's due time, which only
+      // the first record sets: later ones need not wake it (a thousand
+      // wake-ups a second at a fleet's rate, each a context switch).
+      wake_folder = fold_queue.size() == 1;
     }
-    fold_cv.notify_one();
+    if (wake_folder) fold_cv.notify_one();
   }
   revision.store(c.info.revision);
   // Activity for the checkpointer (with the redo log the WAL grows at folds,
   // which count too): it truncates the WAL only once writes stop, not in the
   // second between two folds.
+  // It wakes on its own every idle_truncate_ms and then sees the count
+  // moved; it is woken at once only when the WAL has reached its
+  // checkpoint size (never between folds with the redo log).
   {
     std::lock_guard<std::mutex> lock(ckpt_mutex);
     ++commits;
   }
-  ckpt_cv.notify_one();
+  if (options.checkpoint_wal_bytes <= 0 || wal_frames.load() * page_size >= options.checkpoint_wal_bytes) {
+    ckpt_cv.notify_one();
+  }
   for (Job& j : c.jobs) {
     if (!j.done) continue;
     // The disk's share of the batch's time in the store: held back for a

@@ -13,6 +13,7 @@ add_library(oltsm_api
   import_decoder.cc
   index_maintainer.cc
   layout_publisher.cc
+  loop_lag.cc
   place_worker.cc
   compute_queue.cc
   helper_lanes.cc

@@ -305,6 +305,7 @@ void App::Metrics(RequestContext, Respond respond) {
                                 runtime->admission_delay_ms(), runtime->queued_frames(), runtime->shedding(),
                                 runtime->shed_episodes());
   }
+  metrics->SetLoopLag(loop_lag_, std::chrono::steady_clock::now());
   respond(TextResponse(200, MetricsContentType(), metrics->Text()));
 }
 

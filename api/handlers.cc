@@ -61,6 +61,7 @@ MapRuntimeOptions App::RuntimeOptions() const {
   o.index_shed_refresh_ms = options_.index_shed_refresh_ms;
   o.shed_hold_ms = options_.shed_hold_ms;
   o.layout_refresh_ms = options_.layout_refresh_ms;
+  o.layout_shed_refresh_ms = options_.layout_shed_refresh_ms;
   o.max_queue_delay_ms = options_.max_queue_delay_ms;
   o.admission.target_ms = options_.admission_target_ms;
   o.admission.quantile = options_.admission_quantile;

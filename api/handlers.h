@@ -98,6 +98,7 @@ class App {
   // The nice value the localize thread and its helpers run at: −10
   // (ThreadRole::kInteractive) when the process may raise priorities, else 0.
   int localize_nice() const;
+  LoopLag& loop_lag() { return loop_lag_; }
   void set_shutting_down() { shutting_down_.store(true); }
 
  private:
@@ -126,6 +127,9 @@ class App {
   std::unique_ptr<storage::Catalog> catalog_;
   std::unique_ptr<Authenticator> auth_;
   ServiceMetrics metrics_;  // the /metrics registry (api/metrics.h)
+  // The I/O threads' event-loop lag (the server's probe records it,
+  // /metrics shows it).
+  LoopLag loop_lag_;
   std::mutex maps_mutex_;  // guards maps_ (open, close, lookup)
   std::map<std::string, std::shared_ptr<MapRuntime>> maps_;
   std::atomic<bool> ready_{false};

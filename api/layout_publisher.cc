@@ -6,8 +6,9 @@
 
 namespace oltsm::api {
 
-LayoutPublisher::LayoutPublisher(Source source, std::chrono::milliseconds interval)
-    : source_(std::move(source)), interval_(interval) {
+LayoutPublisher::LayoutPublisher(Source source, std::chrono::milliseconds interval,
+                                 std::chrono::milliseconds shed_interval)
+    : source_(std::move(source)), interval_(interval), shed_interval_(std::max(interval, shed_interval)) {
   if (interval_.count() > 0) thread_ = std::thread([this] { Run(); });
 }
 
@@ -40,6 +41,18 @@ void LayoutPublisher::Invalidate(std::int64_t revision) {
   floor_ = std::max(floor_, revision);
 }
 
+void LayoutPublisher::SetShedding(bool shedding) {
+  {
+    std::lock_guard lock(mutex_);
+    if (shedding_ == shedding) return;
+    shedding_ = shedding;
+    if (last_end_ == std::chrono::steady_clock::time_point{}) return;  // no solve yet: due now
+    next_due_ = last_end_ + std::max<std::chrono::steady_clock::duration>(shedding ? shed_interval_ : interval_,
+                                                                         4 * last_took_);
+  }
+  cv_.notify_all();
+}
+
 void LayoutPublisher::Stop() {
   {
     std::lock_guard lock(mutex_);
@@ -69,7 +82,9 @@ void LayoutPublisher::Run() {
     cv_.wait(lock, [&] { return stop_ || wanted_ > std::max(tried_, frames_ ? frames_->revision : 0); });
     if (stop_) return;
     if (std::chrono::steady_clock::now() < next_due_) {
-      cv_.wait_until(lock, next_due_, [&] { return stop_; });
+      // Woken early by SetShedding (a new due time) or Stop.
+      const auto due = next_due_;
+      cv_.wait_until(lock, due, [&] { return stop_ || next_due_ != due; });
       continue;
     }
     lock.unlock();
@@ -84,8 +99,10 @@ void LayoutPublisher::Run() {
     const auto took = std::chrono::steady_clock::now() - started;
     lock.lock();
     last_solve_seconds_ = std::chrono::duration<double>(took).count();
-    next_due_ = std::chrono::steady_clock::now() +
-                std::max<std::chrono::steady_clock::duration>(interval_, 4 * took);
+    last_end_ = std::chrono::steady_clock::now();
+    last_took_ = took;
+    next_due_ = last_end_ + std::max<std::chrono::steady_clock::duration>(shedding_ ? shed_interval_ : interval_,
+                                                                         4 * took);
     if (!solved) {
       // No graph, or the solver failed: not tried again for this revision.
       tried_ = std::max(tried_, revision);

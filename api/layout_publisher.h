@@ -15,6 +15,13 @@
 // nothing. One runs at most every max(interval, 4 × the last solve's time),
 // at a lower CPU priority than mapping, so the frames trail the graph by
 // about that much. An export solving its own revision offers its frames.
+//
+// While the map sheds its background work past capacity (MapRuntime), the
+// interval is shed_interval instead: at 64 robots × 30 frames/s on a
+// 27k-node map a solve took 0.23 s once a second, 8 % of a core, for the
+// loop-closure checks that asked; every 4 s it took 0.27 s of CPU in 10 s
+// instead of 0.75, and the checks took no more (docs/PERFORMANCE.md
+// "Twenty-first session").
 
 #include <chrono>
 #include <condition_variable>
@@ -36,8 +43,9 @@ class LayoutPublisher {
   using Source = std::function<std::pair<std::shared_ptr<const core::Graph>, std::int64_t>()>;
 
   // `interval` 0: publishes nothing (Get and Current give null, Offer
-  // keeps nothing, no thread).
-  LayoutPublisher(Source source, std::chrono::milliseconds interval);
+  // keeps nothing, no thread). `shed_interval` below `interval`: the same.
+  LayoutPublisher(Source source, std::chrono::milliseconds interval,
+                  std::chrono::milliseconds shed_interval = std::chrono::milliseconds(0));
   ~LayoutPublisher();  // Stop()s
   LayoutPublisher(const LayoutPublisher&) = delete;
   LayoutPublisher& operator=(const LayoutPublisher&) = delete;
@@ -53,6 +61,10 @@ class LayoutPublisher {
   // mean other nodes, so the frames are dropped, and frames of an earlier
   // revision (a solve running now, an export's) are not kept.
   void Invalidate(std::int64_t revision);
+  // Whether the map sheds its background work: solves at most every
+  // shed_interval while it does. When it stops, the next solve is due an
+  // interval after the last. Thread-safe.
+  void SetShedding(bool shedding);
   // Stops the thread after a solve in progress. Idempotent.
   void Stop();
 
@@ -64,6 +76,7 @@ class LayoutPublisher {
 
   const Source source_;
   const std::chrono::milliseconds interval_;
+  const std::chrono::milliseconds shed_interval_;
 
   mutable std::mutex mutex_;  // guards everything below
   std::condition_variable cv_;
@@ -72,6 +85,9 @@ class LayoutPublisher {
   std::int64_t tried_ = 0;    // the newest revision a solve failed at
   std::int64_t floor_ = 0;    // frames of an earlier revision are not kept
   bool stop_ = false;
+  bool shedding_ = false;
+  std::chrono::steady_clock::time_point last_end_{};  // when the last solve ended
+  std::chrono::steady_clock::duration last_took_{};   // how long it took
   std::chrono::steady_clock::time_point next_due_{};
   std::size_t solves_ = 0;
   double last_solve_seconds_ = 0;

@@ -92,7 +92,8 @@ core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRec
         const std::int64_t revision = s->revision;
         return std::make_pair(std::shared_ptr<const core::Graph>(s, &s->graph), revision);
       },
-      std::chrono::milliseconds(std::max(options.layout_refresh_ms, 0)));
+      std::chrono::milliseconds(std::max(options.layout_refresh_ms, 0)),
+      std::chrono::milliseconds(std::max(options.layout_shed_refresh_ms, 0)));
   rt->strand_ = std::thread([raw = rt.get()] { raw->RunStrand(); });
   return rt;
 }
@@ -227,6 +228,7 @@ void MapRuntime::UpdateShedding() {
   shedding_.store(shed, std::memory_order_relaxed);
   if (shed) shed_entered_.fetch_add(1, std::memory_order_relaxed);
   mapper_->SetShedding(shed);
+  layout_->SetShedding(shed);
 }
 
 core::Status MapRuntime::Offer() {

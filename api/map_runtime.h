@@ -121,7 +121,8 @@ struct MapRuntimeOptions {
   // two intervals in a row (it refuses after five), its background work
   // gives way to the frames until shed_hold_ms after the last such sign:
   // index rounds at most every index_shed_refresh_ms (the index then trails
-  // the graph by up to that), each session's loop-closure checks at most
+  // the graph by up to that), layout solves at most every
+  // layout_shed_refresh_ms, each session's loop-closure checks at most
   // every core::MapperOptions::loop_closure_shed_interval_s (2 s) of its
   // stamps. Relocalization, localization and exports are not shed.
   // shed_hold_ms 0 = never shed.
@@ -132,6 +133,9 @@ struct MapRuntimeOptions {
   // 0 = none published: every query solves its regions and its anchor's
   // component, every export its components (the side-by-side baseline).
   int layout_refresh_ms = 1000;
+  // While the map sheds, at most this often (ms; not below
+  // layout_refresh_ms).
+  int layout_shed_refresh_ms = 4000;
   storage::MapStoreOptions store;
 };
 

@@ -106,6 +106,17 @@ struct ServiceMetrics::Impl {
           .Name("oltsm_map_shed_episodes")
           .Help("Times the map began to shed its background work since it was opened")
           .Register(registry);
+  prometheus::Gauge& loop_lag = prometheus::BuildGauge()
+                                    .Name("oltsm_io_loop_lag_seconds")
+                                    .Help("0.75 quantile of how late the I/O threads ran a handler that was due, over "
+                                          "the last 100 ms (their event-loop probe)")
+                                    .Register(registry)
+                                    .Add({});
+  prometheus::Gauge& loop_lag_max = prometheus::BuildGauge()
+                                        .Name("oltsm_io_loop_lag_max_seconds")
+                                        .Help("Longest the I/O threads ran a due handler late over the last second")
+                                        .Register(registry)
+                                        .Add({});
   prometheus::Gauge& localize_nice = prometheus::BuildGauge()
                                          .Name("oltsm_localize_thread_nice")
                                          .Help("Nice value the localize threads run at (-10, or 0 when raising "
@@ -199,6 +210,12 @@ void ServiceMetrics::SetAdmissionGauges(const std::string& map, double refuse_fr
   impl_->queued_frames.Add(labels).Set(static_cast<double>(queued_frames));
   impl_->shedding.Add(labels).Set(shedding ? 1.0 : 0.0);
   impl_->shed_episodes.Add(labels).Set(static_cast<double>(shed_episodes));
+}
+
+void ServiceMetrics::SetLoopLag(const LoopLag& lag, std::chrono::steady_clock::time_point now) {
+  using std::chrono::milliseconds;
+  impl_->loop_lag.Set(lag.Between(now - milliseconds(100), now, 0.75).quantile_ms / 1000.0);
+  impl_->loop_lag_max.Set(lag.Between(now - milliseconds(1000), now, 1.0).max_ms / 1000.0);
 }
 
 void ServiceMetrics::SetLocalizeNice(int nice) { impl_->localize_nice.Set(nice); }

@@ -21,18 +21,24 @@
 //   oltsm_map_admission_delay_seconds{map},
 //   oltsm_map_queued_frames{map}, oltsm_map_shedding{map},
 //   oltsm_map_shed_episodes{map}                     gauges of admission, set at each scrape
+//   oltsm_io_loop_lag_seconds, oltsm_io_loop_lag_max_seconds
+//                                                    the I/O threads' event-loop lag (api/loop_lag.h):
+//                                                    its 0.75 quantile over the last 100 ms and its
+//                                                    maximum over the last second, at each scrape
 //   oltsm_localize_thread_nice                       nice value of the localize threads (−10, or 0
 //                                                    when raising priorities is not permitted)
 //
 // Label values are bounded: at most kMaxMapLabels distinct maps, later ones
 // count under map="_other"; routes are the route table's patterns.
 
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "api/loop_lag.h"
 #include "api/map_runtime.h"
 #include "core/place_recognizer.h"
 
@@ -75,6 +81,8 @@ class ServiceMetrics {
   void SetAdmissionGauges(const std::string& map, double refuse_fraction, std::uint64_t refused,
                           double delay_ms, std::size_t queued_frames, bool shedding = false,
                           std::uint64_t shed_episodes = 0);
+  // Sets the event-loop lag gauges (api/loop_lag.h) from `lag`, as of `now`.
+  void SetLoopLag(const LoopLag& lag, std::chrono::steady_clock::time_point now);
   // Sets the nice value the localize threads run at (App::localize_nice).
   void SetLocalizeNice(int nice);
   // The Prometheus text exposition (format 0.0.4) of everything above.

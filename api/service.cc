@@ -106,6 +106,8 @@ HttpResponse Service::HandleSync(HttpRequest request) {
 
 bool Service::Ready() const { return impl_ && impl_->app->ready() && !impl_->app->shutting_down(); }
 
+LoopLag& Service::loop_lag() { return impl_->app->loop_lag(); }
+
 int Service::LocalizeNice() const { return impl_ ? impl_->app->localize_nice() : 0; }
 
 void Service::Shutdown() {

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "api/http.h"
+#include "api/loop_lag.h"
 #include "api/stream.h"
 #include "core/status.h"
 
@@ -28,6 +29,7 @@ struct ServiceOptions {
   int index_shed_refresh_ms = 4000;  // MapRuntimeOptions::index_shed_refresh_ms for every map
   int shed_hold_ms = 5000;           // MapRuntimeOptions::shed_hold_ms for every map
   int layout_refresh_ms = 1000;  // MapRuntimeOptions::layout_refresh_ms for every map
+  int layout_shed_refresh_ms = 4000;  // MapRuntimeOptions::layout_shed_refresh_ms for every map
   int max_queue_delay_ms = 40; // MapRuntimeOptions::max_queue_delay_ms for every map
   // MapRuntimeOptions::admission.target_ms and .quantile for every map (0:
   // off; the server's --admission-target-ms defaults to 0.8, its
@@ -71,6 +73,10 @@ class Service {
   // The nice value the localize threads run at (−10, or 0 when the process
   // may not raise priorities: storage/thread_role.h).
   int LocalizeNice() const;
+  // Where the server's event-loop probe records the I/O threads' lag
+  // (api/loop_lag.h; server/loop_probe.h). Thread-safe; valid while the
+  // service lives.
+  LoopLag& loop_lag();
   // Stops taking writes, commits everything accepted, closes the maps. Every
   // pending Respond has been called when it returns; none is called after.
   // After it began, requests are answered 503 with Retry-After. Idempotent.

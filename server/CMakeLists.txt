@@ -3,6 +3,7 @@ add_library(oltsm_server
   http_message.cc
   http_session.cc
   listener.cc
+  loop_probe.cc
   log.cc
   options.cc
   server.cc

@@ -60,6 +60,11 @@ CommandLine ParseCommandLine(int argc, char** argv) {
                  "solves its regions and its anchor's component)")
       ->capture_default_str()
       ->check(CLI::Range(0, 600000));
+  app.add_option("--layout-shed-refresh-ms", options.layout_shed_refresh_ms,
+                 "most often (ms) the component frames are re-solved while the map sheds (not below "
+                 "--layout-refresh-ms)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 600000));
   app.add_option("--max-queue-delay-ms", options.max_queue_delay_ms,
                  "refuse a frame (503, Retry-After) when the frames queued ahead on its map would take "
                  "longer than this to map (0: off)")

@@ -12,6 +12,7 @@
 
 #include "api/service.h"
 #include "server/listener.h"
+#include "server/loop_probe.h"
 #include "server/log.h"
 #include "server/stream.h"
 #include "storage/thread_role.h"
@@ -26,6 +27,10 @@ namespace {
 // From the signal, connections get this long to finish before the I/O
 // threads are stopped regardless (the process must be gone within 5 s).
 constexpr std::chrono::milliseconds kDrainBudget{4000};
+
+// How often the I/O threads' event-loop lag is sampled (api/loop_lag.h):
+// 200 wake-ups a second, 20 samples in the 100 ms the gauge looks at.
+constexpr std::chrono::microseconds kLoopProbePeriod{5000};
 
 // What GET routes a person starting the server may try first; the full list
 // is the route table (api/routes.cc) and /openapi.json.
@@ -64,6 +69,7 @@ int RunServer(const ServerOptions& options) {
   service_options.index_shed_refresh_ms = options.index_shed_refresh_ms;
   service_options.shed_hold_ms = options.shed_hold_ms;
   service_options.layout_refresh_ms = options.layout_refresh_ms;
+  service_options.layout_shed_refresh_ms = options.layout_shed_refresh_ms;
   service_options.max_queue_delay_ms = options.max_queue_delay_ms;
   service_options.admission_target_ms = AdmissionTargetMs(options);
   service_options.admission_quantile = options.admission_quantile;
@@ -98,6 +104,8 @@ int RunServer(const ServerOptions& options) {
     });
 
     listener->Run();
+    auto probe = std::make_shared<LoopProbe>(ioc, service->loop_lag(), kLoopProbePeriod);
+    probe->Start();
     std::vector<std::thread> pool;
     pool.reserve(static_cast<std::size_t>(options.threads));
     for (int i = 0; i < options.threads; ++i) pool.emplace_back([&ioc] {
@@ -127,6 +135,7 @@ int RunServer(const ServerOptions& options) {
     LogLine("shutting down").Int("signal", signal_number).Int("connections", static_cast<std::int64_t>(state->connection_count())).Info();
 
     listener->Stop();
+    probe->Stop();
     state->ShutdownAll();
     // Commits everything accepted; the answers it releases are written by
     // the connections, which then close.

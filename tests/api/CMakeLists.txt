@@ -11,6 +11,7 @@ add_executable(oltsm_api_tests
   helper_lanes_test.cc
   json_push_test.cc
   json_util_test.cc
+  loop_lag_test.cc
   maps_api_test.cc
   router_test.cc
 )

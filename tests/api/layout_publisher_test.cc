@@ -93,6 +93,28 @@ TEST(LayoutPublisherTest, SolvesAtMostEveryInterval) {
   EXPECT_EQ(p.solves(), 2u);  // the waiting asks became one solve
 }
 
+// While the map sheds, solves wait for the shed interval; when it stops,
+// the asks that waited are solved an interval after the last solve.
+TEST(LayoutPublisherTest, WhileSheddingSolvesAtMostEveryShedInterval) {
+  FakeMap m;
+  Fill(m);
+  LayoutPublisher p(m.Source(), 20ms, 60s);
+  p.Get(m.revision);
+  ASSERT_NE(WaitForRevision(p, 5), nullptr);
+  p.SetShedding(true);
+  for (int r = 6; r < 30; ++r) {
+    m.revision = r;
+    p.Get(r);
+    std::this_thread::sleep_for(10ms);
+  }
+  // 240 ms of asking, past the 20 ms interval ten times over.
+  EXPECT_EQ(p.solves(), 1u);
+  EXPECT_EQ(p.Current()->revision, 5);
+  p.SetShedding(false);
+  ASSERT_NE(WaitForRevision(p, 29), nullptr);
+  EXPECT_EQ(p.solves(), 2u);
+}
+
 // An export's frames are kept when newer; an import drops the frames and
 // keeps none older than it.
 TEST(LayoutPublisherTest, OfferKeepsNewerAndInvalidateDropsOlder) {

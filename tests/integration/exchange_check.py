@@ -138,6 +138,15 @@ if types.get("oltsm_frames_received_total") != "counter":
     fail("/metrics has no counter oltsm_frames_received_total (the frame hooks of api/metrics.h are not wired "
          "into App::PostFrames yet)")
 received0 = metric(samples, "oltsm_frames_received_total", map="hall") or 0.0
+# The I/O threads' event-loop probe (server/loop_probe.h) runs from the start:
+# its handler is never early, so the last second's longest lag is above 0.
+if types.get("oltsm_io_loop_lag_seconds") != "gauge" or types.get("oltsm_io_loop_lag_max_seconds") != "gauge":
+    fail("/metrics has no gauges oltsm_io_loop_lag_seconds / oltsm_io_loop_lag_max_seconds")
+lag_max = metric(samples, "oltsm_io_loop_lag_max_seconds")
+if not lag_max or lag_max <= 0 or lag_max > 5:
+    fail(f"/metrics oltsm_io_loop_lag_max_seconds = {lag_max}: the event-loop probe is not running")
+ok(f"event-loop lag on /metrics: {metric(samples, 'oltsm_io_loop_lag_seconds') * 1000:.3f} ms (0.75 quantile), "
+   f"{lag_max * 1000:.3f} ms (max over 1 s)")
 for start in range(0, len(frames), 8):
     batch = frames[start:start + 8]
     body = json.dumps({"frames": batch}).encode()

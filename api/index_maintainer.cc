@@ -56,6 +56,7 @@ void IndexMaintainer::Note(const core::GraphDelta& delta) {
 }
 
 std::optional<std::chrono::steady_clock::time_point> IndexMaintainer::Offer(const core::Graph& graph, bool shedding) {
+  shedding_.store(shedding, std::memory_order_relaxed);
   std::lock_guard lock(mutex_);
   if (noted_.empty() || stop_) return std::nullopt;
   const auto now = std::chrono::steady_clock::now();
@@ -91,6 +92,26 @@ core::Status IndexMaintainer::Rebuild(const core::Graph& graph) {
 
 void IndexMaintainer::Run() {
   storage::SetThreadRole("oltsm-index", storage::ThreadRole::kBackground);
+  // Past capacity a round gives the cores away as it goes: after every
+  // WalkIndex::kPaceNodes roots it sleeps twice as long as they took, so it
+  // runs in slices of a few milliseconds, at most a third of the time. At
+  // nice +10 alone it ran in one burst (a round after a 4 s shed interval:
+  // 0.4 s of CPU in 0.6 s, with the cores full and the I/O threads waiting
+  // up to 10 ms for one: docs/PERFORMANCE.md "Twenty-first session").
+  // Only here: a Rebuild runs the same matcher on the strand, which never
+  // sleeps.
+  const std::thread::id round_thread = std::this_thread::get_id();
+  auto slice_start = std::chrono::steady_clock::now();
+  matcher_.SetPace([this, round_thread, &slice_start] {
+    const auto now = std::chrono::steady_clock::now();
+    if (std::this_thread::get_id() == round_thread && shedding_.load(std::memory_order_relaxed) &&
+        !stopping_.load(std::memory_order_relaxed)) {
+      paced_sleeps_.fetch_add(1, std::memory_order_relaxed);
+      std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(2 * (now - slice_start),
+                                                                                std::chrono::milliseconds(20)));
+    }
+    slice_start = std::chrono::steady_clock::now();
+  });
   for (;;) {
     core::Graph graph;
     std::vector<core::NodeId> ids;
@@ -105,6 +126,7 @@ void IndexMaintainer::Run() {
     }
     // One round: the regions around every node touched since the last round,
     // recomputed once against the graph as it is now.
+    slice_start = std::chrono::steady_clock::now();
     matcher_.Note(ids);
     core::Result<const core::WalkIndex*> index = matcher_.Index(graph);
     std::shared_ptr<const core::WalkIndex> copy;
@@ -129,6 +151,7 @@ void IndexMaintainer::Run() {
 }
 
 void IndexMaintainer::Stop() {
+  stopping_.store(true);
   {
     std::lock_guard lock(mutex_);
     stop_ = true;

@@ -20,6 +20,7 @@
 // the localizer drops postings of nodes its graph snapshot does not hold.
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <functional>
@@ -85,6 +86,8 @@ class IndexMaintainer {
   // Rounds run so far, and nodes they recomputed (observability, tests).
   std::size_t rounds() const;
   std::size_t recomputed_nodes() const;
+  // Times a round slept to give the cores away (while shedding).
+  std::size_t paced_sleeps() const { return paced_sleeps_.load(std::memory_order_relaxed); }
 
  private:
   IndexMaintainer(std::chrono::milliseconds refresh, std::chrono::milliseconds shed_refresh, PublishIndex publish)
@@ -104,6 +107,10 @@ class IndexMaintainer {
   std::vector<core::NodeId> handed_ids_;  // its touched ids
   bool busy_ = false;
   bool stop_ = false;
+  // The last Offer's `shedding`, and Stop begun: read by the round's pace.
+  std::atomic<bool> shedding_{false};
+  std::atomic<bool> stopping_{false};
+  std::atomic<std::size_t> paced_sleeps_{0};
   std::chrono::steady_clock::time_point last_round_end_{};
   std::size_t rounds_ = 0;
   std::size_t recomputed_ = 0;

@@ -109,7 +109,7 @@ void LocalizerPlaceMatcher::Flush(const Graph& graph) {
   // WalkIndex::Update resolves each id against the graph as it is now, so a
   // node merged away after it was noted loses its postings, and one noted
   // twice is recomputed once.
-  if (index_ && !index_->Update(graph, deferred_).ok()) index_.reset();
+  if (index_ && !index_->Update(graph, deferred_, &pace_).ok()) index_.reset();
   deferred_.clear();
 }
 

@@ -72,6 +72,8 @@ class LocalizerPlaceMatcher : public PlaceMatcher {
   // Brings the index up to date with `graph` (the graph the deltas were made
   // on). A failed update drops the index; the next read rebuilds it.
   void Flush(const Graph& graph);
+  // Called while Flush recomputes walks (WalkIndex::Update's `pace`).
+  void SetPace(std::function<void()> pace) { pace_ = std::move(pace); }
 
   // The walk index kept over `graph`, flushed, built now if not yet. The
   // map's readers publish copies of it, so a map holds one index, not two.
@@ -97,6 +99,7 @@ class LocalizerPlaceMatcher : public PlaceMatcher {
   FramesSource frames_;  // set: regions from the published frames
   std::optional<WalkIndex> index_;
   std::vector<NodeId> deferred_;  // touched since the last flush (may repeat)
+  std::function<void()> pace_;
 };
 
 }  // namespace oltsm::core

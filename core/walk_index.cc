@@ -275,7 +275,7 @@ void WalkIndex::Compact() {
   runs_.clear();
 }
 
-Status WalkIndex::Update(const Graph& graph, const std::vector<NodeId>& changed) {
+Status WalkIndex::Update(const Graph& graph, const std::vector<NodeId>& changed, const std::function<void()>* pace) {
   last_recomputed_ = 0;
   if (!base_) base_ = MakeRun({}, 0, 0);  // a default-constructed index
   if (graph.max_id().valid()) Info(graph.max_id());
@@ -343,6 +343,7 @@ Status WalkIndex::Update(const Graph& graph, const std::vector<NodeId>& changed)
     const Node* n = graph.FindNode(id);
     if (!n || n->state != NodeState::kActive) continue;
     ++last_recomputed_;
+    if (pace && *pace && last_recomputed_ % kPaceNodes == 0) (*pace)();
     info.indexed = true;
     ++indexed_nodes_;
     const auto node = static_cast<std::uint32_t>(id.value);

@@ -36,6 +36,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -92,7 +93,12 @@ class WalkIndex {
   // when it changed activity or is new, or was merged into: walk_index.cc).
   // For an edge, pass both ends. Merged-away, retired and unknown ids lose
   // their postings.
-  Status Update(const Graph& graph, const std::vector<NodeId>& changed);
+  //
+  // `pace`, when given, is called after every kPaceNodes recomputed roots:
+  // a caller with threads may give the cores away there (core has none; the
+  // map's index thread sleeps in it past capacity: api/index_maintainer.h).
+  static constexpr std::size_t kPaceNodes = 64;
+  Status Update(const Graph& graph, const std::vector<NodeId>& changed, const std::function<void()>* pace = nullptr);
 
   // The live postings of `key`: appends node ids to `out` and returns how
   // many were read (superseded ones are read and skipped). A stop word (df > stop_posting_length) reads nothing and

@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "core/walks.h"
+#include "tests/core/test_worlds.h"
 
 namespace oltsm::api {
 namespace {
@@ -192,6 +193,59 @@ TEST(IndexMaintainerTest, SheddingSpacesTheRounds) {
   EXPECT_FALSE((*m)->Offer(g, false).has_value());
   ASSERT_TRUE(published.WaitFor(2));
   EXPECT_EQ((*m)->rounds(), 2u);
+}
+
+// Intent: past capacity a round gives the cores away as it goes (it sleeps
+// at WalkIndex's pace points) and still publishes the index a build over
+// the graph would be; not shedding, it never sleeps.
+TEST(IndexMaintainerTest, WhileSheddingARoundSleepsAsItGoesAndPublishesTheSameIndex) {
+  core::testing::World w = core::testing::RandomWorld(1500, 5);
+  core::Graph& g = w.graph;
+  Published published;
+  auto m = IndexMaintainer::Start(g, 0ms, published.Sink(), 0ms);
+  ASSERT_TRUE(m.ok());
+  auto retire = [&](std::size_t from) {
+    core::GraphDelta delta;
+    for (std::size_t k = from; k < w.ids.size(); k += 10) {
+      g.MutableNode(w.ids[k])->state = core::NodeState::kRetired;
+      delta.upserted_nodes.push_back(*g.FindNode(w.ids[k]));
+    }
+    (*m)->Note(delta);
+  };
+  retire(0);
+  EXPECT_FALSE((*m)->Offer(g, /*shedding=*/false).has_value());
+  ASSERT_TRUE(published.WaitFor(1));
+  EXPECT_EQ((*m)->paced_sleeps(), 0u);
+  for (int k = 0; k < 500 && !(*m)->current(); ++k) std::this_thread::sleep_for(10ms);
+  retire(5);
+  EXPECT_FALSE((*m)->Offer(g, /*shedding=*/true).has_value());
+  ASSERT_TRUE(published.WaitFor(2));
+  EXPECT_GE((*m)->paced_sleeps(), 2u);
+  std::shared_ptr<const core::WalkIndex> index;
+  {
+    std::lock_guard lock(published.mutex);
+    index = published.indexes.back();
+  }
+  core::Result<core::WalkIndex> built = core::WalkIndex::Build(g, index->options());
+  ASSERT_TRUE(built.ok());
+  EXPECT_EQ(index->indexed_nodes(), built->indexed_nodes());
+  // Every key a live node's walks post reads the same nodes in both.
+  core::WalkGraph wg = core::WalkGraph::OverMap(g);
+  std::size_t keys = 0;
+  for (std::size_t k = 0; k < w.ids.size(); k += 7) {
+    const int v = wg.VertexOf(w.ids[k]);
+    if (v < 0) continue;
+    for (const core::Walk& walk : core::EnumerateWalks(wg, v, index->options().walks)) {
+      std::vector<core::NodeId> a, b;
+      (void)index->Lookup(core::WalkIndexKey(walk), &a);
+      (void)built->Lookup(core::WalkIndexKey(walk), &b);
+      std::sort(a.begin(), a.end());
+      std::sort(b.begin(), b.end());
+      ASSERT_EQ(a, b);
+      ++keys;
+    }
+  }
+  EXPECT_GT(keys, 100u);
 }
 
 // Intent: an offer with nothing noted hands nothing over.

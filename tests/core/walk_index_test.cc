@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <functional>
 #include <optional>
 #include <random>
 #include <string>
@@ -74,6 +75,32 @@ TEST(WalkIndexTest, IncrementalUpdateMatchesRebuild) {
   for (const auto& p : PostingsOf(*index, g, w.ids[20]))
     EXPECT_FALSE(std::binary_search(p.begin(), p.end(), w.ids[21]));
   EXPECT_EQ(index->ComponentOf(added), index->ComponentOf(w.ids[5]));
+}
+
+// The pace hook (what the map's index thread sleeps in past capacity) is
+// called once per WalkIndex::kPaceNodes recomputed roots and changes nothing
+// in the index.
+TEST(WalkIndexTest, PaceIsCalledPerSliceOfRootsAndChangesNothing) {
+  testing::World w = testing::RandomWorld(600, 21);
+  Result<WalkIndex> paced = WalkIndex::Build(w.graph);
+  Result<WalkIndex> plain = WalkIndex::Build(w.graph);
+  ASSERT_TRUE(paced.ok() && plain.ok());
+  Graph& g = w.graph;
+  // Retire a spread of nodes: every one changes its neighbours' walks.
+  std::vector<NodeId> changed;
+  for (std::size_t k = 0; k < w.ids.size(); k += 9) {
+    g.MutableNode(w.ids[k])->state = NodeState::kRetired;
+    changed.push_back(w.ids[k]);
+  }
+  std::size_t calls = 0;
+  const std::function<void()> pace = [&calls] { ++calls; };
+  ASSERT_TRUE(paced->Update(g, changed, &pace).ok());
+  ASSERT_TRUE(plain->Update(g, changed).ok());
+  ASSERT_GT(paced->last_update_recomputed(), 2 * WalkIndex::kPaceNodes);
+  EXPECT_EQ(calls, paced->last_update_recomputed() / WalkIndex::kPaceNodes);
+  EXPECT_EQ(paced->indexed_nodes(), plain->indexed_nodes());
+  EXPECT_EQ(paced->posting_count(), plain->posting_count());
+  for (NodeId id : g.NodeIds()) EXPECT_EQ(PostingsOf(*paced, g, id), PostingsOf(*plain, g, id)) << id.value;
 }
 
 // A random sequence of the changes mapping makes — nodes added and joined,

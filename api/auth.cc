@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <sstream>
 
 #include "api/json_util.h"
@@ -21,6 +23,40 @@ bool ConstantTimeEquals(const std::string& a, const std::string& b) {
     diff |= static_cast<unsigned char>(x ^ y);
   }
   return diff == 0;
+}
+
+std::uint64_t SipHash24(std::uint64_t k0, std::uint64_t k1, std::string_view data) {
+  auto rotl = [](std::uint64_t x, int b) { return (x << b) | (x >> (64 - b)); };
+  std::uint64_t v0 = 0x736f6d6570736575ull ^ k0, v1 = 0x646f72616e646f6dull ^ k1;
+  std::uint64_t v2 = 0x6c7967656e657261ull ^ k0, v3 = 0x7465646279746573ull ^ k1;
+  auto round = [&] {
+    v0 += v1; v1 = rotl(v1, 13); v1 ^= v0; v0 = rotl(v0, 32);
+    v2 += v3; v3 = rotl(v3, 16); v3 ^= v2;
+    v0 += v3; v3 = rotl(v3, 21); v3 ^= v0;
+    v2 += v1; v1 = rotl(v1, 17); v1 ^= v2; v2 = rotl(v2, 32);
+  };
+  auto word = [](const char* p, std::size_t n) {  // little-endian, n ≤ 8 bytes
+    std::uint64_t m = 0;
+    for (std::size_t i = 0; i < n; ++i) m |= static_cast<std::uint64_t>(static_cast<unsigned char>(p[i])) << (8 * i);
+    return m;
+  };
+  const std::size_t full = data.size() / 8 * 8;
+  for (std::size_t i = 0; i < full; i += 8) {
+    const std::uint64_t m = word(data.data() + i, 8);
+    v3 ^= m;
+    round();
+    round();
+    v0 ^= m;
+  }
+  // The last block: the remaining bytes, the length's low byte on top.
+  const std::uint64_t b = word(data.data() + full, data.size() - full) | (static_cast<std::uint64_t>(data.size()) << 56);
+  v3 ^= b;
+  round();
+  round();
+  v0 ^= b;
+  v2 ^= 0xff;
+  for (int i = 0; i < 4; ++i) round();
+  return v0 ^ v1 ^ v2 ^ v3;
 }
 
 bool Principal::MayUseMap(const std::string& map) const {
@@ -42,6 +78,8 @@ core::Result<std::unique_ptr<Authenticator>> Authenticator::FromJson(const std::
   if (!parsed.ok()) return parsed.status();
   auto auth = std::make_unique<Authenticator>();
   auth->enabled_ = true;
+  std::random_device random;
+  for (std::uint64_t& k : auth->key_) k = (static_cast<std::uint64_t>(random()) << 32) ^ random();
   ObjectReader root(*parsed, "");
   const nlohmann::json* tokens = root.Array("tokens", true, 100000);
   OLTSM_RETURN_IF_ERROR(root.Finish());
@@ -73,6 +111,7 @@ core::Result<std::unique_ptr<Authenticator>> Authenticator::FromJson(const std::
       return core::InvalidArgument("rates must be >= 0", at);
     }
     e.principal.index = auth->entries_.size();
+    auth->by_hash_[SipHash24(auth->key_[0], auth->key_[1], e.token)].push_back(e.principal.index);
     auth->entries_.push_back(std::move(e));
   }
   auth->buckets_.resize(auth->entries_.size());
@@ -89,8 +128,11 @@ core::Result<Principal> Authenticator::Authenticate(const std::string& authoriza
   }
   const std::string token = authorization.substr(kBearer.size());
   const Principal* found = nullptr;
-  for (const Entry& e : entries_) {  // no early exit: every entry compared
-    if (ConstantTimeEquals(e.token, token) && !found) found = &e.principal;
+  const auto candidates = by_hash_.find(SipHash24(key_[0], key_[1], token));
+  if (candidates != by_hash_.end()) {
+    for (const std::size_t k : candidates->second) {  // no early exit: each candidate compared
+      if (ConstantTimeEquals(entries_[k].token, token) && !found) found = &entries_[k].principal;
+    }
   }
   if (!found) return core::Status(core::StatusCode::kUnauthenticated, "unknown bearer token");
   return *found;

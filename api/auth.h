@@ -9,12 +9,22 @@
 //     {"token": "…", "role": "operator", "maps": ["*"]},
 //     {"token": "…", "role": "admin"}]}
 // "maps" defaults to ["*"] (every map). Tokens must be ≥ 16 characters.
+//
+// A token is found by its SipHash-2-4 under a key drawn at start (so its
+// time does not grow with the file: up to 100,000 tokens), then compared in
+// constant time with the entries of that hash. Which hashes exist is
+// unknowable without the key, so the lookup's timing tells nothing of the
+// tokens. Until the twenty-first session every entry was compared, O(tokens)
+// per request.
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
+#include <unordered_map>
 #include <vector>
 
 #include "core/status.h"
@@ -69,11 +79,18 @@ class Authenticator {
   };
   bool enabled_ = false;
   std::vector<Entry> entries_;
+  std::array<std::uint64_t, 2> key_{};  // SipHash key, drawn at FromJson
+  std::unordered_map<std::uint64_t, std::vector<std::size_t>> by_hash_;  // SipHash(token) → entries, in file order
   std::mutex mutex_;             // guards buckets_
   std::vector<Bucket> buckets_;  // one per entry
 };
 
 // Constant-time equality of two byte strings (length leaks, content does not).
 bool ConstantTimeEquals(const std::string& a, const std::string& b);
+
+// SipHash-2-4 (Aumasson & Bernstein, "SipHash: a fast short-input PRF",
+// 2012) of `data` under the 128-bit key (k0, k1): a keyed hash whose values
+// an observer without the key cannot predict.
+std::uint64_t SipHash24(std::uint64_t k0, std::uint64_t k1, std::string_view data);
 
 }  // namespace oltsm::api

@@ -101,16 +101,15 @@ void IndexMaintainer::Run() {
   // Only here: a Rebuild runs the same matcher on the strand, which never
   // sleeps.
   const std::thread::id round_thread = std::this_thread::get_id();
-  auto slice_start = std::chrono::steady_clock::now();
-  matcher_.SetPace([this, round_thread, &slice_start] {
+  matcher_.SetPace([this, round_thread] {
+    if (std::this_thread::get_id() != round_thread) return;
     const auto now = std::chrono::steady_clock::now();
-    if (std::this_thread::get_id() == round_thread && shedding_.load(std::memory_order_relaxed) &&
-        !stopping_.load(std::memory_order_relaxed)) {
+    if (shedding_.load(std::memory_order_relaxed) && !stopping_.load(std::memory_order_relaxed)) {
       paced_sleeps_.fetch_add(1, std::memory_order_relaxed);
-      std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(2 * (now - slice_start),
+      std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(2 * (now - slice_start_),
                                                                                 std::chrono::milliseconds(20)));
     }
-    slice_start = std::chrono::steady_clock::now();
+    slice_start_ = std::chrono::steady_clock::now();
   });
   for (;;) {
     core::Graph graph;
@@ -126,7 +125,7 @@ void IndexMaintainer::Run() {
     }
     // One round: the regions around every node touched since the last round,
     // recomputed once against the graph as it is now.
-    slice_start = std::chrono::steady_clock::now();
+    slice_start_ = std::chrono::steady_clock::now();
     matcher_.Note(ids);
     core::Result<const core::WalkIndex*> index = matcher_.Index(graph);
     std::shared_ptr<const core::WalkIndex> copy;

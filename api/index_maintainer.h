@@ -111,6 +111,7 @@ class IndexMaintainer {
   std::atomic<bool> shedding_{false};
   std::atomic<bool> stopping_{false};
   std::atomic<std::size_t> paced_sleeps_{0};
+  std::chrono::steady_clock::time_point slice_start_{};  // the round thread only: when its slice began
   std::chrono::steady_clock::time_point last_round_end_{};
   std::size_t rounds_ = 0;
   std::size_t recomputed_ = 0;

@@ -808,7 +808,7 @@ void MapStore::Impl::Finish(Committed& c, const core::Status& status) {
   // second between two folds.
   // It wakes on its own every idle_truncate_ms and then sees the count
   // moved; it is woken at once only when the WAL has reached its
-  // checkpoint size (never between folds with the redo log).
+  // checkpoint size (with the redo log that happens only after folds).
   {
     std::lock_guard<std::mutex> lock(ckpt_mutex);
     ++commits;

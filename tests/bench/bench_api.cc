@@ -1,0 +1,102 @@
+// bench_api: what the I/O threads spend on a frame before the map sees it.
+// A frame request's body (the ROS 2 wire shape of api/frame_json.h, 8
+// detections: 6 landmarks and 2 people, ~2.5 KB like the campus frames)
+// parsed (ParseJsonBody: depth check, nlohmann DOM) and decoded
+// (FramesFromBody: strict reading, validation against the map) — a third of
+// the I/O threads' CPU at 64 robots × 30 frames/s (docs/PERFORMANCE.md
+// "Twenty-first session"); and a bearer token looked up in files of 200 and
+// 10,000 tokens (api/auth.h).
+
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+#include <string>
+
+#include "api/auth.h"
+#include "api/frame_json.h"
+#include "api/json_util.h"
+#include "core/map_settings.h"
+
+namespace oltsm::api {
+namespace {
+
+std::string Detection(const char* cls, double x, double y, double z) {
+  char text[512];
+  std::snprintf(text, sizeof text,
+                R"({"results":[{"hypothesis":{"class_id":"%s","score":0.8420}}],)"
+                R"("bbox":{"center":{"position":{"x":%.4f,"y":%.4f,"z":%.4f},"orientation":{"x":0,"y":0,"z":0,"w":1}},)"
+                R"("size":{"x":0.5019,"y":0.5090,"z":1.8264}},"colour":"white"})",
+                cls, x, y, z);
+  return text;
+}
+
+std::string FrameBody() {
+  std::string body =
+      R"({"robot_id":"campus-c0","boot_id":"campus-c0-seed1","seq":1,"stamp":{"sec":1700036000,"nanosec":0},)"
+      R"("compass_heading_deg":90.6799,"extrinsics":{"header":{"frame_id":"base_link"},"child_frame_id":"camera",)"
+      R"("transform":{"translation":{"x":0.3000,"y":0.0000,"z":1.2000},)"
+      R"("rotation":{"x":-0.521334,"y":0.521334,"z":-0.477714,"w":0.477714}}},)"
+      R"("odometry":{"pose":{"position":{"x":0.0000,"y":0.0000,"z":0.0000},)"
+      R"("orientation":{"x":0.000000,"y":0.000000,"z":0.000000,"w":1.000000}}},)"
+      R"("detections":{"header":{"stamp":{"sec":1700036000,"nanosec":0},"frame_id":"camera"},"detections":[)";
+  const char* classes[] = {"door", "person", "sign", "pillar", "person", "chair", "table", "trash_can"};
+  for (int k = 0; k < 8; ++k) {
+    if (k > 0) body.push_back(',');
+    body.append(Detection(classes[k], 0.3 * k - 1.0, -0.2 * k + 0.5, 2.0 + 1.3 * k));
+  }
+  body.append("]}}");
+  return body;
+}
+
+core::MapSettings Settings() {
+  core::MapSettings s;
+  s.name = "bench";
+  s.landmark_classes = core::DefaultLandmarkClasses();
+  s.dynamic_classes = {"person"};
+  return s;
+}
+
+void BM_FrameDecode(benchmark::State& state) {
+  const std::string body = FrameBody();
+  const core::MapSettings settings = Settings();
+  for (auto _ : state) {
+    auto parsed = ParseJsonBody(body);
+    if (!parsed.ok()) {
+      state.SkipWithError(parsed.status().ToString().c_str());
+      return;
+    }
+    auto frames = FramesFromBody(*parsed, settings);
+    if (!frames.ok() || frames->size() != 1) {
+      state.SkipWithError(frames.ok() ? "not one frame" : frames.status().ToString().c_str());
+      return;
+    }
+    benchmark::DoNotOptimize(frames);
+  }
+  state.counters["body_bytes"] = static_cast<double>(body.size());
+}
+BENCHMARK(BM_FrameDecode);
+
+void BM_Authenticate(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  std::string text = R"({"tokens":[)";
+  for (int i = 0; i < n; ++i) {
+    if (i > 0) text.push_back(',');
+    text.append(R"({"token":"fleet-token-)").append(std::to_string(100000 + i));
+    text.append(R"(","role":"robot","robot_id":"r)").append(std::to_string(i)).append(R"("})");
+  }
+  text.append("]}");
+  auto auth = Authenticator::FromJson(text);
+  if (!auth.ok()) {
+    state.SkipWithError(auth.status().ToString().c_str());
+    return;
+  }
+  const std::string header = std::string("Bearer fleet-token-").append(std::to_string(100000 + n / 2));
+  for (auto _ : state) benchmark::DoNotOptimize((*auth)->Authenticate(header));
+  state.counters["tokens"] = n;
+}
+BENCHMARK(BM_Authenticate)->Arg(200)->Arg(10000);
+
+}  // namespace
+}  // namespace oltsm::api
+
+BENCHMARK_MAIN();

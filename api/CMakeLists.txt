@@ -33,7 +33,7 @@ add_library(oltsm_api
 add_library(oltsm::api ALIAS oltsm_api)
 target_include_directories(oltsm_api PUBLIC ${OLTSM_SOURCE_ROOT})
 target_link_libraries(oltsm_api PUBLIC oltsm::core oltsm::storage nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE oltsm_warnings prometheus-cpp::core)
+  PRIVATE oltsm_warnings prometheus-cpp::core simdjson::simdjson)
 
 # The OpenAPI document, embedded at build time as a raw string literal
 # (served verbatim at GET /openapi.json).

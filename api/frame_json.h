@@ -17,7 +17,9 @@
 //                                 "id"?, "colour"?}]}}
 
 #include <nlohmann/json_fwd.hpp>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/frame.h"
@@ -38,5 +40,27 @@ core::Result<core::Frame> FrameFromJson(const nlohmann::json& value, const std::
 // A frames body: one frame object, or {"frames": [ ... ]} (validated whole:
 // the first invalid frame fails everything, naming its index).
 core::Result<std::vector<core::Frame>> FramesFromBody(const nlohmann::json& body, const core::MapSettings& settings);
+
+// The frame path (POST /maps/{map}/frames, the robot stream): the same
+// decoding from the body's text, parsed with simdjson instead of into
+// nlohmann's DOM (a tenth of the time: docs/PERFORMANCE.md). Faults are
+// those of ParseJsonBody + FramesFromBody, with one more: a field given
+// twice is refused ("field given more than once"; nlohmann's DOM keeps the
+// last). A body simdjson refuses goes to nlohmann, which names the byte of a
+// syntax error or decodes the few documents only it accepts. `*batch` tells
+// whether the body was {"frames": [...]}.
+core::Result<std::vector<core::Frame>> FramesFromText(std::string_view text, const core::MapSettings& settings,
+                                                      bool* batch);
+
+// One robot-stream message: a frame object, decoded as FramesFromText does,
+// and what the stream answers with even when it does not decode.
+struct FrameMessage {
+  bool is_object = false;               // false: not a JSON object (status says why)
+  std::optional<std::string> robot_id;  // the "robot_id" member, when a string
+  std::optional<std::int64_t> seq;      // the "seq" member, when an int64
+  core::Status status;                  // why the frame did not decode
+  core::Frame frame;                    // when status is ok
+};
+FrameMessage FrameMessageFromText(std::string_view text, const core::MapSettings& settings);
 
 }  // namespace oltsm::api

@@ -71,10 +71,11 @@ void App::PostFrames(RequestContext ctx, Respond respond) {
   }
   // Past capacity (admission by sojourn), likewise before parsing.
   if (core::Status st = (*runtime)->Offer(); !st.ok()) return respond(ProblemResponse(st));
-  auto body = JsonBody(ctx);
-  if (!body.ok()) return respond(ProblemResponse(body.status()));
-  const bool batch = body->contains("frames");
-  auto frames = FramesFromBody(*body, (*runtime)->settings());
+  if (core::Status st = CheckJsonContentType(ctx.request.Header("content-type")); !st.ok()) {
+    return respond(ProblemResponse(st));
+  }
+  bool batch = false;
+  auto frames = FramesFromText(ctx.request.body, (*runtime)->settings(), &batch);
   if (!frames.ok()) return respond(ProblemResponse(frames.status()));
   if (ctx.principal.role == Role::kRobot) {
     for (std::size_t i = 0; i < frames->size(); ++i) {

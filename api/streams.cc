@@ -94,24 +94,23 @@ class RobotStream : public StreamHandler {
         immediate_slow_down_(immediate_slow_down) {}
 
   void OnMessage(std::string text) override {
-    auto parsed = ParseJsonBody(text);
-    if (!parsed.ok()) {
+    FrameMessage message = FrameMessageFromText(text, map_->settings());
+    if (!message.is_object) {
       sink_->Close(1007, "message is not a JSON object");
       return;
     }
-    if (parsed->contains("robot_id") && (*parsed)["robot_id"].is_string() &&
-        (*parsed)["robot_id"].get<std::string>() != robot_) {
+    if (message.robot_id && *message.robot_id != robot_) {
       answers_->Fill(answers_->Reserve(), json{{"type", "error"}, {"detail", "frame of another robot"}}.dump());
       sink_->Close(1008, "frame of another robot than the stream's");
       return;
     }
-    auto frame = FrameFromJson(*parsed, "", map_->settings());
-    if (!frame.ok()) {
-      json p = ProblemMessage(frame.status());
-      if (parsed->contains("seq") && (*parsed)["seq"].is_number_integer()) p["seq"] = (*parsed)["seq"];
+    if (!message.status.ok()) {
+      json p = ProblemMessage(message.status);
+      if (message.seq) p["seq"] = *message.seq;
       answers_->Fill(answers_->Reserve(), p.dump());
       return;
     }
+    core::Frame* frame = &message.frame;
     // Over the token's rate, or past the map's capacity (admission by
     // sojourn): nothing applied, the robot comes back after retry_after_ms.
     // As over HTTP, a frame refused for capacity is not charged to the token.

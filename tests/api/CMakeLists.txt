@@ -4,6 +4,7 @@ add_executable(oltsm_api_tests
   admission_test.cc
   auth_test.cc
   exchange_test.cc
+  frame_json_test.cc
   index_maintainer_test.cc
   layout_publisher_test.cc
   place_worker_test.cc

@@ -1,10 +1,10 @@
 // bench_api: what the I/O threads spend on a frame before the map sees it.
 // A frame request's body (the ROS 2 wire shape of api/frame_json.h, 8
 // detections: 6 landmarks and 2 people, ~2.5 KB like the campus frames)
-// parsed (ParseJsonBody: depth check, nlohmann DOM) and decoded
-// (FramesFromBody: strict reading, validation against the map) — a third of
-// the I/O threads' CPU at 64 robots × 30 frames/s (docs/PERFORMANCE.md
-// "Twenty-first session"); and a bearer token looked up in files of 200 and
+// decoded two ways side by side: parsed into nlohmann's DOM (ParseJsonBody)
+// and read (FramesFromBody), which was a third of the I/O threads' CPU at 64
+// robots × 30 frames/s (docs/PERFORMANCE.md "Twenty-first session"), and
+// FramesFromText, the frame path's simdjson parse under the same reader; and a bearer token looked up in files of 200 and
 // 10,000 tokens (api/auth.h).
 
 #include <benchmark/benchmark.h>
@@ -75,6 +75,58 @@ void BM_FrameDecode(benchmark::State& state) {
   state.counters["body_bytes"] = static_cast<double>(body.size());
 }
 BENCHMARK(BM_FrameDecode);
+
+// The frame path's decoder (FramesFromText: simdjson, the same reader), on
+// the same body: what POST /frames and the robot stream run.
+void BM_FrameDecodeText(benchmark::State& state) {
+  const std::string body = FrameBody();
+  const core::MapSettings settings = Settings();
+  for (auto _ : state) {
+    bool batch = true;
+    auto frames = FramesFromText(body, settings, &batch);
+    if (!frames.ok() || frames->size() != 1 || batch) {
+      state.SkipWithError(frames.ok() ? "not one frame" : frames.status().ToString().c_str());
+      return;
+    }
+    benchmark::DoNotOptimize(frames);
+  }
+  state.counters["body_bytes"] = static_cast<double>(body.size());
+}
+BENCHMARK(BM_FrameDecodeText);
+
+// The two halves of BM_FrameDecode: the parse alone, and the strict reading
+// of an already parsed body.
+void BM_FrameParse(benchmark::State& state) {
+  const std::string body = FrameBody();
+  for (auto _ : state) {
+    auto parsed = ParseJsonBody(body);
+    if (!parsed.ok()) {
+      state.SkipWithError(parsed.status().ToString().c_str());
+      return;
+    }
+    benchmark::DoNotOptimize(parsed);
+  }
+}
+BENCHMARK(BM_FrameParse);
+
+void BM_FrameRead(benchmark::State& state) {
+  const std::string body = FrameBody();
+  const core::MapSettings settings = Settings();
+  auto parsed = ParseJsonBody(body);
+  if (!parsed.ok()) {
+    state.SkipWithError(parsed.status().ToString().c_str());
+    return;
+  }
+  for (auto _ : state) {
+    auto frames = FramesFromBody(*parsed, settings);
+    if (!frames.ok() || frames->size() != 1) {
+      state.SkipWithError(frames.ok() ? "not one frame" : frames.status().ToString().c_str());
+      return;
+    }
+    benchmark::DoNotOptimize(frames);
+  }
+}
+BENCHMARK(BM_FrameRead);
 
 void BM_Authenticate(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));

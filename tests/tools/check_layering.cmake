@@ -7,7 +7,7 @@
 #          Eigen, core's own headers.
 # storage: std (threads allowed), core/, storage/, sqlite3.h, the POSIX file, thread and
 #          priority headers (unistd, fcntl, pthread, sys/stat, sys/types, sys/resource, sched).
-# api:     std, core/, storage/, api/, nlohmann/json, fmt, prometheus-cpp (api/metrics.cc).
+# api:     std, core/, storage/, api/, nlohmann/json, simdjson (the frame path), fmt, prometheus-cpp (api/metrics.cc).
 
 if(NOT DEFINED ROOT)
   message(FATAL_ERROR "pass -DROOT=<source tree>")
@@ -52,7 +52,7 @@ function(allowed layer header out)
       set(ok TRUE)
     endif()
   elseif(layer STREQUAL "api")
-    if(header MATCHES "^\"(core|storage|api)/" OR header MATCHES "^<nlohmann/"
+    if(header MATCHES "^\"(core|storage|api)/" OR header MATCHES "^<nlohmann/" OR header STREQUAL "<simdjson.h>"
        OR header MATCHES "^<fmt/" OR header MATCHES "^<prometheus/" OR header MATCHES "^[<\"]Eigen/")
       set(ok TRUE)
     endif()

@@ -13,6 +13,8 @@ void SojournAdmission::Roll(Clock::time_point now) {
   }
   while (now - interval_start_ >= interval) {
     bool slow = false;
+    // Enough commits for d_q to say something (a trickle is never slow).
+    const bool measured = static_cast<int>(delays_ms_.size()) >= std::max(1, options_.min_commits);
     if (!delays_ms_.empty()) {
       // d_q = the q-quantile of d over the interval's commits
       const double q = std::clamp(options_.quantile, 0.0, 1.0);
@@ -21,16 +23,53 @@ void SojournAdmission::Roll(Clock::time_point now) {
       auto at = delays_ms_.begin() + static_cast<std::ptrdiff_t>(rank);
       std::nth_element(delays_ms_.begin(), at, delays_ms_.end());
       last_delay_ms_ = *at;
-      slow = static_cast<int>(delays_ms_.size()) >= std::max(1, options_.min_commits) && *at > options_.target_ms;
+      slow = measured && *at > options_.target_ms;
     }
-    // Refusing starts after k slow intervals in a row; then per interval
-    // p ← min(p_max, p + Δ) if d_q > target, else max(0, p − Δ/2).
+    // δ = 1 − c / o, over the interval and over the run of slow intervals
+    const auto unserved = [](double offered, double served) {
+      return offered > 0 ? std::clamp(1.0 - served / offered, 0.0, 1.0) : 0.0;
+    };
+    const double deficit = unserved(offered_, served_);
     slow_run_ = slow ? slow_run_ + 1 : 0;
-    if (slow && (p_ > 0.0 || slow_run_ >= std::max(1, options_.enter_after))) {
-      p_ = std::min(options_.max_refuse, p_ + options_.step);
-    } else if (!slow) {
-      p_ = std::max(0.0, p_ - 0.5 * options_.step);
+    if (slow) {
+      run_offered_ += offered_;
+      run_served_ += served_;
+    } else {
+      run_offered_ = run_served_ = 0;
     }
+    const double run_deficit = unserved(static_cast<double>(run_offered_), static_cast<double>(run_served_));
+    // The share that matches the map's rate and drains its standing delay
+    // d_q within one interval I: δ + (d_q / I)(1 − δ).
+    const auto draining = [&](double unserved_share) {
+      const double standing = std::clamp(last_delay_ms_ / options_.interval_ms, 0.0, 1.0);
+      return unserved_share + standing * (1.0 - unserved_share);
+    };
+    // Refusing starts after k slow intervals in a row (k_δ when δ ≥ 0.25),
+    // at p = max(Δ, draining(δ)); then per slow interval
+    // p ← min(p_max, max(p + Δ, draining(δ_I))), else max(0, p − Δ/2).
+    if (slow && p_ > 0.0) {
+      p_ = std::min(options_.max_refuse, std::max(p_ + options_.step, draining(deficit)));
+    } else if (slow && (slow_run_ >= std::max(1, options_.enter_after) ||
+                        (slow_run_ >= std::max(1, options_.enter_after_deficit) &&
+                         run_deficit >= options_.enter_deficit))) {
+      p_ = std::min(options_.max_refuse, std::max(options_.step, draining(run_deficit)));
+    } else if (!slow) {
+      // Recovering: p − Δ/2, or at once down to the share the map could not
+      // serve at its last slow interval's rate (served there: its capacity
+      // then), 1 − c_slow / o_I, if that is lower (an interval with d_q
+      // measured under target, not a trickle).
+      double next = p_ - 0.5 * options_.step;
+      if (p_ > 0.0 && measured && last_slow_served_ > 0 && offered_ > 0) {
+        next = std::min(next, 1.0 - static_cast<double>(last_slow_served_) / offered_);
+      }
+      p_ = std::max(0.0, next);
+    }
+    // A slow interval that left a share unserved was the map at its
+    // capacity; one that served what it was offered (CPU contention, a
+    // stall) says nothing of it, and recovery then takes the Δ/2 steps.
+    if (slow) last_slow_served_ = deficit >= options_.enter_deficit ? served_ : 0;
+    if (p_ == 0.0) last_slow_served_ = 0;
+    offered_ = served_ = 0;
     delays_ms_.clear();
     interval_start_ += std::chrono::duration_cast<Clock::duration>(interval);
     if (p_ == 0.0 && now - interval_start_ >= interval) {
@@ -46,12 +85,14 @@ int SojournAdmission::Observe(Clock::time_point admitted, Clock::time_point now,
   // d = s − w − m
   const double sojourn_ms = std::chrono::duration<double, std::milli>(now - admitted).count();
   delays_ms_.push_back(static_cast<float>(std::max(0.0, sojourn_ms - service_ms)));
+  ++served_;
   return slow_run_;
 }
 
 bool SojournAdmission::Admit(Clock::time_point now) {
   std::lock_guard lock(mutex_);
   Roll(now);
+  ++offered_;
   if (p_ <= 0.0) {
     credit_ = 0.0;
     return true;

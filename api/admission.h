@@ -43,6 +43,24 @@
 // stalls made the nominal 32 × 30 refuse 56 frames in one 60 s run — a rate
 // past capacity makes nearly all of them slow.
 //
+// How far past capacity is measured too (twenty-second session). Over a run
+// of slow intervals, with o requests offered and c committed,
+//
+//   δ = 1 − c / o
+//
+// is the share the map did not serve. A stall, a checkpoint, CPU contention
+// at nominal load leave δ near 0: what was offered is committed, late (a
+// sojourn that jumps by J leaves δ = J / (k_δ · I) once: 0.1 for 20 ms). A
+// rate past capacity leaves δ near 1 − capacity / rate (0.5 at twice
+// capacity; the queue rule's refusals count as offered, not served). So
+// refusing starts after k_δ = 2 slow intervals when δ ≥ 0.25, after k = 5
+// otherwise, and it starts at p = max(Δ, δ) rather than Δ; while
+// refusing, a slow interval sets p ← min(p_max, max(p + Δ, δ_I)) with δ_I the
+// interval's own share. Past capacity the admitted frames no longer queue
+// for the second Δ steps took to reach the right share: at 4 × 30 frames/s ×
+// 64 robots the first second's p99 was 57–69 ms (docs/PERFORMANCE.md,
+// "Twenty-second session").
+//
 // With the map's redo log (the default since the twentieth session) the
 // server's target is 0.35 ms: the writer only appends the frame's encoded
 // rows, so a request waits less past admission at the same load — the
@@ -83,6 +101,8 @@ struct SojournAdmissionOptions {
   int min_commits = 20;       // n_min per interval (200 requests/s at I = 100 ms)
   int enter_after = 5;        // k: slow intervals in a row before the first refusal
   double quantile = 0.75;     // q: the quantile of d per interval compared with the target
+  int enter_after_deficit = 2;  // k_δ: slow intervals in a row before the first refusal when δ ≥ enter_deficit
+  double enter_deficit = 0.25;  // the unserved share δ that enters after k_δ
 };
 
 // Thread-safe.
@@ -97,7 +117,8 @@ class SojournAdmission {
   // commit order.
   // Returns slow_run() as of `now`.
   int Observe(Clock::time_point admitted, Clock::time_point now, double service_ms = 0.0);
-  // Whether a frame offered at `now` is admitted.
+  // Whether a frame offered at `now` is admitted (a request: MapRuntime
+  // offers each request once, whatever its number of frames).
   bool Admit(Clock::time_point now);
   // The current refusal fraction p.
   double refuse_fraction() const;
@@ -121,6 +142,10 @@ class SojournAdmission {
   bool started_ = false;
   std::vector<float> delays_ms_;  // d of the current interval's commits
   int slow_run_ = 0;  // slow intervals in a row
+  int offered_ = 0;    // requests offered (Admit) in the current interval
+  int served_ = 0;     // requests committed (Observe) in the current interval
+  long run_offered_ = 0, run_served_ = 0;  // the same over the current run of slow intervals
+  int last_slow_served_ = 0;  // served_ of the last slow interval while refusing (0: none)
   double p_ = 0.0;
   double last_delay_ms_ = 0.0;
   double credit_ = 0.0;

@@ -45,7 +45,7 @@ core::Result<std::vector<core::Frame>> FramesFromBody(const nlohmann::json& body
 // decoding from the body's text, parsed with simdjson instead of into
 // nlohmann's DOM (a tenth of the time: docs/PERFORMANCE.md). Faults are
 // those of ParseJsonBody + FramesFromBody, with one more: a field given
-// twice is refused ("field given more than once"; nlohmann's DOM keeps the
+// twice is refused ("duplicate field"; nlohmann's DOM keeps the
 // last). A body simdjson refuses goes to nlohmann, which names the byte of a
 // syntax error or decodes the few documents only it accepts. `*batch` tells
 // whether the body was {"frames": [...]}.

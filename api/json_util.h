@@ -221,7 +221,7 @@ class BasicObjectReader {
       }
       const bool was = k < kInline ? seen[k] : seen_more[k - kInline] != 0;
       if (was) {
-        Fail(core::InvalidArgument("field given more than once", Pointer(key)));
+        Fail(core::InvalidArgument("duplicate field", Pointer(key)));
         return false;
       }
       if (k < kInline) seen[k] = true;

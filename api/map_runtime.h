@@ -87,7 +87,7 @@ struct MapRuntimeOptions {
   // keep their latency and the excess is told to come back (DESIGN §8).
   // Fewer than 64 queued frames are always admitted (a burst is not a
   // backlog). 0 = only max_queued_frames bounds the queue.
-  int max_queue_delay_ms = 40;
+  int max_queue_delay_ms = 20;
   // Admission by sojourn (api/admission.h, Offer): a fraction of the frames
   // offered is refused while admitted requests' 75th-percentile time from admission
   // to durable commit, less their wait on the WAL sync and their own mapping

@@ -28,13 +28,18 @@ struct Commits {
   }
 };
 
+// A controller with the commits it has yet to hear of.
+struct Admission : SojournAdmission {
+  using SojournAdmission::SojournAdmission;
+  Commits commits;
+};
+
 // Offers `per_interval` frames per interval for `intervals` intervals; each
 // admitted frame commits `sojourn` later, `disk` of it spent on the WAL
 // sync. Returns the share refused in the last interval.
-double Offer(SojournAdmission& a, Clock::time_point& t, int intervals, int per_interval, Clock::duration sojourn,
+double Offer(Admission& a, Clock::time_point& t, int intervals, int per_interval, Clock::duration sojourn,
              Clock::duration disk = {}) {
-  static std::map<const SojournAdmission*, Commits> commits;
-  Commits& c = commits[&a];
+  Commits& c = a.commits;
   int offered = 0, refused = 0;
   for (int i = 0; i < intervals; ++i) {
     offered = refused = 0;
@@ -51,7 +56,7 @@ double Offer(SojournAdmission& a, Clock::time_point& t, int intervals, int per_i
 
 // Below the target nothing is ever refused.
 TEST(SojournAdmissionTest, ShortSojournsAdmitEverything) {
-  SojournAdmission a;
+  Admission a;
   Clock::time_point t{};
   const auto below = microseconds(static_cast<int>(800 * SojournAdmissionOptions{}.target_ms));  // 0.8 × target
   EXPECT_EQ(Offer(a, t, 50, 96, below), 0.0);
@@ -62,11 +67,11 @@ TEST(SojournAdmissionTest, ShortSojournsAdmitEverything) {
 // 19.5 ms were the WAL sync (a slow disk at nominal load) refuse nothing;
 // the same sojourns with 5 ms of sync (15 ms of queues) are a standing delay.
 TEST(SojournAdmissionTest, TheDisksShareIsDiscounted) {
-  SojournAdmission slow_disk;
+  Admission slow_disk;
   Clock::time_point t{};
   EXPECT_EQ(Offer(slow_disk, t, 50, 100, milliseconds(20), microseconds(19500)), 0.0);
   EXPECT_EQ(slow_disk.refuse_fraction(), 0.0);
-  SojournAdmission queued;
+  Admission queued;
   Clock::time_point u{};
   EXPECT_GT(Offer(queued, u, 10, 100, milliseconds(20), milliseconds(5)), 0.3);
 }
@@ -75,7 +80,7 @@ TEST(SojournAdmissionTest, TheDisksShareIsDiscounted) {
 // interval, spread evenly over the offered frames; once commits are fast
 // again it falls back to 0.
 TEST(SojournAdmissionTest, StandingDelayRefusesAShareAndRecovers) {
-  SojournAdmission a;
+  Admission a;
   Clock::time_point t{};
   const int k = SojournAdmissionOptions{}.enter_after;
   const double first = Offer(a, t, k + 2, 100, milliseconds(20));
@@ -85,7 +90,7 @@ TEST(SojournAdmissionTest, StandingDelayRefusesAShareAndRecovers) {
   EXPECT_LE(a.refuse_fraction(), 0.95);
   // Evenly spread: with k = 1 and Δ = 0.5, one slow interval makes p = 0.5,
   // and of the next interval's 40 offers exactly 20 are refused.
-  SojournAdmission b(SojournAdmissionOptions{1.0, 100.0, 0.5, 0.95, 20, 1});
+  Admission b(SojournAdmissionOptions{1.0, 100.0, 0.5, 0.95, 20, 1});
   Clock::time_point u{};
   EXPECT_EQ(Offer(b, u, 1, 40, milliseconds(20)), 0.0);
   EXPECT_DOUBLE_EQ(Offer(b, u, 1, 40, milliseconds(20)), 0.5);
@@ -99,23 +104,30 @@ TEST(SojournAdmissionTest, StandingDelayRefusesAShareAndRecovers) {
 TEST(SojournAdmissionTest, RefusesOnlyAfterSlowIntervalsInARow) {
   const int k = SojournAdmissionOptions{}.enter_after;
   ASSERT_EQ(k, 5);
-  SojournAdmission a;
+  Admission a;
   Clock::time_point t{};
   for (int round = 0; round < 10; ++round) {
     EXPECT_EQ(Offer(a, t, k - 1, 100, milliseconds(20)), 0.0);
     EXPECT_EQ(Offer(a, t, 1, 100, microseconds(500)), 0.0);
   }
   EXPECT_EQ(a.refuse_fraction(), 0.0);
-  // k in a row: the interval after the k-th refuses Δ = 0.1 (9 or 10 of
-  // 100: the accumulator adds 0.1 in floating point).
+  // k in a row: the interval after the k-th refuses max(Δ, δ + (d_q / I)(1 − δ)):
+  // the commits the 20 ms jump delayed past the run leave δ = 20 / 500 =
+  // 0.04, and draining a 20 ms standing delay in one 100 ms interval takes
+  // 0.2 of the rest: 0.232 (23 of 100).
   Offer(a, t, k, 100, milliseconds(20));
-  EXPECT_NEAR(Offer(a, t, 1, 100, milliseconds(20)), 0.1, 0.011);
+  EXPECT_NEAR(Offer(a, t, 1, 100, milliseconds(20)), 0.232, 0.011);
+  // A 5 ms standing delay: Δ = 0.1.
+  Admission b;
+  Clock::time_point u{};
+  Offer(b, u, k, 100, milliseconds(5));
+  EXPECT_NEAR(Offer(b, u, 1, 100, milliseconds(5)), 0.1, 0.011);
 }
 
 // slow_run counts the slow intervals in a row up to the last one closed (the
 // map sheds its background work from 2, MapRuntime): a fast interval resets it.
 TEST(SojournAdmissionTest, SlowRunCountsSlowIntervalsInARow) {
-  SojournAdmission a;
+  Admission a;
   Clock::time_point t{};
   EXPECT_EQ(a.slow_run(), 0);
   Offer(a, t, 3, 100, milliseconds(20));
@@ -158,7 +170,7 @@ TEST(SojournAdmissionTest, TheQuantileDecides) {
 // Fewer than n_min commits per interval are never refused, however slow:
 // overload is a rate, and a trickle of frames is not one.
 TEST(SojournAdmissionTest, ATrickleIsNeverRefused) {
-  SojournAdmission a;
+  Admission a;
   Clock::time_point t{};
   EXPECT_EQ(Offer(a, t, 50, 19, milliseconds(80)), 0.0);
   EXPECT_EQ(a.refuse_fraction(), 0.0);
@@ -167,9 +179,103 @@ TEST(SojournAdmissionTest, ATrickleIsNeverRefused) {
   EXPECT_GT(a.refuse_fraction(), 0.0);
 }
 
+// A map that serves `capacity_per_s` requests a second, first come first
+// served, and whose queue rule refuses a request once `max_queue` of work is
+// queued ahead (MapRuntime's --max-queue-delay-ms): offered `per_interval`
+// requests per interval for `intervals` intervals. Returns the share the
+// controller refused in the last interval; `worst_ms` is the longest sojourn
+// of a request admitted in it.
+struct ServedMap {
+  double capacity_per_s;
+  Clock::duration max_queue = milliseconds(40);
+  Commits commits;
+  Clock::time_point free_at{};  // when the map is done with what it has
+  double Offer(SojournAdmission& a, Clock::time_point& t, int intervals, int per_interval, double* worst_ms) {
+    const auto each = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / capacity_per_s));
+    int offered = 0, refused = 0;
+    for (int i = 0; i < intervals; ++i) {
+      offered = refused = 0;
+      *worst_ms = 0;
+      for (int k = 0; k < per_interval; ++k) {
+        t += microseconds(100000) / per_interval;
+        commits.Until(a, t);
+        ++offered;
+        if (!a.Admit(t)) {
+          ++refused;
+          continue;
+        }
+        if (free_at > t + max_queue) continue;  // the queue rule's 503: offered, never committed
+        free_at = std::max(free_at, t) + each;
+        // its own 1 / capacity of the sojourn is service, not waiting
+        commits.due.emplace(free_at, Commits::Admitted{t, 1000.0 / capacity_per_s});
+        *worst_ms = std::max(*worst_ms, std::chrono::duration<double, std::milli>(free_at - t).count());
+      }
+    }
+    return static_cast<double>(refused) / offered;
+  }
+};
+
+// Twice the map's capacity: the unserved share δ is about 0.5 after two slow
+// intervals, so refusing starts there and at that share, and the admitted
+// requests' sojourn falls back under the queue rule's bound at once. With
+// the early entry left out (k = 5 alone, the rule until the twenty-second
+// session, which then started at Δ = 0.1) the first five intervals refuse
+// nothing and the admitted requests queue to the bound.
+TEST(SojournAdmissionTest, TwiceCapacityRefusesTheUnservedShareAfterTwoIntervals) {
+  double worst = 0;
+  Admission a;
+  Clock::time_point t{};
+  ServedMap map{1000.0, milliseconds(40), {}, {}};
+  EXPECT_EQ(map.Offer(a, t, 2, 200, &worst), 0.0);
+  EXPECT_GT(worst, 35.0);  // the queue has filled to its bound
+  // δ = 0.5 and a 40 ms standing delay: 0.5 + 0.4 × 0.5 = 0.7.
+  const double third = map.Offer(a, t, 1, 200, &worst);
+  EXPECT_GT(third, 0.6);
+  EXPECT_LT(third, 0.8);
+  // Then the CoDel steps: the queue drains while p passes 0.5 and refills
+  // while it falls back. Over two seconds about 0.6 is refused (0.5 is the
+  // map's capacity), and in no interval is an admitted request's sojourn
+  // longer than the queue rule's bound.
+  double refused = 0, longest = 0;
+  for (int i = 0; i < 20; ++i) {
+    refused += map.Offer(a, t, 1, 200, &worst) / 20;
+    longest = std::max(longest, worst);
+  }
+  EXPECT_GT(refused, 0.45);
+  EXPECT_LT(refused, 0.75);
+  EXPECT_LT(longest, 41.0);
+  SojournAdmissionOptions no_deficit;
+  no_deficit.enter_deficit = 2.0;  // never
+  Admission b(no_deficit);
+  Clock::time_point u{};
+  ServedMap same{1000.0, milliseconds(40), {}, {}};
+  same.Offer(b, u, 2, 200, &worst);
+  EXPECT_EQ(same.Offer(b, u, 1, 200, &worst), 0.0);
+  EXPECT_EQ(same.Offer(b, u, 2, 200, &worst), 0.0);  // the fifth interval still admits all
+  EXPECT_GT(worst, 35.0);
+  EXPECT_GT(same.Offer(b, u, 1, 200, &worst), 0.4);  // then k = 5 enters, at δ
+}
+
+// At nominal load a sojourn that jumps (a stall, a checkpoint: 40 ms for
+// three intervals, the commits it delays closing a fourth) leaves δ = 0.2
+// over two intervals, below 0.25: nothing is refused before k = 5 slow
+// intervals, as without δ. A jump of 60 ms (δ = 0.3) is taken for a rate past
+// capacity: that is the bound the threshold sets.
+TEST(SojournAdmissionTest, ALatencyJumpAtNominalLoadIsNotADeficit) {
+  Admission a;
+  Clock::time_point t{};
+  for (int round = 0; round < 10; ++round) {
+    EXPECT_EQ(Offer(a, t, 3, 100, milliseconds(40)), 0.0);
+    EXPECT_EQ(Offer(a, t, 2, 100, microseconds(500)), 0.0);
+  }
+  EXPECT_EQ(a.refuse_fraction(), 0.0);
+  Offer(a, t, 2, 100, milliseconds(60));
+  EXPECT_GT(Offer(a, t, 1, 100, milliseconds(60)), 0.25);
+}
+
 // An idle map (no offers, no commits) decays to admitting everything.
 TEST(SojournAdmissionTest, IdleDecaysToAdmitting) {
-  SojournAdmission a;
+  Admission a;
   Clock::time_point t{};
   Offer(a, t, 15, 50, milliseconds(50));
   ASSERT_GT(a.refuse_fraction(), 0.5);

@@ -145,7 +145,7 @@ TEST(FrameJsonTest, EveryMutationOfAFrameGetsTheSameAnswerOnBothPaths) {
   const json base = FullFrame();
   std::vector<std::string> pointers;
   Pointers(base, "", &pointers);
-  ASSERT_GT(pointers.size(), 100u);
+  ASSERT_EQ(pointers.size(), 159u);  // docs/ARCHITECTURE.md counts the cases
   const std::vector<std::pair<std::string, std::function<void(json&, const json::json_pointer&)>>> edits = {
       {"remove",
        [](json& j, const json::json_pointer& p) {
@@ -216,12 +216,12 @@ TEST(FrameJsonTest, AFieldGivenTwiceIsRefusedOnTheFramePath) {
   std::string twice = text;
   twice.insert(twice.find(seq), "\"seq\":9,");
   EXPECT_EQ(ByText(twice), "fault " + std::to_string(static_cast<int>(core::StatusCode::kInvalidArgument)) +
-                               " field given more than once @/seq");
+                               " duplicate field @/seq");
 
   std::string nested = text;
   const std::string colour = "\"colour\":\"white\"";
   nested.insert(nested.find(colour), "\"colour\":\"red\",");
-  EXPECT_NE(ByText(nested).find("field given more than once @/detections/detections/0/colour"), std::string::npos)
+  EXPECT_NE(ByText(nested).find("duplicate field @/detections/detections/0/colour"), std::string::npos)
       << ByText(nested);
 }
 

@@ -8,12 +8,12 @@
 #          the robot stream with immediate slow_downs) and 64 robots at 2×
 #          without limits (admission by sojourn, the server's default: 503),
 #          again with admission off (the writer queue's rule alone); every
-#          other phase runs the server's defaults; localization p99 on a campus map while
+#          other phase runs the server's defaults; 64 robots at 4× (admission); localization p99 on a campus map while
 #          ingest runs (campus frames as generated, 5/s, and the same route
 #          at 30/s), then 64 robots at 2× on that map (its RSS). Every
 #          phase's JSON lands in OUTDIR/load-*.json.
 # Environment: BENCH_LOAD_DURATION (full main run, s, default 60),
-#   BENCH_LOAD_STEPS (per-robot rates, default 5,10,20,30,40,60),
+#   BENCH_LOAD_STEPS (per-robot rates, default 5,10,20,30,40,60,80),
 #   BENCH_LOAD_CAMPUS_FRAMES (campus frames pre-loaded for localization, default all),
 #   BENCH_LOAD_SERVER_FLAGS (extra oltsm-server flags, e.g. --no-loop-closure).
 set -euo pipefail
@@ -131,7 +131,7 @@ if [[ "$mode" != full ]]; then
 fi
 
 dur=${BENCH_LOAD_DURATION:-60}
-steps=${BENCH_LOAD_STEPS:-5,10,20,30,40,60}
+steps=${BENCH_LOAD_STEPS:-5,10,20,30,40,60,80}
 # Distinct trajectories: the campus base session, one stretch per robot.
 "$DATASET" generate --world campus --seed 1 --out "$WORK/campus" --sessions C0,C2 >/dev/null
 # The campus table's sessions are 5 frames/s: sent at 30/s, each robot moves
@@ -173,6 +173,11 @@ load over4x-429-ws --map load --frames "$WORK/campus20/C2.frames.jsonl" --robots
 # admission by sojourn (on by default, docs/SERVER.md) refuses a share (503)
 # before parsing.
 load over2x-64conn-admission --map load --frames "$C/C0.frames.jsonl" --robots 64 --rates 30 --duration 10 \
+  --token-prefix load-free-token-
+# 64 connections at 4× (3840 frames/s), no token limit: past the server's
+# capacity (about 1,900-2,000 frames/s here since the twenty-second session,
+# when 2× stopped being past it), admission refuses about half.
+load over4x-64conn-admission --map load --frames "$C/C0.frames.jsonl" --robots 64 --rates 60 --duration 10 \
   --token-prefix load-free-token-
 stop
 # The same with admission off (--admission-target-ms 0): only the writer

@@ -145,8 +145,10 @@ steps=${BENCH_LOAD_STEPS:-5,10,20,30,40,60,80}
 # not moving faster: the frames a limit admits carry as much new ground each
 # as at 1× (with the 5/s session the admitted frames would be 0.4 s / 0.8 s of
 # travel apart, not 0.2 s). 1920 s each: 32 robots × 60 s of route.
+# The 10 frames/s route is 3840 s long: 64 robots × 60 frames/s for 10 s
+# (the 4× phase below) need that many distinct frames.
 "$DATASET" generate --world campus --seed 1 --out "$WORK/campus10" --sessions C2 --rate-hz 10 \
-  --max-duration 1920 >/dev/null
+  --max-duration 3840 >/dev/null
 "$DATASET" generate --world campus --seed 1 --out "$WORK/campus20" --sessions C2 --rate-hz 20 \
   --max-duration 1920 >/dev/null
 # The ~1.6 GB just written would otherwise be written back during the first
@@ -176,9 +178,14 @@ load over2x-64conn-admission --map load --frames "$C/C0.frames.jsonl" --robots 6
   --token-prefix load-free-token-
 # 64 connections at 4× (3840 frames/s), no token limit: past the server's
 # capacity (about 1,900-2,000 frames/s here since the twenty-second session,
-# when 2× stopped being past it), admission refuses about half.
-load over4x-64conn-admission --map load --frames "$C/C0.frames.jsonl" --robots 64 --rates 60 --duration 10 \
-  --token-prefix load-free-token-
+# when 2× stopped being past it), admission refuses about half. The 10
+# frames/s route sent at 60/s runs its stamps 6× faster than the wall clock,
+# as the 5 frames/s route does at 30/s in the phases above: the same robots
+# sending twice as often, not moving twice as fast (with the 5 frames/s
+# route, stamps would run 12× fast and so would the loop-closure checks
+# spaced by them).
+load over4x-64conn-admission --map load --frames "$WORK/campus10/C2.frames.jsonl" --robots 64 --rates 60 \
+  --duration 10 --token-prefix load-free-token-
 stop
 # The same with admission off (--admission-target-ms 0): only the writer
 # queue's rule refuses (503), once 40 ms of mapping are queued.

@@ -270,10 +270,10 @@ using SimdjsonFrames = FrameDecoder<SimdjsonDom>;
 simdjson::dom::parser& ThreadParser() {
   thread_local simdjson::dom::parser parser = [] {
     simdjson::dom::parser p;
-    if (p.allocate(simdjson::SIMDJSON_PADDING * 64, kMaxJsonDepth) != simdjson::SUCCESS) {
-      // Out of memory for 4 KB: the first parse allocates again, with the
-      // default depth; ParseJsonBody's check still holds on every body it sees.
-    }
+    // Only out of memory for 4 KB fails this; the first parse then
+    // allocates again, with simdjson's default depth.
+    const simdjson::error_code allocated = p.allocate(simdjson::SIMDJSON_PADDING * 64, kMaxJsonDepth);
+    (void)allocated;
     return p;
   }();
   return parser;

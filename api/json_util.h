@@ -69,16 +69,17 @@ struct NlohmannDom {
     return true;
   }
   static std::size_t Size(const Value& v) { return v.size(); }
-  static Opt Find(const Value& object, std::string_view key) {
-    auto it = object.find(key);
-    return it == object.end() ? nullptr : &*it;
-  }
-  // Find, also giving the key as the DOM holds it (it outlives the caller's).
+  // The member `key`, also giving the key as the DOM holds it (it outlives
+  // the caller's).
   static Opt FindMember(const Value& object, std::string_view key, std::string_view* held) {
     auto it = object.find(key);
     if (it == object.end()) return nullptr;
     *held = it.key();
     return &*it;
+  }
+  static Opt Find(const Value& object, std::string_view key) {
+    std::string_view held;
+    return FindMember(object, key, &held);
   }
   // f(key) for every member, in the DOM's order, until f returns false. The
   // key lives as long as the DOM.

@@ -87,9 +87,8 @@ struct SimdjsonDom {
     return std::nullopt;
   }
   static Opt Find(const Value& object, std::string_view key) {
-    simdjson::dom::element found;
-    if (AsObject(object).at_key(key).get(found) != simdjson::SUCCESS) return std::nullopt;
-    return found;
+    std::string_view held;
+    return FindMember(object, key, &held);
   }
   template <class F>
   static void ForEachKey(const Value& object, F&& f) {

@@ -52,6 +52,7 @@ PYEOF
 
 start() {  # start DATA_DIR [FLAGS...]: sets SERVER_PID, PORT
   local log="$WORK/server.$(date +%s%N).log"
+  : >"$log"  # exists before the first read below (the job's redirect may come later)
   # shellcheck disable=SC2086  # BENCH_LOAD_SERVER_FLAGS is a list of flags
   "$SERVER" --data-dir "$1" --listen 127.0.0.1:0 --tokens "$WORK/tokens.json" --max-connections 512 \
     ${BENCH_LOAD_SERVER_FLAGS:-} "${@:2}" >"$log" 2>&1 &

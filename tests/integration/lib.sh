@@ -24,6 +24,9 @@ start_server() {
   local data=$1
   shift
   SERVER_LOG="$WORK/server.$(date +%s%N).log"
+  # Created here: the background job's redirect opens it only when the job
+  # runs, and the first read below may come first (sed would fail).
+  : >"$SERVER_LOG"
   "$SERVER" --data-dir "$data" --listen 127.0.0.1:0 "$@" >"$SERVER_LOG" 2>&1 &
   SERVER_PID=$!
   local i

@@ -308,6 +308,12 @@ class ThreadedPlaceMatcher : public AsyncPlaceMatcher {
     std::lock_guard lock(mutex_);
     return submitted_;
   }
+  // Blocks until every submitted query has been answered: a test that must
+  // not depend on how fast this machine runs the matcher waits here.
+  void WaitIdle() {
+    std::unique_lock lock(mutex_);
+    idle_.wait(lock, [&] { return jobs_.empty() && !busy_; });
+  }
 
  private:
   struct Job {
@@ -324,6 +330,7 @@ class ThreadedPlaceMatcher : public AsyncPlaceMatcher {
         if (stop_) return;
         job = std::move(jobs_.front());
         jobs_.pop_front();
+        busy_ = true;
       }
       // Its own index over the query's graph: what the server's maintainer
       // publishes, without the lag.
@@ -336,13 +343,16 @@ class ThreadedPlaceMatcher : public AsyncPlaceMatcher {
       }
       std::lock_guard lock(mutex_);
       done_.emplace_back(job.ticket, std::move(answer));
+      busy_ = false;
+      idle_.notify_all();
     }
   }
   std::mutex mutex_;
-  std::condition_variable cv_;
+  std::condition_variable cv_, idle_;
   std::deque<Job> jobs_;
   std::vector<std::pair<std::uint64_t, Result<PlaceMatch>>> done_;
   int submitted_ = 0;
+  bool busy_ = false;
   bool stop_ = false;
   std::thread thread_;
 };
@@ -458,7 +468,9 @@ TEST(MapperTest, SheddingSpacesLoopClosureChecks) {
   auto run = [&](bool shed) {
     Run out;
     auto mapper = NewMapper(false);
-    mapper->SetAsyncPlaceMatcher(std::make_unique<ThreadedPlaceMatcher>());
+    auto async = std::make_unique<ThreadedPlaceMatcher>();
+    ThreadedPlaceMatcher* raw = async.get();
+    mapper->SetAsyncPlaceMatcher(std::move(async));
     mapper->SetShedding(shed);
     EXPECT_EQ(mapper->shedding(), shed);
     Scorer scorer;
@@ -469,7 +481,9 @@ TEST(MapperTest, SheddingSpacesLoopClosureChecks) {
       scorer.Record(f, *res);
       out.merged += static_cast<int>(res->merged.size());
       if (res->loop_closure_checked) out.checks_at_s.push_back(f.frame.stamp.seconds());
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      // Each answer is back before the next frame, so the checks' count
+      // depends on the spacing rule alone, not on the matcher's speed.
+      raw->WaitIdle();
     }
     out.score = scorer.Score(mapper->graph());
     return out;

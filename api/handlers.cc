@@ -53,7 +53,7 @@ int App::localize_nice() const {
 
 App::~App() { CloseAll(); }
 
-MapRuntimeOptions App::RuntimeOptions() const {
+MapRuntimeOptions App::RuntimeOptions() {
   MapRuntimeOptions o;
   o.loop_closure = options_.loop_closure;
   o.async_relocalization = options_.async_relocalization;
@@ -63,10 +63,12 @@ MapRuntimeOptions App::RuntimeOptions() const {
   o.layout_refresh_ms = options_.layout_refresh_ms;
   o.layout_shed_refresh_ms = options_.layout_shed_refresh_ms;
   o.max_queue_delay_ms = options_.max_queue_delay_ms;
+  o.max_queue_wait_ms = options_.max_queue_wait_ms;
   o.admission.target_ms = options_.admission_target_ms;
   o.admission.quantile = options_.admission_quantile;
   o.store.redo_log = options_.redo_log;
   o.store.fold_interval_ms = options_.fold_interval_ms;
+  o.on_stages = [this](const std::string& map, const FrameStages& stages) { metrics_.ObserveFrameStages(map, stages); };
   return o;
 }
 

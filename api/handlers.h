@@ -106,7 +106,7 @@ class App {
   void PostStoreRead(ComputeQueue::Task task, const Respond& respond);
   // The checks of POST /v1/maps/{map}/import that the header decides.
   core::Result<std::shared_ptr<MapRuntime>> ImportTarget(const RequestContext& ctx);
-  MapRuntimeOptions RuntimeOptions() const;
+  MapRuntimeOptions RuntimeOptions();
   // POST /localize's body, validated: the query and how to answer it.
   struct LocalizeRequest {
     core::QueryGraph query;

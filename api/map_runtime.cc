@@ -25,8 +25,17 @@ struct MapRuntime::Pending {
   std::vector<core::Frame> frames;
   FramesDone done;
   std::chrono::steady_clock::time_point admitted;
+  std::chrono::steady_clock::time_point mapping_started;  // the strand took it
   double mapping_ms = 0;  // the strand's time on these frames (ProcessOnStrand up to Submit)
 };
+
+namespace {
+
+double MsBetween(std::chrono::steady_clock::time_point from, std::chrono::steady_clock::time_point to) {
+  return std::max(0.0, std::chrono::duration<double, std::milli>(to - from).count());
+}
+
+}  // namespace
 
 core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRecord& record,
                                                            MapRuntimeOptions options) {
@@ -179,7 +188,7 @@ std::map<std::string, RobotView> MapRuntime::RobotViews() const {
 core::Status MapRuntime::Post(std::function<void(core::Mapper&)> task) {
   std::lock_guard lock(queue_mutex_);
   if (closing_) return core::Unavailable("map is closing", 1000);
-  queue_.push_back([this, task = std::move(task)] { task(*mapper_); });
+  queue_.push_back({[this, task = std::move(task)] { task(*mapper_); }, std::chrono::steady_clock::now()});
   queue_cv_.notify_one();
   return core::Status::Ok();
 }
@@ -271,9 +280,23 @@ void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) 
               std::to_string(static_cast<int>(queued_us / 1000.0)) + " ms of mapping) are queued ahead",
           static_cast<int>(std::clamp(queued_us / 1000.0, 10.0, 1000.0))));
     }
-    pending->admitted = std::chrono::steady_clock::now();
+    // The oldest queued request's wait so far: a request admitted now
+    // would wait at least as long, whatever holds the strand back.
+    const auto now = std::chrono::steady_clock::now();
+    constexpr std::size_t kQueueAgeFloorFrames = 16;
+    if (options_.max_queue_wait_ms > 0 && queued_frames_ >= kQueueAgeFloorFrames && !queue_.empty()) {
+      const double waited_ms = MsBetween(queue_.front().queued, now);
+      if (waited_ms > options_.max_queue_wait_ms) {
+        NoteOverload();
+        return pending->done(core::Unavailable(
+            "map writer is over capacity: the oldest of " + std::to_string(queued_frames_) +
+                " queued frames has waited " + std::to_string(static_cast<int>(waited_ms)) + " ms for the map",
+            static_cast<int>(std::clamp(waited_ms, 10.0, 1000.0))));
+      }
+    }
+    pending->admitted = now;
     queued_frames_ += n;
-    queue_.push_back([this, pending] { ProcessOnStrand(pending); });
+    queue_.push_back({[this, pending] { ProcessOnStrand(pending); }, now});
   }
   queue_cv_.notify_one();
 }
@@ -297,7 +320,7 @@ void MapRuntime::RunStrand() {
         queue_cv_.wait(lock, ready);
       }
       if (queue_.empty()) return;  // closing and drained
-      task = std::move(queue_.front());
+      task = std::move(queue_.front().run);
       queue_.pop_front();
     }
     task();
@@ -306,6 +329,7 @@ void MapRuntime::RunStrand() {
 
 void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
   const auto started = std::chrono::steady_clock::now();
+  pending->mapping_started = started;
   {
     std::lock_guard lock(queue_mutex_);
     queued_frames_ -= pending->frames.size();
@@ -480,6 +504,16 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
     }
     events_.PublishFrames(*outcomes, revision,
                           std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count());
+    if (options_.on_stages) {
+      FrameStages stages;
+      stages.queue_ms = MsBetween(pending->admitted, pending->mapping_started);
+      stages.map_ms = pending->mapping_ms;
+      stages.sync_ms = disk.total_ms();
+      stages.write_ms = std::max(
+          0.0, MsBetween(pending->mapping_started, disk.durable_at) - pending->mapping_ms - stages.sync_ms);
+      stages.ack_ms = MsBetween(disk.durable_at, std::chrono::steady_clock::now());
+      options_.on_stages(record_.settings.name, stages);
+    }
     for (auto& r : released) r(true);
     answer_after_dups(revision);
   });

@@ -79,6 +79,20 @@ struct FrameOutcome {
 
 using FramesDone = std::function<void(core::Result<std::vector<FrameOutcome>>)>;
 
+// Where one admitted request's time went on its way to durable, in ms, the
+// five parts in order (they add up to admission → answer handed back):
+//   queue  admission → the strand takes it (frames queued ahead, a busy core)
+//   map    the strand's own time on its frames
+//   write  the strand's hand-over → durable, less `sync`: the writer's queue
+//          and its append
+//   sync   held back while a WAL sync ran, then its own sync (the disk's share:
+//          storage::MapStore::DiskWait)
+//   ack    durable → its answer handed back: the callbacks of the sync's
+//          earlier commits, the snapshot and the events published first
+struct FrameStages {
+  double queue_ms = 0, map_ms = 0, write_ms = 0, sync_ms = 0, ack_ms = 0;
+};
+
 struct MapRuntimeOptions {
   std::size_t max_queued_frames = 4096;  // beyond: Unavailable (503) at once
   // Admission by queued work: a frame is refused at once (503, Retry-After)
@@ -88,6 +102,17 @@ struct MapRuntimeOptions {
   // Fewer than 64 queued frames are always admitted (a burst is not a
   // backlog). 0 = only max_queued_frames bounds the queue.
   int max_queue_delay_ms = 20;
+  // Admission by the queue's age: a request is refused at once (503,
+  // Retry-After) when the oldest request waiting for the strand has already
+  // waited longer than this, with at least 16 frames queued (fewer are
+  // always admitted). Whatever holds the strand back — frames queued ahead,
+  // or a core taken by other threads — a request admitted now would wait at
+  // least as long. The estimate above counts only the strand's own time per
+  // frame: on two cores past capacity the strand, runnable but waiting for a
+  // core, drained at half its speed and admitted frames queued 20–50 ms at
+  // p99 under it (docs/PERFORMANCE.md, "Twenty-third session").
+  // 0 = off.
+  int max_queue_wait_ms = 5;
   // Admission by sojourn (api/admission.h, Offer): a fraction of the frames
   // offered is refused while admitted requests' 75th-percentile time from admission
   // to durable commit, less their wait on the WAL sync and their own mapping
@@ -137,6 +162,10 @@ struct MapRuntimeOptions {
   // layout_refresh_ms).
   int layout_shed_refresh_ms = 4000;
   storage::MapStoreOptions store;
+  // Called on the commit's thread, before the answer, with each committed
+  // request's stages (the service's metrics: oltsm_frame_stage_seconds).
+  // Must not block. Empty: not measured.
+  std::function<void(const std::string& map, const FrameStages& stages)> on_stages;
 };
 
 class MapRuntime {
@@ -261,7 +290,11 @@ class MapRuntime {
 
   mutable std::mutex queue_mutex_;  // guards queue_, queued_frames_, closing_
   std::condition_variable queue_cv_;
-  std::deque<std::function<void()>> queue_;
+  struct StrandTask {
+    std::function<void()> run;
+    std::chrono::steady_clock::time_point queued;
+  };
+  std::deque<StrandTask> queue_;
   std::size_t queued_frames_ = 0;
   bool closing_ = false;
   // Strand time per frame (µs), an exponential average over batches.

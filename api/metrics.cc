@@ -45,6 +45,13 @@ struct ServiceMetrics::Impl {
           .Help("Where a localization answer's server time went: queued (waiting for the localize thread) and "
                 "compute (matching), per map")
           .Register(registry);
+  prometheus::Family<prometheus::Histogram>& frame_stages =
+      prometheus::BuildHistogram()
+          .Name("oltsm_frame_stage_seconds")
+          .Help("Where a committed request of frames spent its time from admission to its answer, per map: queue "
+                "(waiting for the map's strand), map (the strand's mapping), write (the writer's queue and append), "
+                "sync (the WAL sync's share), ack (durable until the answer is handed back)")
+          .Register(registry);
   prometheus::Family<prometheus::Histogram>& latency =
       prometheus::BuildHistogram()
           .Name("oltsm_http_request_duration_seconds")
@@ -146,6 +153,13 @@ const prometheus::Histogram::BucketBoundaries& LatencyBuckets() {
   return buckets;
 }
 
+// Finer below a millisecond: a stage of a frame's commit is often tens of µs.
+const prometheus::Histogram::BucketBoundaries& StageBuckets() {
+  static const prometheus::Histogram::BucketBoundaries buckets = {0.0001, 0.0002, 0.0005, 0.001, 0.002, 0.005,
+                                                                   0.01,   0.02,   0.05,   0.1,   0.2,   0.5, 1.0};
+  return buckets;
+}
+
 std::string StatusClass(int status) { return std::to_string(status / 100) + "xx"; }
 
 }  // namespace
@@ -172,6 +186,18 @@ void ServiceMetrics::ObserveLocalization(const std::string& map, double queued_s
   const std::string label = impl_->MapLabel(map);
   impl_->localization_stages.Add({{"map", label}, {"stage", "queued"}}, LatencyBuckets()).Observe(queued_seconds);
   impl_->localization_stages.Add({{"map", label}, {"stage", "compute"}}, LatencyBuckets()).Observe(compute_seconds);
+}
+
+void ServiceMetrics::ObserveFrameStages(const std::string& map, const FrameStages& stages) {
+  const std::string label = impl_->MapLabel(map);
+  const std::pair<const char*, double> parts[] = {{"queue", stages.queue_ms},
+                                                  {"map", stages.map_ms},
+                                                  {"write", stages.write_ms},
+                                                  {"sync", stages.sync_ms},
+                                                  {"ack", stages.ack_ms}};
+  for (const auto& [stage, ms] : parts) {
+    impl_->frame_stages.Add({{"map", label}, {"stage", stage}}, StageBuckets()).Observe(ms / 1000.0);
+  }
 }
 
 void ServiceMetrics::ObserveRequest(const std::string& route, const std::string& method, const std::string& map,

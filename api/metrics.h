@@ -15,6 +15,9 @@
 //                                                    place worker with --async-relocalization)
 //   oltsm_localizations_total{map,status}            localized / ambiguous / not_localized
 //   oltsm_http_request_duration_seconds{route,method,map,code}   histogram (code: 2xx, 4xx, 5xx)
+//   oltsm_frame_stage_seconds{map,stage}             histogram of where a committed request of frames
+//                                                    spent its time: queue, map, write, sync, ack
+//                                                    (api/map_runtime.h FrameStages)
 //   oltsm_map_revision{map}, oltsm_map_nodes{map}, oltsm_map_edges{map}, oltsm_map_robots{map}
 //                                                    gauges, set from the snapshots at each scrape
 //   oltsm_map_admission_refuse_fraction{map}, oltsm_map_admission_refused_frames{map},
@@ -62,6 +65,9 @@ class ServiceMetrics {
   // Observes one localization answer's server time: waiting for the
   // localize thread, and matching.
   void ObserveLocalization(const std::string& map, double queued_seconds, double compute_seconds);
+  // Observes where one committed request of frames spent its time
+  // (FrameStages: queue, map, write, sync, ack).
+  void ObserveFrameStages(const std::string& map, const FrameStages& stages);
   // Observes one answered request: `route` is the route table's pattern
   // ("/v1/maps/{map}/frames"), `map` the {map} parameter or "" (give "" for
   // a 404 so unknown names never become labels), `seconds` from arrival to

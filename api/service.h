@@ -31,6 +31,7 @@ struct ServiceOptions {
   int layout_refresh_ms = 1000;  // MapRuntimeOptions::layout_refresh_ms for every map
   int layout_shed_refresh_ms = 4000;  // MapRuntimeOptions::layout_shed_refresh_ms for every map
   int max_queue_delay_ms = 20; // MapRuntimeOptions::max_queue_delay_ms for every map
+  int max_queue_wait_ms = 5;   // MapRuntimeOptions::max_queue_wait_ms for every map
   // MapRuntimeOptions::admission.target_ms and .quantile for every map (0:
   // off; the server's --admission-target-ms defaults to 0.8, its
   // --admission-quantile to 0.75).

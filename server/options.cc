@@ -70,6 +70,11 @@ CommandLine ParseCommandLine(int argc, char** argv) {
                  "longer than this to map (0: off)")
       ->capture_default_str()
       ->check(CLI::Range(0, 60000));
+  app.add_option("--max-queue-wait-ms", options.max_queue_wait_ms,
+                 "refuse a frame (503, Retry-After) when the oldest request queued for its map has waited "
+                 "longer than this, with at least 16 frames queued (0: off)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 60000));
   app.add_option("--admission-target-ms", options.admission_target_ms,
                  "refuse a growing share of frames (503, Retry-After) while admitted frames wait longer than "
                  "this from admission to durable commit, beyond their wait on the log's or WAL's sync and "

@@ -25,6 +25,7 @@ struct ServerOptions {
   int layout_refresh_ms = 1000;           // --layout-refresh-ms
   int layout_shed_refresh_ms = 4000;      // --layout-shed-refresh-ms
   int max_queue_delay_ms = 20;            // --max-queue-delay-ms
+  int max_queue_wait_ms = 5;              // --max-queue-wait-ms
   // --admission-target-ms (0: off); unset: 0.35 with the redo log, 0.8
   // without (AdmissionTargetMs).
   std::optional<double> admission_target_ms;

@@ -71,6 +71,7 @@ int RunServer(const ServerOptions& options) {
   service_options.layout_refresh_ms = options.layout_refresh_ms;
   service_options.layout_shed_refresh_ms = options.layout_shed_refresh_ms;
   service_options.max_queue_delay_ms = options.max_queue_delay_ms;
+  service_options.max_queue_wait_ms = options.max_queue_wait_ms;
   service_options.admission_target_ms = AdmissionTargetMs(options);
   service_options.admission_quantile = options.admission_quantile;
   service_options.localize_lanes = options.localize_lanes;

@@ -105,7 +105,7 @@ class Runner {
     localize_.Start(start_);
     const Clock::time_point deadline = start_ + Seconds(phase.duration_s + options_.drain_s);
     server_cpu0_ = options_.server_pid.empty() ? -1 : ProcessCpuSeconds(options_.server_pid);
-    metrics0_ = ScrapeFrames();
+    metrics0_ = Scrape();
     client_cpu0_ = ProcessCpuSeconds("self");
     running_ = n + (localizer_ ? 1 : 0);
     for (std::size_t k = 0; k < n; ++k) {
@@ -151,10 +151,11 @@ class Runner {
                           {"rss_kib", mem.rss_kib},
                           {"peak_rss_kib", mem.peak_kib}};
     }
-    if (options_.transport == Transport::kHttp) {
-      if (auto after = ScrapeFrames()) {
-        if (metrics0_) report["server_latency"] = LatencyDelta(*metrics0_, *after);
+    if (auto after = Scrape(); after && metrics0_) {
+      if (options_.transport == Transport::kHttp) {
+        report["server_latency"] = LatencyDelta(metrics0_->latency, after->latency);
       }
+      report["server_stages"] = LatencyDelta(metrics0_->stages, after->stages);
     }
     std::cerr << report.dump() << "\n";
     reports_.push_back(std::move(report));
@@ -167,13 +168,17 @@ class Runner {
     gap_timer_.async_wait([this](beast::error_code) { NextPhase(); });
   }
 
-  // The server's histogram of the frames route (HTTP only; nullopt if
-  // /metrics cannot be read).
-  std::optional<LatencyBuckets> ScrapeFrames() const {
-    if (options_.transport != Transport::kHttp) return std::nullopt;
+  // The server's histograms of the map: the frames route's latency (HTTP)
+  // and where committed frames spent their time (either transport).
+  struct Scraped {
+    LatencyBuckets latency, stages;
+  };
+  // nullopt if /metrics cannot be read.
+  std::optional<Scraped> Scrape() const {
     auto text = FetchMetrics(options_.host, options_.port);
     if (!text.ok()) return std::nullopt;
-    return ParseLatencyBuckets(*text, "/v1/maps/{map}/frames", options_.map);
+    return Scraped{ParseLatencyBuckets(*text, "/v1/maps/{map}/frames", options_.map),
+                   ParseStageBuckets(*text, options_.map)};
   }
 
   const RunOptions& options_;
@@ -192,7 +197,7 @@ class Runner {
   Clock::time_point start_;
   double server_cpu0_ = -1;
   double client_cpu0_ = -1;
-  std::optional<LatencyBuckets> metrics0_;
+  std::optional<Scraped> metrics0_;
 };
 
 }  // namespace

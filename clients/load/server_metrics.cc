@@ -57,27 +57,40 @@ std::string Label(const std::string& labels, const std::string& name) {
   return {};
 }
 
-}  // namespace
-
-LatencyBuckets ParseLatencyBuckets(const std::string& text, const std::string& route, const std::string& map) {
-  static const std::string kSeries = "oltsm_http_request_duration_seconds_bucket{";
+// The bucket lines of histogram `name` whose labels hold every (label,
+// value) of `match`, keyed by the value of label `by`.
+LatencyBuckets ParseHistogram(const std::string& text, const std::string& name,
+                              const std::vector<std::pair<std::string, std::string>>& match, const std::string& by) {
+  const std::string series = name + "_bucket{";
   LatencyBuckets out;
   std::istringstream lines(text);
   std::string line;
   while (std::getline(lines, line)) {
-    if (line.compare(0, kSeries.size(), kSeries) != 0) continue;
+    if (line.compare(0, series.size(), series) != 0) continue;
     // The label block ends at the last '}': route values hold braces ("{map}").
     const std::size_t close = line.rfind('}');
     if (close == std::string::npos) continue;
-    const std::string labels = line.substr(kSeries.size() - 1, close - kSeries.size() + 2);
-    if (Label(labels, "route") != route || Label(labels, "map") != map) continue;
+    const std::string labels = line.substr(series.size() - 1, close - series.size() + 2);
+    if (!std::all_of(match.begin(), match.end(), [&](const auto& m) { return Label(labels, m.first) == m.second; })) {
+      continue;
+    }
     const std::string le = Label(labels, "le");
     double bound = le == "+Inf" ? INFINITY : std::strtod(le.c_str(), nullptr);
     const double count = std::strtod(line.c_str() + close + 1, nullptr);
-    out[Label(labels, "code")].emplace_back(bound, count);
+    out[Label(labels, by)].emplace_back(bound, count);
   }
   for (auto& [_, buckets] : out) std::sort(buckets.begin(), buckets.end());
   return out;
+}
+
+}  // namespace
+
+LatencyBuckets ParseLatencyBuckets(const std::string& text, const std::string& route, const std::string& map) {
+  return ParseHistogram(text, "oltsm_http_request_duration_seconds", {{"route", route}, {"map", map}}, "code");
+}
+
+LatencyBuckets ParseStageBuckets(const std::string& text, const std::string& map) {
+  return ParseHistogram(text, "oltsm_frame_stage_seconds", {{"map", map}}, "stage");
 }
 
 json LatencyDelta(const LatencyBuckets& before, const LatencyBuckets& after) {
@@ -94,13 +107,17 @@ json LatencyDelta(const LatencyBuckets& before, const LatencyBuckets& after) {
     const double total = buckets.empty() ? 0.0 : buckets.back().second - earlier(buckets.back().first);
     if (total <= 0) continue;
     json le = json::object();
+    json p50 = nullptr, p99 = nullptr;
     for (const auto& [bound, count] : buckets) {
       if (!std::isfinite(bound)) continue;
       std::ostringstream key;
       key << bound * 1000.0;
-      le[key.str()] = (count - earlier(bound)) / total;
+      const double share = (count - earlier(bound)) / total;
+      le[key.str()] = share;
+      if (p50.is_null() && share >= 0.5) p50 = bound * 1000.0;
+      if (p99.is_null() && share >= 0.99) p99 = bound * 1000.0;
     }
-    out[status] = {{"count", total}, {"le_ms", le}};
+    out[status] = {{"count", total}, {"le_ms", le}, {"p50_le_ms", p50}, {"p99_le_ms", p99}};
   }
   return out;
 }

@@ -28,8 +28,15 @@ using LatencyBuckets = std::map<std::string, std::vector<std::pair<double, doubl
 // The histogram series of route `route` and map `map` in Prometheus text.
 LatencyBuckets ParseLatencyBuckets(const std::string& text, const std::string& route, const std::string& map);
 
-// after − before, per status class: {"count", "le_ms": {"0.5": fraction of
-// the phase's answers at or under 0.5 ms, "1": ..., ...}}.
+// The server's `oltsm_frame_stage_seconds` of map `map`, keyed by stage
+// ("queue", "map", "write", "sync", "ack": where committed requests of
+// frames spent their time, api/map_runtime.h FrameStages).
+LatencyBuckets ParseStageBuckets(const std::string& text, const std::string& map);
+
+// after − before, per key (status class, or stage): {"count", "le_ms": {"0.5":
+// fraction of the phase's answers at or under 0.5 ms, "1": ..., ...},
+// "p50_le_ms", "p99_le_ms": the least bucket bound holding that share (null
+// past the last finite bound)}.
 nlohmann::json LatencyDelta(const LatencyBuckets& before, const LatencyBuckets& after);
 
 }  // namespace oltsm::load

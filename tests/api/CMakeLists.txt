@@ -13,6 +13,7 @@ add_executable(oltsm_api_tests
   json_push_test.cc
   json_util_test.cc
   loop_lag_test.cc
+  map_runtime_test.cc
   maps_api_test.cc
   router_test.cc
 )

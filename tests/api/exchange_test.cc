@@ -484,7 +484,26 @@ TEST(ExchangeTest, MetricsCountAndServeText) {
   RecordLocalization(m, "hall", core::LocalizationStatus::kLocalized, 0.0004, 0.03);
   RecordRequest(m, "/v1/maps/{map}/frames", "POST", "hall", 200, 0.003);
   RecordRequest(m, "/v1/maps/{map}/frames", "POST", "nosuchmap", 404, 0.001);
+  FrameStages stages;
+  stages.queue_ms = 0.15;
+  stages.map_ms = 0.4;
+  stages.write_ms = 0.05;
+  stages.sync_ms = 3.0;
+  stages.ack_ms = 0.0;
+  m.ObserveFrameStages("hall", stages);
   const std::string text = m.Text();
+  for (const auto& [stage, le_first] : std::vector<std::pair<std::string, std::string>>{
+           {"queue", "0.0002"}, {"map", "0.0005"}, {"write", "0.0001"}, {"sync", "0.005"}, {"ack", "0.0001"}}) {
+    // The first bucket holding the stage's time counts it, the one below does not.
+    EXPECT_NE(text.find("oltsm_frame_stage_seconds_bucket{map=\"hall\",stage=\"" + stage + "\",le=\"" + le_first +
+                        "\"} 1"),
+              std::string::npos)
+        << stage << "\n" << text;
+  }
+  EXPECT_NE(text.find("oltsm_frame_stage_seconds_bucket{map=\"hall\",stage=\"sync\",le=\"0.002\"} 0"),
+            std::string::npos);
+  EXPECT_NE(text.find("oltsm_frame_stage_seconds_bucket{map=\"hall\",stage=\"queue\",le=\"0.0001\"} 0"),
+            std::string::npos);
   EXPECT_NE(text.find("oltsm_frames_received_total{map=\"hall\"} 6"), std::string::npos) << text;
   EXPECT_NE(text.find("oltsm_frames_applied_total{map=\"hall\"} 4"), std::string::npos);
   EXPECT_NE(text.find("oltsm_frames_duplicate_total{map=\"hall\"} 2"), std::string::npos);

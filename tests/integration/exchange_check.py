@@ -172,6 +172,13 @@ lat = metric(samples, "oltsm_http_request_duration_seconds_count", route="/v1/ma
              map="hall", code="2xx")
 if not lat or lat < len(frames) // 8:
     fail(f"latency histogram of the frames route counted {lat}")
+# Every request that committed frames is timed, each of its five stages once.
+stage_counts = {st: metric(samples, "oltsm_frame_stage_seconds_count", map="hall", stage=st)
+                for st in ("queue", "map", "write", "sync", "ack")}
+if len(set(stage_counts.values())) != 1 or not stage_counts["queue"] or stage_counts["queue"] < len(frames) // 8 \
+        or stage_counts["queue"] > lat:
+    fail(f"oltsm_frame_stage_seconds_count by stage {stage_counts}, want one count in "
+         f"[{len(frames) // 8}, {lat:.0f}] (the frames route's answers)")
 ok(f"/metrics parses ({len(samples)} samples); counters moved: received {received:.0f}, applied {applied:.0f}, "
    f"duplicates {dups:.0f}; frames-route latency count {lat:.0f}")
 

@@ -37,6 +37,30 @@ TEST(ServerMetricsTest, DeltaOfTwoScrapesIsThePhase) {
   EXPECT_FALSE(d.contains("4xx"));
 }
 
+// The frame stages are keyed by stage, for the phase's map only; the
+// quantile bounds are the least bucket bound holding that share.
+TEST(ServerMetricsTest, StagesAreKeyedByStageWithTheirQuantileBounds) {
+  auto stage = [](const char* name, const char* le, double n, const char* map = "load") {
+    return std::string("oltsm_frame_stage_seconds_bucket{map=\"") + map + "\",stage=\"" + name + "\",le=\"" + le +
+           "\"} " + std::to_string(n) + "\n";
+  };
+  const std::string before = stage("queue", "0.0005", 0) + stage("queue", "0.005", 0) + stage("queue", "+Inf", 0);
+  const std::string after = stage("queue", "0.0005", 60) + stage("queue", "0.005", 99) + stage("queue", "+Inf", 100) +
+                            stage("sync", "0.0005", 100) + stage("sync", "0.005", 100) + stage("sync", "+Inf", 100) +
+                            stage("queue", "+Inf", 5000, "other-map");
+  const nlohmann::json d = LatencyDelta(ParseStageBuckets(before, "load"), ParseStageBuckets(after, "load"));
+  ASSERT_TRUE(d.contains("queue"));
+  ASSERT_TRUE(d.contains("sync"));
+  EXPECT_DOUBLE_EQ(d["queue"]["count"].get<double>(), 100.0);
+  EXPECT_DOUBLE_EQ(d["queue"]["p50_le_ms"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(d["queue"]["p99_le_ms"].get<double>(), 5.0);
+  EXPECT_DOUBLE_EQ(d["sync"]["p99_le_ms"].get<double>(), 0.5);
+  // Past the last finite bound: no bound to name.
+  const std::string slow = stage("map", "0.0005", 10) + stage("map", "+Inf", 100);
+  const nlohmann::json s = LatencyDelta({}, ParseStageBuckets(slow, "load"));
+  EXPECT_TRUE(s["map"]["p50_le_ms"].is_null());
+}
+
 // Nothing of the route in the text: nothing to report.
 TEST(ServerMetricsTest, NoSeriesGivesAnEmptyDelta) {
   const LatencyBuckets none = ParseLatencyBuckets("# nothing\n", "/v1/maps/{map}/frames", "load");

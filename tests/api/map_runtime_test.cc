@@ -1,0 +1,98 @@
+// MapRuntime's admission by the queue's age (max_queue_wait_ms), on a real
+// map file: the strand is held back by a task of its own, frames queue
+// behind it, and a request offered once the oldest of them has waited past
+// the limit is refused at once — the same request is queued with the rule
+// off.
+
+#include "api/map_runtime.h"
+
+// GCC 12 sees a string assignment inlined into Submit as an overlapping
+// memcpy (a false positive of -Wrestrict at -O2).
+#pragma GCC diagnostic ignored "-Wrestrict"
+
+#include <chrono>
+#include <future>
+#include <memory>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "test_service.h"
+
+namespace oltsm::api {
+namespace {
+
+using testing::FreshDir;
+
+core::Frame StillFrame(std::int64_t seq) {
+  core::Frame f;
+  f.robot_id = std::string("r").append(std::to_string(seq));  // one robot per frame: no ordering between them
+  f.boot_id = "b";
+  f.seq = 1;
+  f.stamp = core::Stamp::FromSeconds(1.0);
+  f.attitude.compass_heading_deg = 0.0;
+  return f;
+}
+
+struct Answer {
+  std::promise<core::Status> promise;
+  std::future<core::Status> future = promise.get_future();
+};
+
+void Submit(MapRuntime& rt, std::int64_t seq, Answer& answer) {
+  rt.SubmitFrames({StillFrame(seq)}, [&answer](core::Result<std::vector<FrameOutcome>> r) {
+    answer.promise.set_value(r.ok() ? core::Status::Ok() : r.status());
+  });
+}
+
+// Returns the status of the 17th request, offered once the 16 queued ahead
+// have waited 30 ms behind the held strand; every earlier request is
+// committed once the strand goes on.
+core::Status SeventeenthBehindAHeldStrand(int max_queue_wait_ms, const std::string& name) {
+  const std::string dir = FreshDir(std::string("map_runtime_").append(name));
+  storage::MapRecord record;
+  record.settings.name = "hall";
+  record.settings.landmark_classes = core::DefaultLandmarkClasses();
+  record.file_path = dir + "/hall.oltsm";
+  MapRuntimeOptions o;
+  o.loop_closure = false;
+  o.admission.target_ms = 0;  // only the queue's rules decide
+  o.max_queue_delay_ms = 0;
+  o.max_queue_wait_ms = max_queue_wait_ms;
+  auto rt = MapRuntime::Open(record, o);
+  EXPECT_TRUE(rt.ok()) << rt.status().ToString();
+  if (!rt.ok()) return rt.status();
+  std::promise<void> release;
+  std::shared_future<void> gate = release.get_future().share();
+  EXPECT_TRUE((*rt)->Post([gate](core::Mapper&) { gate.wait(); }).ok());
+  std::vector<Answer> ahead(16);
+  for (std::size_t k = 0; k < ahead.size(); ++k) Submit(**rt, static_cast<std::int64_t>(k), ahead[k]);
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  Answer last;
+  Submit(**rt, 16, last);
+  // A refusal is answered at once, on the caller's thread.
+  std::optional<core::Status> early;
+  if (last.future.wait_for(std::chrono::seconds(0)) == std::future_status::ready) early = last.future.get();
+  release.set_value();
+  for (Answer& a : ahead) EXPECT_TRUE(a.future.get().ok());
+  const core::Status status = early ? *early : last.future.get();
+  (*rt)->Close();
+  return status;
+}
+
+TEST(MapRuntimeTest, ARequestIsRefusedOnceTheOldestQueuedHasWaitedPastTheLimit) {
+  const core::Status refused = SeventeenthBehindAHeldStrand(5, "on");
+  EXPECT_EQ(refused.code(), core::StatusCode::kUnavailable) << refused.ToString();
+  EXPECT_NE(refused.message().find("the oldest of 16 queued frames has waited"), std::string::npos)
+      << refused.message();
+  EXPECT_GE(refused.retry_after_ms(), 10);
+  // Off, or with a limit the wait has not reached, the same request is queued and committed.
+  EXPECT_TRUE(SeventeenthBehindAHeldStrand(0, "off").ok());
+  EXPECT_TRUE(SeventeenthBehindAHeldStrand(10000, "far").ok());
+}
+
+}  // namespace
+}  // namespace oltsm::api

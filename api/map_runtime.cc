@@ -258,6 +258,10 @@ void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) 
   }
   auto pending = std::make_shared<Pending>();
   const std::size_t n = frames.size();
+  // The queue's age decides only past the map's target (below): with
+  // admission by sojourn on, while its last interval was slow or it refuses.
+  const bool past_target = options_.admission.target_ms <= 0 || admission_.slow_run() > 0 ||
+                           admission_.refuse_fraction() > 0;
   pending->frames = std::move(frames);
   pending->done = std::move(done);
   {
@@ -284,7 +288,7 @@ void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) 
     // would wait at least as long, whatever holds the strand back.
     const auto now = std::chrono::steady_clock::now();
     constexpr std::size_t kQueueAgeFloorFrames = 16;
-    if (options_.max_queue_wait_ms > 0 && queued_frames_ >= kQueueAgeFloorFrames && !queue_.empty()) {
+    if (options_.max_queue_wait_ms > 0 && past_target && queued_frames_ >= kQueueAgeFloorFrames && !queue_.empty()) {
       const double waited_ms = MsBetween(queue_.front().queued, now);
       if (waited_ms > options_.max_queue_wait_ms) {
         NoteOverload();

@@ -2,7 +2,7 @@
 // map file: the strand is held back by a task of its own, frames queue
 // behind it, and a request offered once the oldest of them has waited past
 // the limit is refused at once — the same request is queued with the rule
-// off.
+// off, and with admission by sojourn on before any slow interval.
 
 #include "api/map_runtime.h"
 
@@ -51,7 +51,8 @@ void Submit(MapRuntime& rt, std::int64_t seq, Answer& answer) {
 // Returns the status of the 17th request, offered once the 16 queued ahead
 // have waited 30 ms behind the held strand; every earlier request is
 // committed once the strand goes on.
-core::Status SeventeenthBehindAHeldStrand(int max_queue_wait_ms, const std::string& name) {
+core::Status SeventeenthBehindAHeldStrand(int max_queue_wait_ms, const std::string& name,
+                                          double admission_target_ms = 0) {
   const std::string dir = FreshDir(std::string("map_runtime_").append(name));
   storage::MapRecord record;
   record.settings.name = "hall";
@@ -59,7 +60,7 @@ core::Status SeventeenthBehindAHeldStrand(int max_queue_wait_ms, const std::stri
   record.file_path = dir + "/hall.oltsm";
   MapRuntimeOptions o;
   o.loop_closure = false;
-  o.admission.target_ms = 0;  // only the queue's rules decide
+  o.admission.target_ms = admission_target_ms;  // 0: only the queue's rules decide
   o.max_queue_delay_ms = 0;
   o.max_queue_wait_ms = max_queue_wait_ms;
   auto rt = MapRuntime::Open(record, o);
@@ -92,6 +93,13 @@ TEST(MapRuntimeTest, ARequestIsRefusedOnceTheOldestQueuedHasWaitedPastTheLimit) 
   // Off, or with a limit the wait has not reached, the same request is queued and committed.
   EXPECT_TRUE(SeventeenthBehindAHeldStrand(0, "off").ok());
   EXPECT_TRUE(SeventeenthBehindAHeldStrand(10000, "far").ok());
+}
+
+// With admission by sojourn on, the queue's age decides only past the map's
+// target: before any slow interval (here: before any commit) a held strand
+// is a hiccup, and the request is queued.
+TEST(MapRuntimeTest, WithAdmissionOnTheQueuesAgeWaitsForASlowInterval) {
+  EXPECT_TRUE(SeventeenthBehindAHeldStrand(5, "gated", 0.35).ok());
 }
 
 }  // namespace

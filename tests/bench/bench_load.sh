@@ -189,7 +189,9 @@ load over4x-64conn-admission --map load --frames "$WORK/campus10/C2.frames.jsonl
   --duration 10 --token-prefix load-free-token-
 stop
 # The same with admission off (--admission-target-ms 0): only the writer
-# queue's rule refuses (503), once 40 ms of mapping are queued.
+# queue's rules refuse (503): once 20 ms of mapping are queued
+# (--max-queue-delay-ms), or once the oldest queued request has waited 5 ms
+# (--max-queue-wait-ms, which with admission off applies at any load).
 start "$WORK/data" --admission-target-ms 0
 load over2x-64conn --map load --frames "$C/C0.frames.jsonl" --robots 64 --rates 30 --duration 10 --token-prefix load-free-token-
 stop

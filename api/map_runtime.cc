@@ -258,10 +258,9 @@ void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) 
   }
   auto pending = std::make_shared<Pending>();
   const std::size_t n = frames.size();
-  // The queue's age decides only past the map's target (below): with
-  // admission by sojourn on, while its last interval was slow or it refuses.
-  const bool past_target = options_.admission.target_ms <= 0 || admission_.slow_run() > 0 ||
-                           admission_.refuse_fraction() > 0;
+  // The queue's age decides only past the map's capacity (below): with
+  // admission by sojourn on, while it refuses.
+  const bool past_target = options_.admission.target_ms <= 0 || admission_.refuse_fraction() > 0;
   pending->frames = std::move(frames);
   pending->done = std::move(done);
   {

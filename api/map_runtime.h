@@ -111,11 +111,12 @@ struct MapRuntimeOptions {
   // frame: on two cores past capacity the strand, runnable but waiting for a
   // core, drained at half its speed and admitted frames queued 20–50 ms at
   // p99 under it (docs/PERFORMANCE.md, "Twenty-third session").
-  // With admission by sojourn on, the rule applies only while its last
-  // interval was slow or it refuses: at nominal load a hiccup of the strand
+  // With admission by sojourn on, the rule applies only while that refuses
+  // (the map is past its capacity): at nominal load a hiccup of the strand
   // (a long merge, a stalled core) queues a few frames behind it but is not
   // a backlog — ungated, 2–3 of 57,600 frames of a 60 s run at 32 robots ×
-  // 30 frames/s were refused. 0 = off.
+  // 30 frames/s were refused; gated by one slow 100 ms interval, 5 of
+  // 12,800 at 32 × 40 and 12–522 of 19,200 at 64 × 30. 0 = off.
   int max_queue_wait_ms = 5;
   // Admission by sojourn (api/admission.h, Offer): a fraction of the frames
   // offered is refused while admitted requests' 75th-percentile time from admission

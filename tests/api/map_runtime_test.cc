@@ -2,7 +2,7 @@
 // map file: the strand is held back by a task of its own, frames queue
 // behind it, and a request offered once the oldest of them has waited past
 // the limit is refused at once — the same request is queued with the rule
-// off, and with admission by sojourn on before any slow interval.
+// off, and with admission by sojourn on while it refuses nothing.
 
 #include "api/map_runtime.h"
 
@@ -95,10 +95,10 @@ TEST(MapRuntimeTest, ARequestIsRefusedOnceTheOldestQueuedHasWaitedPastTheLimit) 
   EXPECT_TRUE(SeventeenthBehindAHeldStrand(10000, "far").ok());
 }
 
-// With admission by sojourn on, the queue's age decides only past the map's
-// target: before any slow interval (here: before any commit) a held strand
-// is a hiccup, and the request is queued.
-TEST(MapRuntimeTest, WithAdmissionOnTheQueuesAgeWaitsForASlowInterval) {
+// With admission by sojourn on, the queue's age decides only while that
+// refuses (past the map's capacity): before (here: before any commit) a
+// held strand is a hiccup, and the request is queued.
+TEST(MapRuntimeTest, WithAdmissionOnTheQueuesAgeWaitsUntilAdmissionRefuses) {
   EXPECT_TRUE(SeventeenthBehindAHeldStrand(5, "gated", 0.35).ok());
 }
 

@@ -260,7 +260,8 @@ void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) 
   const std::size_t n = frames.size();
   // The queue's age decides only past the map's capacity (below): with
   // admission by sojourn on, while it refuses.
-  const bool past_capacity = options_.admission.target_ms <= 0 || admission_.refuse_fraction() > 0;
+  const bool past_capacity = options_.max_queue_wait_ms > 0 &&
+                             (options_.admission.target_ms <= 0 || admission_.refuse_fraction() > 0);
   pending->frames = std::move(frames);
   pending->done = std::move(done);
   {
@@ -287,7 +288,7 @@ void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) 
     // would wait at least as long, whatever holds the strand back.
     const auto now = std::chrono::steady_clock::now();
     constexpr std::size_t kQueueAgeFloorFrames = 16;
-    if (options_.max_queue_wait_ms > 0 && past_capacity && queued_frames_ >= kQueueAgeFloorFrames && !queue_.empty()) {
+    if (past_capacity && queued_frames_ >= kQueueAgeFloorFrames && !queue_.empty()) {
       const double waited_ms = MsBetween(queue_.front().queued, now);
       if (waited_ms > options_.max_queue_wait_ms) {
         NoteOverload();

@@ -1,5 +1,7 @@
 #include "api/metrics.h"
 
+#include <array>
+#include <map>
 #include <mutex>
 #include <prometheus/counter.h>
 #include <prometheus/gauge.h>
@@ -143,6 +145,24 @@ struct ServiceMetrics::Impl {
     maps.insert(map);
     return map;
   }
+
+  // The five stage histograms of each map label, made once: a commit
+  // observes all five on the WAL sync's thread, ahead of its answer.
+  using StageSet = std::array<prometheus::Histogram*, 5>;  // queue, map, write, sync, ack
+  std::mutex stages_mutex;  // guards stage_sets
+  std::map<std::string, StageSet> stage_sets;
+  StageSet& StagesOf(const std::string& map, const prometheus::Histogram::BucketBoundaries& buckets) {
+    const std::string label = MapLabel(map);
+    std::lock_guard lock(stages_mutex);
+    auto [it, added] = stage_sets.try_emplace(label);
+    if (added) {
+      const char* names[] = {"queue", "map", "write", "sync", "ack"};
+      for (std::size_t k = 0; k < it->second.size(); ++k) {
+        it->second[k] = &frame_stages.Add({{"map", label}, {"stage", names[k]}}, buckets);
+      }
+    }
+    return it->second;
+  }
 };
 
 namespace {
@@ -189,15 +209,9 @@ void ServiceMetrics::ObserveLocalization(const std::string& map, double queued_s
 }
 
 void ServiceMetrics::ObserveFrameStages(const std::string& map, const FrameStages& stages) {
-  const std::string label = impl_->MapLabel(map);
-  const std::pair<const char*, double> parts[] = {{"queue", stages.queue_ms},
-                                                  {"map", stages.map_ms},
-                                                  {"write", stages.write_ms},
-                                                  {"sync", stages.sync_ms},
-                                                  {"ack", stages.ack_ms}};
-  for (const auto& [stage, ms] : parts) {
-    impl_->frame_stages.Add({{"map", label}, {"stage", stage}}, StageBuckets()).Observe(ms / 1000.0);
-  }
+  Impl::StageSet& set = impl_->StagesOf(map, StageBuckets());
+  const double ms[] = {stages.queue_ms, stages.map_ms, stages.write_ms, stages.sync_ms, stages.ack_ms};
+  for (std::size_t k = 0; k < set.size(); ++k) set[k]->Observe(ms[k] / 1000.0);
 }
 
 void ServiceMetrics::ObserveRequest(const std::string& route, const std::string& method, const std::string& map,

@@ -68,6 +68,7 @@ MapRuntimeOptions App::RuntimeOptions() {
   o.admission.quantile = options_.admission_quantile;
   o.store.redo_log = options_.redo_log;
   o.store.fold_interval_ms = options_.fold_interval_ms;
+  o.store.busy_sync_interval_us = options_.busy_sync_interval_us;
   o.on_stages = [this](const std::string& map, const FrameStages& stages) { metrics_.ObserveFrameStages(map, stages); };
   return o;
 }

@@ -238,6 +238,7 @@ void MapRuntime::UpdateShedding() {
   if (shed) shed_entered_.fetch_add(1, std::memory_order_relaxed);
   mapper_->SetShedding(shed);
   layout_->SetShedding(shed);
+  store_->SetBusy(shed);
 }
 
 core::Status MapRuntime::Offer() {

@@ -40,6 +40,7 @@ struct ServiceOptions {
   int localize_lanes = 1;      // threads of one POST /localize (api/helper_lanes.h; 1: its own alone)
   bool redo_log = true;        // storage::MapStoreOptions::redo_log for every map
   int fold_interval_ms = 1000; // storage::MapStoreOptions::fold_interval_ms for every map
+  int busy_sync_interval_us = 3000;  // storage::MapStoreOptions::busy_sync_interval_us for every map
 };
 
 class Service {

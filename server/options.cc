@@ -94,6 +94,12 @@ CommandLine ParseCommandLine(int argc, char** argv) {
                  "(longer: fewer page writes, larger folds; docs/STORAGE.md)")
       ->capture_default_str()
       ->check(CLI::Range(1, 60000));
+  app.add_option("--busy-sync-interval-ms", options.busy_sync_interval_ms,
+                 "while a map is past its capacity (it sheds), start its log's syncs at most this often, so that "
+                 "one fsync covers several requests' frames: more frames admitted, each waiting at most this much "
+                 "longer (0: sync at once; docs/SERVER.md)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 100.0));
   app.add_option("--localize-lanes", options.localize_lanes,
                  "threads one POST /localize spreads its pair scores over (1: its own thread alone; the "
                  "answer is the same, docs/SERVER.md)")

@@ -33,6 +33,7 @@ struct ServerOptions {
   int localize_lanes = 2;                 // --localize-lanes
   bool redo_log = true;                   // --redo-log / --no-redo-log
   int fold_interval_ms = 1000;            // --fold-interval-ms
+  double busy_sync_interval_ms = 3.0;     // --busy-sync-interval-ms
   ServerLimits limits;
 };
 

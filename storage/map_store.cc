@@ -185,6 +185,7 @@ struct MapStore::Impl {
   std::int64_t page_size = 4096;
 
   std::atomic<bool> read_only{false};
+  std::atomic<bool> busy{false};  // SetBusy; read by the sync thread
   std::atomic<std::int64_t> revision{0};
 
   std::mutex close_mutex;  // serializes Close
@@ -769,11 +770,16 @@ void MapStore::Impl::Answer(Committed c) {
     std::lock_guard<std::mutex> lock(queue_mutex);
     ++unsynced;
   }
+  bool was_empty;
   {
     std::lock_guard<std::mutex> lock(sync_mutex);
+    was_empty = sync_queue.empty();
     sync_queue.push_back(std::move(c));
   }
-  sync_cv.notify_one();
+  // The sync thread waits for a first commit only; the later ones of its
+  // group (held for the busy interval, or queued during a sync) need no
+  // wake-up: it takes them all when it next looks.
+  if (was_empty) sync_cv.notify_one();
 }
 
 void MapStore::Impl::Finish(Committed& c, const core::Status& status) {
@@ -833,10 +839,17 @@ void MapStore::Impl::Finish(Committed& c, const core::Status& status) {
 void MapStore::Impl::SyncLoop() {
   SetThreadRole("oltsm-walsync", ThreadRole::kRequest);
   std::vector<Committed> group;
+  const auto busy_interval = std::chrono::microseconds(std::max(0, options.busy_sync_interval_us));
+  Clock::time_point last_start{};
   for (;;) {
     {
       std::unique_lock<std::mutex> lock(sync_mutex);
       sync_cv.wait(lock, [&] { return sync_stop || !sync_queue.empty(); });
+      // Busy: the next sync starts no sooner than busy_interval after the
+      // last one began; what is written meanwhile joins it.
+      if (busy_interval.count() > 0) {
+        sync_cv.wait_until(lock, last_start + busy_interval, [&] { return sync_stop || !busy.load(); });
+      }
       if (sync_queue.empty()) return;  // stopping, drained
       group.swap(sync_queue);
     }
@@ -857,6 +870,7 @@ void MapStore::Impl::SyncLoop() {
       }
     }
     const Clock::time_point start = Clock::now();
+    last_start = start;
     core::Status synced_status;
     if (written > 0) {
       int rc = missing ? SQLITE_IOERR_FSYNC : SQLITE_OK;
@@ -1129,6 +1143,15 @@ void MapStore::Close() {
 
 const std::string& MapStore::path() const { return impl_->path; }
 bool MapStore::read_only() const { return impl_->read_only.load(); }
+
+bool MapStore::busy() const { return impl_->busy.load(); }
+
+void MapStore::SetBusy(bool busy) {
+  if (impl_->busy.exchange(busy) == busy || busy) return;
+  // No longer busy: a sync held back for the interval starts now.
+  { std::lock_guard<std::mutex> lock(impl_->sync_mutex); }
+  impl_->sync_cv.notify_all();
+}
 std::int64_t MapStore::revision() const { return impl_->revision.load(); }
 
 void MapStore::Submit(WriteBatch batch, std::function<void(core::Status, std::int64_t)> done) {

@@ -134,6 +134,17 @@ struct MapStoreOptions {
   // wait for the folder (the map's admission then sees the delay), so a
   // folder that cannot keep up does not grow memory without bound.
   int max_fold_backlog = 5000;
+  // Syncs while the map is past its capacity (SetBusy(true); the map's
+  // runtime sets it while it sheds): the sync thread starts a sync at most
+  // once per this many µs, so that one fsync covers the batches of several
+  // requests. On this 2-vCPU guest an fsync costs ~30–65 µs of CPU and two
+  // context switches, and without the wait the syncs follow the frames
+  // one for one or two (1,340 syncs/s at 1,700 frames/s): 3 ms let the same
+  // machine admit ~35 % more frames past capacity (docs/PERFORMANCE.md
+  // "Twenty-fourth session"). A batch waits at most this long more for its
+  // sync; not busy, a sync starts as soon as there is something to sync.
+  // Applies to the redo log's and the pipelined WAL's sync. 0 = never wait.
+  int busy_sync_interval_us = 3000;
   // SQLite VFS to open every connection with ("" = default); tests plug a
   // fault-injecting VFS in here.
   std::string vfs_name;
@@ -200,6 +211,10 @@ class MapStore {
 
   // True after a failed transaction: writes are refused until a restart.
   bool read_only() const;
+  // Whether the map is past its capacity: see
+  // MapStoreOptions::busy_sync_interval_us. Any thread; false by default.
+  void SetBusy(bool busy);
+  bool busy() const;
   // The revision of the last acknowledged commit. Without the redo log and
   // with pipelined_sync, Load/Stats/NodesByClass may already see the next
   // commit(s) while their WAL sync runs (at most the commits of one sync

@@ -51,8 +51,9 @@ void Submit(MapRuntime& rt, std::int64_t seq, Answer& answer) {
 // Returns the status of the 17th request, offered once the 16 queued ahead
 // have waited 30 ms behind the held strand; every earlier request is
 // committed once the strand goes on.
+// `busy_after`: whether the map's store syncs as busy once they are.
 core::Status SeventeenthBehindAHeldStrand(int max_queue_wait_ms, const std::string& name,
-                                          double admission_target_ms = 0) {
+                                          double admission_target_ms = 0, bool* busy_after = nullptr) {
   const std::string dir = FreshDir(std::string("map_runtime_").append(name));
   storage::MapRecord record;
   record.settings.name = "hall";
@@ -80,6 +81,7 @@ core::Status SeventeenthBehindAHeldStrand(int max_queue_wait_ms, const std::stri
   release.set_value();
   for (Answer& a : ahead) EXPECT_TRUE(a.future.get().ok());
   const core::Status status = early ? *early : last.future.get();
+  if (busy_after) *busy_after = (*rt)->store().busy();
   (*rt)->Close();
   return status;
 }
@@ -93,6 +95,17 @@ TEST(MapRuntimeTest, ARequestIsRefusedOnceTheOldestQueuedHasWaitedPastTheLimit) 
   // Off, or with a limit the wait has not reached, the same request is queued and committed.
   EXPECT_TRUE(SeventeenthBehindAHeldStrand(0, "off").ok());
   EXPECT_TRUE(SeventeenthBehindAHeldStrand(10000, "far").ok());
+}
+
+// A refusal past capacity makes the map shed: from the next frame mapped,
+// its store syncs as busy (storage::MapStoreOptions::busy_sync_interval_us).
+// Without one, it does not.
+TEST(MapRuntimeTest, ARefusalPastCapacityMakesTheStoreSyncAsBusy) {
+  bool busy = false;
+  EXPECT_FALSE(SeventeenthBehindAHeldStrand(5, "busy", 0, &busy).ok());
+  EXPECT_TRUE(busy);
+  EXPECT_TRUE(SeventeenthBehindAHeldStrand(0, "not_busy", 0, &busy).ok());
+  EXPECT_FALSE(busy);
 }
 
 // With admission by sojourn on, the queue's age decides only while that

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cstdio>
 #include <filesystem>
+#include <future>
 #include <map>
 #include <mutex>
 #include <set>
@@ -611,6 +612,70 @@ TEST(MapStoreTest, SubmitTimedReportsTheDisksShare) {
     EXPECT_GT(seen[1].disk.held_ms, 0.5);
   }
   vfs.Reset();
+}
+
+// Busy (past the map's capacity), a sync starts no sooner than
+// busy_sync_interval_us after the last one began: batches written meanwhile
+// wait and share one fsync. No longer busy, the held sync starts at once;
+// Close does not wait for the interval either. In both durable modes (the
+// redo log's sync, the pipelined WAL sync). The interval here is 10 min, so
+// a batch acknowledged within the test was released, never timed out.
+TEST(MapStoreTest, BusySyncsWaitForTheIntervalAndShareOneFsync) {
+  for (const bool redo : {true, false}) {
+    SCOPED_TRACE(redo ? "redo log" : "pipelined WAL");
+    MapStoreOptions opt;
+    opt.redo_log = redo;
+    opt.busy_sync_interval_us = 600'000'000;
+    auto store = MapStore::Open(NewMap(testing::FreshDir(redo ? "_busy_redo" : "_busy_wal")), opt);
+    ASSERT_TRUE(store.ok()) << store.status().ToString();
+    MapStore& s = **store;
+    std::mutex mu;
+    std::vector<std::promise<std::chrono::steady_clock::time_point>> durable(7);
+    auto submit = [&](int k) {
+      WriteBatch b;
+      b.delta.upserted_nodes.push_back(MakeNode(1 + k, 0));
+      s.SubmitTimed(std::move(b), [&, k](core::Status st, std::int64_t, const MapStore::DiskWait& d) {
+        EXPECT_TRUE(st.ok()) << st.ToString();
+        std::lock_guard<std::mutex> lock(mu);
+        durable[k].set_value(d.durable_at);
+      });
+    };
+    std::vector<std::future<std::chrono::steady_clock::time_point>> at;
+    for (auto& p : durable) at.push_back(p.get_future());
+    // Not busy: synced and acknowledged at once, one after the other.
+    EXPECT_FALSE(s.busy());
+    submit(0);
+    ASSERT_EQ(at[0].wait_for(std::chrono::seconds(30)), std::future_status::ready);
+    submit(1);
+    ASSERT_EQ(at[1].wait_for(std::chrono::seconds(30)), std::future_status::ready);
+    // Busy, within the interval of the last sync: held.
+    s.SetBusy(true);
+    EXPECT_TRUE(s.busy());
+    for (int k = 2; k < 6; ++k) {
+      submit(k);
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    for (int k = 2; k < 6; ++k) EXPECT_EQ(at[k].wait_for(std::chrono::seconds(0)), std::future_status::timeout) << k;
+    // Released: the four share one sync.
+    s.SetBusy(false);
+    for (int k = 2; k < 6; ++k) ASSERT_EQ(at[k].wait_for(std::chrono::seconds(30)), std::future_status::ready) << k;
+    const auto shared = at[2].get();
+    for (int k = 3; k < 6; ++k) EXPECT_EQ(at[k].get(), shared) << k;
+    // Busy again, then closed: the held batch is synced and acknowledged.
+    s.SetBusy(true);
+    submit(6);
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    EXPECT_EQ(at[6].wait_for(std::chrono::seconds(0)), std::future_status::timeout);
+    s.Close();
+    ASSERT_EQ(at[6].wait_for(std::chrono::seconds(0)), std::future_status::ready);
+    at[6].get();
+    auto reopened = MapStore::Open(s.path());
+    ASSERT_TRUE(reopened.ok());
+    auto map = (*reopened)->Load();
+    ASSERT_TRUE(map.ok());
+    EXPECT_EQ(map->graph.node_count(), 7u);
+  }
 }
 
 // Submit after Close answers Unavailable at once on the caller's thread.

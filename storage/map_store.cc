@@ -482,7 +482,12 @@ void MapStore::Impl::WriterLoop() {
         // returned, so commit at once when none runs; while one runs, commit
         // when it returns or at the window, so the batches are in the WAL
         // (ready for the next sync) without one small commit per batch.
-        while (!closing && queued_batches < max_batches && unsynced > 0 && Clock::now() < deadline) {
+        // Busy, at once: the sync thread's interval groups them, and a batch
+        // held for the window as well could just miss a sync and wait for
+        // the next interval too (at 64 × 60, 9–10 % of the frames spent
+        // over 5 ms in the sync stage, against 1–1.5 % committed at once).
+        while (!closing && queued_batches < max_batches && unsynced > 0 && Clock::now() < deadline &&
+               !busy.load()) {
           queue_cv.wait_until(lock, deadline);
         }
       } else {
@@ -1147,6 +1152,7 @@ bool MapStore::read_only() const { return impl_->read_only.load(); }
 bool MapStore::busy() const { return impl_->busy.load(); }
 
 void MapStore::SetBusy(bool busy) {
+  busy = busy && impl_->options.busy_sync_interval_us > 0;  // 0: never busy
   if (impl_->busy.exchange(busy) == busy || busy) return;
   // No longer busy: a sync held back for the interval starts now.
   { std::lock_guard<std::mutex> lock(impl_->sync_mutex); }

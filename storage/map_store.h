@@ -143,6 +143,9 @@ struct MapStoreOptions {
   // machine admit ~35 % more frames past capacity (docs/PERFORMANCE.md
   // "Twenty-fourth session"). A batch waits at most this long more for its
   // sync; not busy, a sync starts as soon as there is something to sync.
+  // Busy, the writer also commits (appends) every batch at once instead of
+  // holding it for group_commit_window_us while a sync runs: the interval
+  // does the grouping.
   // Applies to the redo log's and the pipelined WAL's sync. 0 = never wait.
   int busy_sync_interval_us = 3000;
   // SQLite VFS to open every connection with ("" = default); tests plug a
@@ -212,7 +215,8 @@ class MapStore {
   // True after a failed transaction: writes are refused until a restart.
   bool read_only() const;
   // Whether the map is past its capacity: see
-  // MapStoreOptions::busy_sync_interval_us. Any thread; false by default.
+  // MapStoreOptions::busy_sync_interval_us (with 0, never busy). Any
+  // thread; false by default.
   void SetBusy(bool busy);
   bool busy() const;
   // The revision of the last acknowledged commit. Without the redo log and

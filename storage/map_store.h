@@ -140,7 +140,7 @@ struct MapStoreOptions {
   // requests. On this 2-vCPU guest an fsync costs ~30–65 µs of CPU and two
   // context switches, and without the wait the syncs follow the frames
   // one for one or two (1,340 syncs/s at 1,700 frames/s): 3 ms let the same
-  // machine admit ~35 % more frames past capacity (docs/PERFORMANCE.md
+  // machine admit 16–26 % more frames past capacity (docs/PERFORMANCE.md
   // "Twenty-fourth session"). A batch waits at most this long more for its
   // sync; not busy, a sync starts as soon as there is something to sync.
   // Busy, the writer also commits (appends) every batch at once instead of

@@ -482,12 +482,14 @@ void MapStore::Impl::WriterLoop() {
         // returned, so commit at once when none runs; while one runs, commit
         // when it returns or at the window, so the batches are in the WAL
         // (ready for the next sync) without one small commit per batch.
-        // Busy, at once: the sync thread's interval groups them, and a batch
-        // held for the window as well could just miss a sync and wait for
-        // the next interval too (at 64 × 60, 9–10 % of the frames spent
-        // over 5 ms in the sync stage, against 1–1.5 % committed at once).
+        // Busy, with the redo log, at once: the sync thread's interval
+        // groups the appends, and a batch held for the window as well could
+        // just miss a sync and wait for the next interval too (at 64 × 60,
+        // 9–10 % of the frames spent over 5 ms in the sync stage, against
+        // 0.5–1.5 % appended at once). A WAL commit writes whole pages, so
+        // there the window still groups them.
         while (!closing && queued_batches < max_batches && unsynced > 0 && Clock::now() < deadline &&
-               !busy.load()) {
+               !(redo && busy.load())) {
           queue_cv.wait_until(lock, deadline);
         }
       } else {

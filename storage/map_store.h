@@ -143,9 +143,10 @@ struct MapStoreOptions {
   // machine admit 16–26 % more frames past capacity (docs/PERFORMANCE.md
   // "Twenty-fourth session"). A batch waits at most this long more for its
   // sync; not busy, a sync starts as soon as there is something to sync.
-  // Busy, the writer also commits (appends) every batch at once instead of
-  // holding it for group_commit_window_us while a sync runs: the interval
-  // does the grouping.
+  // Busy, with the redo log, the writer also appends every batch at once
+  // instead of holding it for group_commit_window_us while a sync runs:
+  // the interval does the grouping (a WAL commit, which writes whole pages,
+  // still waits for the window).
   // Applies to the redo log's and the pipelined WAL's sync. 0 = never wait.
   int busy_sync_interval_us = 3000;
   // SQLite VFS to open every connection with ("" = default); tests plug a

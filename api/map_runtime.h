@@ -152,9 +152,11 @@ struct MapRuntimeOptions {
   // gives way to the frames until shed_hold_ms after the last such sign:
   // index rounds at most every index_shed_refresh_ms (the index then trails
   // the graph by up to that), layout solves at most every
-  // layout_shed_refresh_ms, each session's loop-closure checks at most
-  // every core::MapperOptions::loop_closure_shed_interval_s (2 s) of its
-  // stamps. Relocalization, localization and exports are not shed.
+  // layout_shed_refresh_ms, the log's syncs at most every
+  // store.busy_sync_interval_us (storage::MapStore::SetBusy), each
+  // session's loop-closure checks at most every
+  // core::MapperOptions::loop_closure_shed_interval_s (2 s) of its stamps.
+  // Relocalization, localization and exports are not shed.
   // shed_hold_ms 0 = never shed.
   int index_shed_refresh_ms = 4000;
   int shed_hold_ms = 5000;

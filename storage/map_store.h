@@ -137,7 +137,7 @@ struct MapStoreOptions {
   // Syncs while the map is past its capacity (SetBusy(true); the map's
   // runtime sets it while it sheds): the sync thread starts a sync at most
   // once per this many µs, so that one fsync covers the batches of several
-  // requests. On this 2-vCPU guest an fsync costs ~30–65 µs of CPU and two
+  // requests. On this 2-vCPU guest an fsync costs 27–64 µs of CPU and two
   // context switches, and without the wait the syncs follow the frames
   // one for one or two (1,340 syncs/s at 1,700 frames/s): 3 ms let the same
   // machine admit 16–26 % more frames past capacity (docs/PERFORMANCE.md

@@ -3,6 +3,7 @@
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <cmath>
+#include <fstream>
 #include <iostream>
 #include <optional>
 #include <memory>
@@ -55,12 +56,13 @@ json StallsJson(const StallWitness& witness, const std::vector<StallWindow>& win
 class Runner {
  public:
   Runner(asio::io_context& io, const RunOptions& options, std::vector<std::shared_ptr<Connection>> robots,
-         std::shared_ptr<Connection> localizer, const StallWitness& witness)
+         std::shared_ptr<Connection> localizer, const StallWitness& witness, std::ostream* spans)
       : options_(options),
         io_(io),
         robots_(std::move(robots)),
         localizer_(std::move(localizer)),
         witness_(witness),
+        spans_(spans),
         gap_timer_(io) {}
 
   json Go() {
@@ -158,6 +160,7 @@ class Runner {
       report["server_stages"] = LatencyDelta(metrics0_->stages, after->stages);
     }
     std::cerr << report.dump() << "\n";
+    if (spans_ != nullptr) frames_.WriteSpans(*spans_, phase_);
     reports_.push_back(std::move(report));
     ++phase_;
     if (phase_ >= options_.phases.size()) {
@@ -186,6 +189,7 @@ class Runner {
   std::vector<std::shared_ptr<Connection>> robots_;
   std::shared_ptr<Connection> localizer_;
   const StallWitness& witness_;
+  std::ostream* spans_;  // null: no span file
   asio::steady_timer gap_timer_;
   json reports_ = json::array();
   std::size_t phase_ = 0;
@@ -223,7 +227,13 @@ core::Result<json> Run(const RunOptions& options, std::vector<RobotWork> robots,
   }
   const StallWitness witness(std::chrono::microseconds(std::llround(options.stall_period_ms * 1000)),
                              std::chrono::microseconds(std::llround(options.stall_threshold_ms * 1000)));
-  Runner runner(io, options, std::move(conns), std::move(localizer), witness);
+  std::ofstream spans;
+  if (!options.spans_path.empty()) {
+    spans.open(options.spans_path, std::ios::trunc);
+    if (!spans) return core::InvalidArgument("cannot write the spans file " + options.spans_path, "spans");
+    spans << "phase,scheduled_ms,status,latency_ms,from_send_ms,behind\n";
+  }
+  Runner runner(io, options, std::move(conns), std::move(localizer), witness, spans.is_open() ? &spans : nullptr);
   return runner.Go();
 }
 

@@ -38,6 +38,9 @@ struct RunOptions {
   // stall window; 0 = no witness.
   double stall_threshold_ms = 10;
   double stall_period_ms = 2;
+  // Every robot frame's answer, one CSV line each (Recorder::WriteSpans),
+  // appended phase by phase after a header; empty = none.
+  std::string spans_path;
 };
 
 // Runs the phases; returns one report per phase (see docs/LOAD.md for the

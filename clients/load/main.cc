@@ -62,6 +62,9 @@ int main(int argc, char** argv) {
                  "a host-stall witness wake-up this late is a stall (docs/LOAD.md); 0 = no witness")
       ->check(CLI::Range(0.0, 10000.0));
   app.add_option("--out", out_path, "also write the JSON report here");
+  app.add_option("--spans", run.spans_path,
+                 "write every robot frame's answer here, one CSV line each "
+                 "(phase,scheduled_ms,status,latency_ms,from_send_ms,behind)");
   CLI11_PARSE(app, argc, argv);
 
   if (!ParseUrl(url, &run.host, &run.port)) {

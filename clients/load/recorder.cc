@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -12,21 +13,39 @@ using nlohmann::json;
 
 void Recorder::Record(int status, std::int64_t latency_us, bool retry_after,
                       std::chrono::steady_clock::time_point scheduled, Sent sent) {
-  spans_.push_back({status, scheduled, latency_us});
+  spans_.push_back({status, scheduled, latency_us, sent});
   if (retry_after) ++retry_after_[status];
   if (sent.latency_us >= 0) {
     from_send_us_[status].push_back(sent.latency_us);
     if (sent.behind) ++behind_[status];
     else alone_us_[status].push_back(sent.latency_us);
   }
-  const auto second = std::chrono::duration_cast<std::chrono::seconds>(scheduled - start_).count();
-  const auto s = static_cast<std::size_t>(std::clamp<std::int64_t>(second, 0, 86400));
+  const std::size_t s = SecondOf(scheduled);
   if (s >= ok_by_second_.size()) {
     ok_by_second_.resize(s + 1);
     other_by_second_.resize(s + 1, 0);
   }
   if (status == 200) ok_by_second_[s].push_back(latency_us);
   else ++other_by_second_[s];
+}
+
+std::size_t Recorder::SecondOf(std::chrono::steady_clock::time_point scheduled) const {
+  const auto second = std::chrono::duration_cast<std::chrono::seconds>(scheduled - start_).count();
+  return static_cast<std::size_t>(std::clamp<std::int64_t>(second, 0, 86400));
+}
+
+void Recorder::WriteSpans(std::ostream& out, std::size_t phase) const {
+  char line[128];
+  for (const Span& s : spans_) {
+    const double at_ms = std::chrono::duration<double, std::milli>(s.scheduled - start_).count();
+    if (s.sent.latency_us >= 0) {
+      std::snprintf(line, sizeof line, "%zu,%.3f,%d,%.3f,%.3f,%d\n", phase, at_ms, s.status, s.latency_us / 1000.0,
+                    s.sent.latency_us / 1000.0, s.sent.behind ? 1 : 0);
+    } else {
+      std::snprintf(line, sizeof line, "%zu,%.3f,%d,%.3f,,0\n", phase, at_ms, s.status, s.latency_us / 1000.0);
+    }
+    out << line;
+  }
 }
 
 void Recorder::ServerTiming(double queued_ms, double compute_ms) {
@@ -89,6 +108,11 @@ json Recorder::Summary(const std::vector<StallWindow>* stalls) const {
     by_status[status == kNoAnswer ? std::string("no_answer") : std::to_string(status)] = p;
   }
   std::vector<std::int64_t> lag = send_lag_us_;
+  std::vector<std::vector<std::int64_t>> refused_by_second(ok_by_second_.size());
+  for (const Span& s : spans_) {
+    if (s.status != 429 && s.status != 503) continue;
+    refused_by_second[SecondOf(s.scheduled)].push_back(s.latency_us);
+  }
   json per_second = json::array();
   for (std::size_t s = 0; s < ok_by_second_.size(); ++s) {
     std::vector<std::int64_t> v = ok_by_second_[s];
@@ -97,6 +121,7 @@ json Recorder::Summary(const std::vector<StallWindow>* stalls) const {
     for (const char* k : {"p50_ms", "p99_ms", "max_ms"}) {
       if (p.contains(k)) row[k] = p[k];
     }
+    if (!refused_by_second[s].empty()) row["refused"] = Percentiles(refused_by_second[s]);
     per_second.push_back(std::move(row));
   }
   json out = {{"scheduled", scheduled_}, {"answered", answered()}, {"ok", ok}, {"by_status", by_status},

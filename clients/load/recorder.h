@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdint>
 #include <map>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -52,22 +53,33 @@ class Recorder {
   // {"scheduled", "answered", "ok": {count, p50_ms, p99_ms, max_ms},
   //  "by_status": {"200": {...,"retry_after": n, "from_send": {...},
   //  "from_send_alone": {...}, "sent_behind": n}, ...}, "send_lag_ms": {...},
-  //  "per_second": [{"s", "ok", "p50_ms", "p99_ms", "max_ms", "other"}, ...],
+  //  "per_second": [{"s", "ok", "p50_ms", "p99_ms", "max_ms", "other",
+  //  "refused": {count, p50_ms, p99_ms, max_ms}}, ...],
   //  "server_timing": {"queued": {...}, "compute": {...}} (when answers had it)}
-  // — per second of scheduled send: the 200s' latencies and the count of
-  // every other answer (refusals, no answer), so a stall shows when it was.
+  // — per second of scheduled send: the 200s' latencies, the count of
+  // every other answer (refusals, no answer), and the refusals' (429, 503)
+  // latencies, so a stall or the onset of shedding shows when it was.
   // With `stalls` (a real-time witness's windows, of any CPU; stall_witness.h)
   // each status also gets "clear_of_stalls": {...} — the requests whose
   // span from scheduled send to answer overlaps no window — and
   // "touched_by_stalls": n, the others.
   nlohmann::json Summary(const std::vector<StallWindow>* stalls = nullptr) const;
 
+  // Every answer of the phase as CSV lines, in answer order:
+  // `phase,scheduled_ms,status,latency_ms,from_send_ms,behind` — scheduled_ms
+  // from Start(), from_send_ms empty when unknown (no answer), behind 0 or 1.
+  void WriteSpans(std::ostream& out, std::size_t phase) const;
+
  private:
   struct Span {
     int status;
     std::chrono::steady_clock::time_point scheduled;
     std::int64_t latency_us;
+    Sent sent;
   };
+  // The per-second series' index of a scheduled send.
+  std::size_t SecondOf(std::chrono::steady_clock::time_point scheduled) const;
+
   std::int64_t scheduled_ = 0;
   std::vector<Span> spans_;  // every answer
   std::map<int, std::int64_t> retry_after_;                // by status

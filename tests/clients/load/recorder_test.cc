@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <sstream>
 
 namespace oltsm::load {
 namespace {
@@ -32,6 +33,36 @@ TEST(RecorderTest, LatencySplitsAtTheHandOver) {
   EXPECT_EQ(refused["sent_behind"], 1);
   EXPECT_DOUBLE_EQ(s["by_status"]["200"]["from_send"]["p99_ms"].get<double>(), 3.5);
   EXPECT_FALSE(s["by_status"]["no_answer"].contains("from_send"));
+}
+
+// The per-second series gives the refusals' latencies of each second of
+// scheduled send, apart from the 200s, so the onset of shedding shows when
+// it was; the span file holds every answer as it came.
+TEST(RecorderTest, RefusalsAreSeriedBySecondAndEveryAnswerIsASpan) {
+  Recorder r;
+  const auto t0 = std::chrono::steady_clock::now();
+  r.Start(t0);
+  r.Record(200, 4000, false, t0 + std::chrono::milliseconds(100), Sent{3000, false});
+  r.Record(503, 12000, true, t0 + std::chrono::milliseconds(1200), Sent{11000, true});
+  r.Record(429, 2000, true, t0 + std::chrono::milliseconds(1500), Sent{1500, false});
+  r.Record(0, 50000, false, t0 + std::chrono::milliseconds(1700));  // no answer: not a refusal
+
+  const nlohmann::json s = r.Summary();
+  const nlohmann::json& seconds = s["per_second"];
+  ASSERT_EQ(seconds.size(), 2u);
+  EXPECT_FALSE(seconds[0].contains("refused"));
+  EXPECT_EQ(seconds[1]["refused"]["count"], 2);
+  EXPECT_DOUBLE_EQ(seconds[1]["refused"]["max_ms"].get<double>(), 12.0);
+  EXPECT_DOUBLE_EQ(seconds[1]["refused"]["p50_ms"].get<double>(), 2.0);
+  EXPECT_EQ(seconds[1]["other"], 3);
+
+  std::ostringstream out;
+  r.WriteSpans(out, 7);
+  EXPECT_EQ(out.str(),
+            "7,100.000,200,4.000,3.000,0\n"
+            "7,1200.000,503,12.000,11.000,1\n"
+            "7,1500.000,429,2.000,1.500,0\n"
+            "7,1700.000,0,50.000,,0\n");
 }
 
 }  // namespace

@@ -69,6 +69,7 @@ MapRuntimeOptions App::RuntimeOptions() {
   o.store.redo_log = options_.redo_log;
   o.store.fold_interval_ms = options_.fold_interval_ms;
   o.store.busy_sync_interval_us = options_.busy_sync_interval_us;
+  o.store.busy_fold_slice_us = options_.busy_fold_slice_us;
   o.on_stages = [this](const std::string& map, const FrameStages& stages) { metrics_.ObserveFrameStages(map, stages); };
   return o;
 }

@@ -41,6 +41,7 @@ struct ServiceOptions {
   bool redo_log = true;        // storage::MapStoreOptions::redo_log for every map
   int fold_interval_ms = 1000; // storage::MapStoreOptions::fold_interval_ms for every map
   int busy_sync_interval_us = 3000;  // storage::MapStoreOptions::busy_sync_interval_us for every map
+  int busy_fold_slice_us = 1000;     // storage::MapStoreOptions::busy_fold_slice_us for every map
 };
 
 class Service {

@@ -100,6 +100,12 @@ CommandLine ParseCommandLine(int argc, char** argv) {
                  "longer (0: sync at once; docs/SERVER.md)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 100.0));
+  app.add_option("--busy-fold-slice-ms", options.busy_fold_slice_ms,
+                 "while a map is past its capacity (it sheds), its log's folder rests after every this much work "
+                 "as long as the work took, so that a fold takes at most half a core (0: each fold in one go; "
+                 "docs/SERVER.md)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1000.0));
   app.add_option("--localize-lanes", options.localize_lanes,
                  "threads one POST /localize spreads its pair scores over (1: its own thread alone; the "
                  "answer is the same, docs/SERVER.md)")

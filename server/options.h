@@ -34,6 +34,7 @@ struct ServerOptions {
   bool redo_log = true;                   // --redo-log / --no-redo-log
   int fold_interval_ms = 1000;            // --fold-interval-ms
   double busy_sync_interval_ms = 3.0;     // --busy-sync-interval-ms
+  double busy_fold_slice_ms = 1.0;        // --busy-fold-slice-ms
   ServerLimits limits;
 };
 

@@ -79,6 +79,7 @@ int RunServer(const ServerOptions& options) {
   service_options.redo_log = options.redo_log;
   service_options.fold_interval_ms = options.fold_interval_ms;
   service_options.busy_sync_interval_us = static_cast<int>(std::lround(options.busy_sync_interval_ms * 1000.0));
+  service_options.busy_fold_slice_us = static_cast<int>(std::lround(options.busy_fold_slice_ms * 1000.0));
   service_options.listen_address = options.listen;
   auto opened = api::Service::Open(service_options);
   if (!opened.ok()) {

@@ -116,7 +116,7 @@ struct MapStore::Impl {
   std::int64_t appended_revision = 0;  // writer thread: the last record's revision
   std::string redo_payload;            // writer thread: the record being encoded
   std::int64_t fold_class_count = 0;   // folder thread: the class table as folded
-  std::mutex fold_mutex;  // guards fold_queue, folded_revision, fold_wanted, fold_stop, fold_failed
+  std::mutex fold_mutex;  // guards fold_queue, folded_revision, fold_wanted, fold_stop, fold_failed, fold_rest*
   std::condition_variable fold_cv;       // to the folder: work, a reader waiting, stop
   std::condition_variable folded_cv;     // to readers: a fold ended
   struct Acked {
@@ -127,6 +127,8 @@ struct MapStore::Impl {
   std::deque<Acked> fold_queue;
   std::int64_t folded_revision = 0;  // in the map file (durably, with kFull)
   std::int64_t fold_wanted = 0;      // a reader waits for this revision
+  std::int64_t fold_rests = 0;       // rests while busy (Rest), and their time
+  double fold_rested_ms = 0;
   bool fold_stop = false;
   bool fold_failed = false;
   std::thread folder;
@@ -217,7 +219,12 @@ struct MapStore::Impl {
                    Clock::time_point oldest, std::int64_t class_count_after, std::set<std::string>* names_after);
   // Applies `records` to the map file in one transaction that also sets the
   // revision to the last one's.
-  core::Status Fold(const std::vector<Acked>& records, std::set<std::string>* names);
+  // `paced`: resting after every MapStoreOptions::busy_fold_slice_us of work
+  // while the store is busy (the folder thread; recovery folds in one go).
+  core::Status Fold(const std::vector<Acked>& records, std::set<std::string>* names, bool paced = false);
+  // The rest after a slice of `worked`: until it has passed, or the store
+  // stops, or a reader waits for the fold (then false: no more rests).
+  bool Rest(std::chrono::steady_clock::duration worked);
   void FolderLoop();
   // Returns once every batch acknowledged before the call is in the map file
   // (or folding failed, or the store closed).
@@ -489,7 +496,7 @@ void MapStore::Impl::WriterLoop() {
         // 0.5–1.5 % appended at once). A WAL commit writes whole pages, so
         // there the window still groups them.
         while (!closing && queued_batches < max_batches && unsynced > 0 && Clock::now() < deadline &&
-               !(redo && busy.load())) {
+               !(redo && busy.load() && options.busy_sync_interval_us > 0)) {
           queue_cv.wait_until(lock, deadline);
         }
       } else {
@@ -674,14 +681,34 @@ void MapStore::Impl::AppendGroup(std::vector<Job>& accepted, std::size_t batches
   Answer(std::move(c));
 }
 
-core::Status MapStore::Impl::Fold(const std::vector<Acked>& records, std::set<std::string>* names) {
+// A fold applies a second of the map's batches: past capacity about 2,300
+// frames' rows, 0.1 s of CPU. In one go it held a core for tens of
+// milliseconds at a time (a nice-0 thread that never blocks runs whole
+// scheduler slices, here up to a 4 ms tick), and the request threads woken
+// on that core — I/O, strand, writer, sync — waited 2–6 ms behind it once a
+// second (docs/PERFORMANCE.md "Twenty-fifth session"). While the map is busy
+// (past its capacity) the folder rests after every busy_fold_slice_us of
+// work as long as the work took. The transaction stays open across the
+// rests (readers read the WAL's last commit meanwhile, as during any fold);
+// a reader waiting for the fold ends them. Not busy, the fold runs in one
+// go: at nominal load the rests' wake-ups cost more than they save (p99
+// 6.4–7.3 against 6.3–6.9 ms at 32 robots × 30 frames/s).
+core::Status MapStore::Impl::Fold(const std::vector<Acked>& records, std::set<std::string>* names, bool paced) {
   if (records.empty()) return core::Status::Ok();
   std::int64_t next_class = fold_class_count;
+  const auto slice = std::chrono::microseconds(options.busy_fold_slice_us);
+  paced = paced && slice.count() > 0;
   core::Status s = Exec(writer_db, "BEGIN IMMEDIATE");
+  Clock::time_point slice_start = Clock::now();
   for (const Acked& r : records) {
     for (const WriteBatch& b : r.batches) {
       if (!s.ok()) break;
       s = WriteOne(b, next_class, names);
+      if (!paced) continue;
+      const Clock::time_point now = Clock::now();
+      if (now - slice_start < slice) continue;
+      if (busy.load()) paced = Rest(now - slice_start);
+      slice_start = Clock::now();
     }
   }
   if (s.ok()) {
@@ -695,6 +722,17 @@ core::Status MapStore::Impl::Fold(const std::vector<Acked>& records, std::set<st
   }
   fold_class_count = next_class;
   return core::Status::Ok();
+}
+
+bool MapStore::Impl::Rest(Clock::duration worked) {
+  std::unique_lock<std::mutex> lock(fold_mutex);
+  const auto waited_for = [&] { return fold_stop || fold_wanted > folded_revision; };
+  if (waited_for()) return false;
+  const Clock::time_point start = Clock::now();
+  fold_cv.wait_for(lock, worked, waited_for);
+  ++fold_rests;
+  fold_rested_ms += std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+  return !waited_for();
 }
 
 void MapStore::Impl::FolderLoop() {
@@ -724,7 +762,7 @@ void MapStore::Impl::FolderLoop() {
       take.assign(std::make_move_iterator(fold_queue.begin()), std::make_move_iterator(fold_queue.end()));
       fold_queue.clear();
     }
-    const core::Status s = Fold(take, nullptr);
+    const core::Status s = Fold(take, nullptr, /*paced=*/true);
     const std::int64_t last = take.back().revision;
     take.clear();
     {
@@ -1153,8 +1191,14 @@ bool MapStore::read_only() const { return impl_->read_only.load(); }
 
 bool MapStore::busy() const { return impl_->busy.load(); }
 
+MapStore::FoldProgress MapStore::fold_progress() const {
+  std::lock_guard<std::mutex> lock(impl_->fold_mutex);
+  return {impl_->folded_revision, impl_->fold_rests, impl_->fold_rested_ms};
+}
+
 void MapStore::SetBusy(bool busy) {
-  busy = busy && impl_->options.busy_sync_interval_us > 0;  // 0: never busy
+  // Both 0: never busy.
+  busy = busy && (impl_->options.busy_sync_interval_us > 0 || impl_->options.busy_fold_slice_us > 0);
   if (impl_->busy.exchange(busy) == busy || busy) return;
   // No longer busy: a sync held back for the interval starts now.
   { std::lock_guard<std::mutex> lock(impl_->sync_mutex); }

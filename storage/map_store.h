@@ -127,6 +127,13 @@ struct MapStoreOptions {
   // is one SQLite transaction on the writer thread, acknowledged after it.
   bool redo_log = true;
   int fold_interval_ms = 1000;
+  // While the map is past its capacity (SetBusy(true)), the folder rests
+  // after every this many µs of work as long as the work took: a fold — a
+  // second of the map's batches, a tenth of a second of CPU at 2,300
+  // frames/s — then takes at most half a core and never holds one longer
+  // than this, so the request threads woken on its core do not wait behind
+  // it. Not busy, each fold runs in one go. 0 = in one go always.
+  int busy_fold_slice_us = 1000;
   // The log file appended to switches once it holds this many bytes and the
   // other is empty (a fold empties a file whose records it holds).
   std::int64_t redo_rotate_bytes = 8ll << 20;
@@ -216,8 +223,8 @@ class MapStore {
   // True after a failed transaction: writes are refused until a restart.
   bool read_only() const;
   // Whether the map is past its capacity: see
-  // MapStoreOptions::busy_sync_interval_us (with 0, never busy). Any
-  // thread; false by default.
+  // MapStoreOptions::busy_sync_interval_us and busy_fold_slice_us (with
+  // both 0, never busy). Any thread; false by default.
   void SetBusy(bool busy);
   bool busy() const;
   // The revision of the last acknowledged commit. Without the redo log and
@@ -226,6 +233,16 @@ class MapStore {
   // ahead); with the redo log they see what was folded, which is only
   // acknowledged batches, and at least those acknowledged before the call.
   std::int64_t revision() const;
+
+  // The folder's progress (with the redo log): the last revision folded into
+  // the map file, and how often and how long it rested while busy
+  // (busy_fold_slice_us).
+  struct FoldProgress {
+    std::int64_t folded_revision = 0;
+    std::int64_t rests = 0;
+    double rested_ms = 0;
+  };
+  FoldProgress fold_progress() const;
 
   // Online snapshot of the committed state to `dest_path`: VACUUM INTO
   // dest_path + ".tmp", fsync of that file, rename over dest_path, fsync of

@@ -678,6 +678,68 @@ TEST(MapStoreTest, BusySyncsWaitForTheIntervalAndShareOneFsync) {
   }
 }
 
+// While busy the folder rests between slices of its work (here a slice is
+// 1 µs: it rests after every batch); not busy, it folds in one go. Either
+// way every acknowledged batch reaches the map file, and a reader that waits
+// for the fold gets everything acknowledged before it.
+TEST(MapStoreTest, BusyFoldsRestBetweenSlicesAndLoseNothing) {
+  MapStoreOptions opt;
+  opt.fold_interval_ms = 0;  // fold whatever is acknowledged, at once
+  opt.busy_fold_slice_us = 1;
+  opt.busy_sync_interval_us = 0;  // the syncs as when not busy: only the fold differs
+  auto store = MapStore::Open(NewMap(testing::FreshDir("_busy_fold")), opt);
+  ASSERT_TRUE(store.ok()) << store.status().ToString();
+  MapStore& s = **store;
+  auto submit_all = [&](int from, int to) {
+    std::vector<std::future<void>> acked;
+    for (int k = from; k < to; ++k) {
+      auto done = std::make_shared<std::promise<void>>();
+      acked.push_back(done->get_future());
+      WriteBatch b;
+      for (int n = 0; n < 4; ++n) b.delta.upserted_nodes.push_back(MakeNode(1 + 4 * k + n, 0));
+      s.Submit(std::move(b), [done](core::Status st, std::int64_t) {
+        EXPECT_TRUE(st.ok()) << st.ToString();
+        done->set_value();
+      });
+    }
+    for (auto& f : acked) ASSERT_EQ(f.wait_for(std::chrono::seconds(60)), std::future_status::ready);
+  };
+  // Folded without a reader asking: the folder's own pace.
+  auto wait_folded = [&] {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (s.fold_progress().folded_revision < s.revision() && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    ASSERT_EQ(s.fold_progress().folded_revision, s.revision());
+  };
+  submit_all(0, 100);
+  wait_folded();
+  EXPECT_EQ(s.fold_progress().rests, 0);  // not busy: no rest
+  s.SetBusy(true);
+  ASSERT_TRUE(s.busy());
+  submit_all(100, 200);
+  wait_folded();
+  const MapStore::FoldProgress busy = s.fold_progress();
+  EXPECT_GT(busy.rests, 0);
+  EXPECT_GT(busy.rested_ms, 0.0);
+  // A reader waits for the fold of everything acknowledged before it.
+  submit_all(200, 300);
+  auto stats = s.Stats();
+  ASSERT_TRUE(stats.ok()) << stats.status().ToString();
+  EXPECT_GE(s.fold_progress().folded_revision, s.revision());
+  s.SetBusy(false);
+  const std::int64_t rests = s.fold_progress().rests;
+  submit_all(300, 400);
+  wait_folded();
+  EXPECT_EQ(s.fold_progress().rests, rests);
+  s.Close();
+  auto reopened = MapStore::Open(s.path());
+  ASSERT_TRUE(reopened.ok());
+  auto map = (*reopened)->Load();
+  ASSERT_TRUE(map.ok());
+  EXPECT_EQ(map->graph.node_count(), 1600u);
+}
+
 // Submit after Close answers Unavailable at once on the caller's thread.
 TEST(MapStoreTest, SubmitAfterCloseIsUnavailable) {
   auto store = MapStore::Open(NewMap(testing::FreshDir()));

@@ -80,11 +80,13 @@ create_map() {  # create_map NAME WORLD_JSON
     { echo "bench_load: cannot create map $1"; exit 1; }
 }
 
-# load NAME ARGS...: one oltsm-load run, JSON in $out/load-NAME.json, a table line per phase.
+# load NAME ARGS...: one oltsm-load run, JSON in $out/load-NAME.json, every
+# frame's answer in $out/spans-NAME.csv (docs/LOAD.md), a table line per phase.
 load() {
   local name=$1
   shift
-  "$LOAD" --url "http://127.0.0.1:$PORT" --server-pid "$SERVER_PID" --out "$out/load-$name.json" "$@" >/dev/null 2>"$WORK/load-$name.err" ||
+  "$LOAD" --url "http://127.0.0.1:$PORT" --server-pid "$SERVER_PID" --out "$out/load-$name.json" \
+    --spans "$out/spans-$name.csv" "$@" >/dev/null 2>"$WORK/load-$name.err" ||
     { echo "bench_load: oltsm-load $name failed"; cat "$WORK/load-$name.err"; exit 1; }
   $PY "$here/load_summary.py" "$name" "$out/load-$name.json"
 }

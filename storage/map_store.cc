@@ -11,10 +11,12 @@
 #include <cstdio>
 #include <deque>
 #include <future>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <set>
 #include <thread>
+#include <unordered_map>
 #include <utility>
 
 #include "storage/batch_codec.h"
@@ -129,6 +131,7 @@ struct MapStore::Impl {
   std::int64_t fold_wanted = 0;      // a reader waits for this revision
   std::int64_t fold_rests = 0;       // rests while busy (Rest), and their time
   double fold_rested_ms = 0;
+  std::int64_t fold_coalesced = 0;   // row writes a fold left out: a later batch of it wrote the row again
   bool fold_stop = false;
   bool fold_failed = false;
   std::thread folder;
@@ -213,7 +216,37 @@ struct MapStore::Impl {
                         std::set<std::string>& names_io, bool adds_classes) const;
   // Writes one batch's rows; new classes take ids from `next_class`, and
   // are added to `names` when given.
-  core::Status WriteOne(const WriteBatch& b, std::int64_t& next_class, std::set<std::string>* names);
+  // A fold is one transaction: a row that several of its batches write
+  // needs only the last of those writes, since each writes the row's whole
+  // state or deletes it. The plan holds every row's key with the position
+  // of its last write; a first pass over the fold's batches notes them, the
+  // second writes only the last of each, in the batches' order (so a write
+  // still comes before or after a merge's deletions as it did).
+  struct FoldPlan {
+    std::unordered_map<std::int64_t, std::uint64_t> nodes;
+    std::map<std::pair<std::int64_t, std::int64_t>, std::uint64_t> edges;  // (i, j), i < j
+    std::unordered_map<std::string, std::uint64_t> robots;
+    std::unordered_map<std::int64_t, std::uint64_t> layouts;
+    bool noting = true;
+    std::uint64_t position = 0;
+    std::int64_t skipped = 0;  // writes left out while writing
+    // The next row write, of `key`: noting, records it and returns false;
+    // writing, returns whether it is the key's last.
+    template <class Map, class Key>
+    bool Last(Map& map, const Key& key) {
+      ++position;
+      if (noting) {
+        map[key] = position;
+        return false;
+      }
+      const bool last = map.at(key) == position;
+      if (!last) ++skipped;
+      return last;
+    }
+  };
+  // With `plan`: noting (no SQL) or writing only each row's last write.
+  core::Status WriteOne(const WriteBatch& b, std::int64_t& next_class, std::set<std::string>* names,
+                        FoldPlan* plan = nullptr);
   // Redo log: appends the accepted jobs' batches as one record.
   void AppendGroup(std::vector<Job>& accepted, std::size_t batches, Clock::time_point begin,
                    Clock::time_point oldest, std::int64_t class_count_after, std::set<std::string>* names_after);
@@ -370,9 +403,14 @@ void BindNode(Stmt& s, const core::Node& n) {
 
 }  // namespace
 
-core::Status MapStore::Impl::WriteOne(const WriteBatch& b, std::int64_t& next_class, std::set<std::string>* names) {
+core::Status MapStore::Impl::WriteOne(const WriteBatch& b, std::int64_t& next_class, std::set<std::string>* names,
+                                      FoldPlan* plan) {
   sqlite3* db = writer_db;
+  // Without a plan every row write of the batch is made; with one (a fold),
+  // only the last of each row's.
+  const bool noting = plan != nullptr && plan->noting;
   for (const std::string& c : b.new_classes) {
+    if (noting) break;
     insert_class.Bind(1, next_class);
     insert_class.Bind(2, c);
     OLTSM_RETURN_IF_ERROR(insert_class.Run(db, "insert class"));
@@ -380,6 +418,7 @@ core::Status MapStore::Impl::WriteOne(const WriteBatch& b, std::int64_t& next_cl
     if (names) names->insert(c);
   }
   for (const core::Node& n : b.delta.upserted_nodes) {
+    if (plan != nullptr && !plan->Last(plan->nodes, n.id.value)) continue;
     // Pages written per frame (docs/STORAGE.md "Write volume"): in place when
     // only the observation's columns change, the whole row otherwise.
     BindNode(update_node, n);
@@ -390,6 +429,7 @@ core::Status MapStore::Impl::WriteOne(const WriteBatch& b, std::int64_t& next_cl
   }
   for (auto [a, c] : b.delta.removed_edges) {
     if (c < a) std::swap(a, c);
+    if (plan != nullptr && !plan->Last(plan->edges, std::make_pair(a.value, c.value))) continue;
     delete_edge.Bind(1, a.value);
     delete_edge.Bind(2, c.value);
     OLTSM_RETURN_IF_ERROR(delete_edge.Run(db, "delete edge"));
@@ -398,6 +438,8 @@ core::Status MapStore::Impl::WriteOne(const WriteBatch& b, std::int64_t& next_cl
     // Stored once with i < j; a reversed edge is flipped (the covariance of
     // −d is the covariance of d).
     const bool flip = e.j < e.i;
+    const auto key = flip ? std::make_pair(e.j.value, e.i.value) : std::make_pair(e.i.value, e.j.value);
+    if (plan != nullptr && !plan->Last(plan->edges, key)) continue;
     const Eigen::Vector3d d = flip ? Eigen::Vector3d(-e.d) : e.d;
     Stmt& s = upsert_edge;
     s.Bind(1, (flip ? e.j : e.i).value);
@@ -417,6 +459,7 @@ core::Status MapStore::Impl::WriteOne(const WriteBatch& b, std::int64_t& next_cl
     OLTSM_RETURN_IF_ERROR(s.Run(db, "upsert edge"));
   }
   for (const auto& [alias, survivor] : b.delta.aliases) {
+    if (noting) break;  // always written, in order
     // The merged-away node's row and any edge still naming it go; the
     // survivor's final state is in upserted_nodes / upserted_edges.
     upsert_alias.Bind(1, alias.value);
@@ -430,6 +473,7 @@ core::Status MapStore::Impl::WriteOne(const WriteBatch& b, std::int64_t& next_cl
     OLTSM_RETURN_IF_ERROR(delete_edges_j.Run(db, "delete merged node's edges"));
   }
   for (const RobotRecord& r : b.robots) {
+    if (plan != nullptr && !plan->Last(plan->robots, r.robot_id)) continue;
     Stmt& s = upsert_robot;
     s.Bind(1, r.robot_id);
     s.Bind(2, r.boot_id);
@@ -441,11 +485,13 @@ core::Status MapStore::Impl::WriteOne(const WriteBatch& b, std::int64_t& next_cl
     OLTSM_RETURN_IF_ERROR(s.Run(db, "upsert robot"));
   }
   for (const LayoutRecord& l : b.layouts) {
+    if (plan != nullptr && !plan->Last(plan->layouts, l.component.value)) continue;
     upsert_layout.Bind(1, l.component.value);
     upsert_layout.Bind(2, l.version);
     OLTSM_RETURN_IF_ERROR(upsert_layout.Run(db, "upsert layout"));
   }
   for (const core::ComponentId& c : b.removed_layouts) {
+    if (plan != nullptr && !plan->Last(plan->layouts, c.value)) continue;
     delete_layout.Bind(1, c.value);
     OLTSM_RETURN_IF_ERROR(delete_layout.Run(db, "delete layout"));
   }
@@ -682,11 +728,11 @@ void MapStore::Impl::AppendGroup(std::vector<Job>& accepted, std::size_t batches
 }
 
 // A fold applies a second of the map's batches: past capacity about 2,300
-// frames' rows, 0.1 s of CPU. In one go it held a core for tens of
-// milliseconds at a time (a nice-0 thread that never blocks runs whole
-// scheduler slices, here up to a 4 ms tick), and the request threads woken
-// on that core — I/O, strand, writer, sync — waited 2–6 ms behind it once a
-// second (docs/PERFORMANCE.md "Twenty-fifth session"). While the map is busy
+// frames' rows, 0.1 s of CPU. In one go, a nice-0 thread that never
+// blocks, it kept most of a core for tens of milliseconds (29 of 30 ms once,
+// in runs of up to 2 ms with little else between them), and the request
+// threads woken on that core — I/O, strand, writer, sync — waited 2–6 ms
+// behind it once a second (docs/PERFORMANCE.md "Twenty-fifth session"). While the map is busy
 // (past its capacity) the folder rests after every busy_fold_slice_us of
 // work as long as the work took. The transaction stays open across the
 // rests (readers read the WAL's last commit meanwhile, as during any fold);
@@ -698,12 +744,18 @@ core::Status MapStore::Impl::Fold(const std::vector<Acked>& records, std::set<st
   std::int64_t next_class = fold_class_count;
   const auto slice = std::chrono::microseconds(options.busy_fold_slice_us);
   paced = paced && slice.count() > 0;
+  FoldPlan plan;
+  for (const Acked& r : records) {
+    for (const WriteBatch& b : r.batches) (void)WriteOne(b, next_class, names, &plan);  // notes only: no SQL
+  }
+  plan.noting = false;
+  plan.position = 0;
   core::Status s = Exec(writer_db, "BEGIN IMMEDIATE");
   Clock::time_point slice_start = Clock::now();
   for (const Acked& r : records) {
     for (const WriteBatch& b : r.batches) {
       if (!s.ok()) break;
-      s = WriteOne(b, next_class, names);
+      s = WriteOne(b, next_class, names, &plan);
       if (!paced) continue;
       const Clock::time_point now = Clock::now();
       if (now - slice_start < slice) continue;
@@ -721,6 +773,10 @@ core::Status MapStore::Impl::Fold(const std::vector<Acked>& records, std::set<st
     return s;
   }
   fold_class_count = next_class;
+  {
+    std::lock_guard<std::mutex> lock(fold_mutex);
+    fold_coalesced += plan.skipped;
+  }
   return core::Status::Ok();
 }
 
@@ -1193,7 +1249,7 @@ bool MapStore::busy() const { return impl_->busy.load(); }
 
 MapStore::FoldProgress MapStore::fold_progress() const {
   std::lock_guard<std::mutex> lock(impl_->fold_mutex);
-  return {impl_->folded_revision, impl_->fold_rests, impl_->fold_rested_ms};
+  return {impl_->folded_revision, impl_->fold_rests, impl_->fold_rested_ms, impl_->fold_coalesced};
 }
 
 void MapStore::SetBusy(bool busy) {

@@ -130,9 +130,9 @@ struct MapStoreOptions {
   // While the map is past its capacity (SetBusy(true)), the folder rests
   // after every this many µs of work as long as the work took: a fold — a
   // second of the map's batches, a tenth of a second of CPU at 2,300
-  // frames/s — then takes at most half a core and never holds one longer
-  // than this, so the request threads woken on its core do not wait behind
-  // it. Not busy, each fold runs in one go. 0 = in one go always.
+  // frames/s — then takes at most half a core and never more than this of
+  // it at a time, so the request threads woken on its core do not wait
+  // behind it. Not busy, each fold runs in one go. 0 = in one go always.
   int busy_fold_slice_us = 1000;
   // The log file appended to switches once it holds this many bytes and the
   // other is empty (a fold empties a file whose records it holds).
@@ -235,12 +235,15 @@ class MapStore {
   std::int64_t revision() const;
 
   // The folder's progress (with the redo log): the last revision folded into
-  // the map file, and how often and how long it rested while busy
-  // (busy_fold_slice_us).
+  // the map file, how often and how long it rested while busy
+  // (busy_fold_slice_us), and how many row writes its folds left out
+  // because a later batch of the same fold wrote the row again (a fold is
+  // one transaction: only a row's last write is applied).
   struct FoldProgress {
     std::int64_t folded_revision = 0;
     std::int64_t rests = 0;
     double rested_ms = 0;
+    std::int64_t coalesced = 0;
   };
   FoldProgress fold_progress() const;
 

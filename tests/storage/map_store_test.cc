@@ -740,6 +740,105 @@ TEST(MapStoreTest, BusyFoldsRestBetweenSlicesAndLoseNothing) {
   EXPECT_EQ(map->graph.node_count(), 1600u);
 }
 
+// A fold applies only each row's last write of its batches (one
+// transaction): the same batches folded together and committed one by one
+// (no redo log) read back the same — rows written many times, an edge
+// removed and written again, a merge after an edge to the merged node was
+// written, a layout written and removed, robots and a new class.
+TEST(MapStoreTest, AFoldWritesEachRowsLastStateOnly) {
+  std::vector<WriteBatch> batches(6);
+  for (int id = 1; id <= 6; ++id) batches[0].delta.upserted_nodes.push_back(MakeNode(id, id % 3));
+  for (int id = 1; id < 6; ++id) batches[0].delta.upserted_edges.push_back(MakeEdge(id, id + 1));
+  batches[0].robots = {RobotRecord{"r1", "b1", 1, 1, core::Stamp{100, 0}, ""}};
+  batches[0].layouts = {LayoutRecord{core::ComponentId{1}, 1}};
+  core::Node two = MakeNode(2, 2 % 3);
+  two.observations = 5;
+  batches[1].delta.upserted_nodes.push_back(two);
+  core::Node three = MakeNode(3, 0);
+  three.state = core::NodeState::kRetired;
+  batches[1].delta.upserted_nodes.push_back(three);
+  core::Edge back = MakeEdge(1, 2);  // given reversed, with a new vector
+  std::swap(back.i, back.j);
+  back.d = Eigen::Vector3d(-0.5, 0.25, 0);
+  back.n_obs = 4;
+  batches[1].delta.upserted_edges.push_back(back);
+  batches[1].robots = {RobotRecord{"r1", "b1", 2, 2, core::Stamp{101, 0}, "{}"}};
+  batches[2].delta.removed_edges = {{core::NodeId{4}, core::NodeId{3}}};
+  core::Edge four_five = MakeEdge(4, 5);
+  four_five.n_obs = 3;
+  batches[2].delta.upserted_edges.push_back(four_five);
+  batches[2].layouts = {LayoutRecord{core::ComponentId{1}, 2}, LayoutRecord{core::ComponentId{2}, 1}};
+  // Merge 6 into 5: the edge 5–6 written in the first batch goes with it.
+  core::Node five = MakeNode(5, 5 % 3);
+  five.observations = 11;
+  batches[3].delta.upserted_nodes.push_back(five);
+  batches[3].delta.aliases.push_back({core::NodeId{6}, core::NodeId{5}});
+  batches[3].robots = {RobotRecord{"r2", "b7", 1, 1, core::Stamp{102, 0}, ""}};
+  core::Edge three_four = MakeEdge(3, 4);  // written again after its removal
+  three_four.n_obs = 9;
+  batches[4].delta.upserted_edges.push_back(three_four);
+  batches[4].removed_layouts = {core::ComponentId{2}};
+  batches[4].robots = {RobotRecord{"r1", "b1", 3, 2, core::Stamp{103, 0}, R"({"x":1})"}};
+  two.observations = 9;
+  batches[4].delta.upserted_nodes.push_back(two);
+  batches[5].new_classes = {"hydrant"};
+  batches[5].delta.upserted_nodes.push_back(MakeNode(7, 3));
+  batches[5].delta.upserted_edges.push_back(MakeEdge(5, 7));
+
+  auto write = [&](bool redo, const std::string& suffix) {
+    MapStoreOptions opt;
+    opt.redo_log = redo;
+    opt.fold_interval_ms = 600'000;  // with the redo log: one fold, at Close
+    const std::string path = NewMap(testing::FreshDir(suffix));
+    auto store = MapStore::Open(path, opt);
+    EXPECT_TRUE(store.ok()) << store.status().ToString();
+    for (const WriteBatch& b : batches) {
+      auto rev = (*store)->Apply({b});
+      EXPECT_TRUE(rev.ok()) << rev.status().ToString();
+    }
+    (*store)->Close();
+    if (redo) {
+      EXPECT_GT((*store)->fold_progress().coalesced, 0);
+    }
+    auto reopened = MapStore::Open(path);
+    EXPECT_TRUE(reopened.ok());
+    auto map = (*reopened)->Load();
+    EXPECT_TRUE(map.ok()) << map.status().ToString();
+    return std::move(*map);
+  };
+  const LoadedMap folded = write(true, "_fold_last");
+  const LoadedMap each = write(false, "_fold_each");
+  EXPECT_EQ(folded.revision, each.revision);
+  EXPECT_EQ(folded.class_table, each.class_table);
+  ASSERT_EQ(folded.graph.node_count(), each.graph.node_count());
+  ASSERT_EQ(folded.graph.node_count(), 6u);
+  for (core::NodeId id : each.graph.NodeIds()) {
+    const core::Node* got = folded.graph.FindNode(id);
+    ASSERT_NE(got, nullptr) << id.value;
+    ExpectNodeEq(*got, *each.graph.FindNode(id));
+  }
+  EXPECT_EQ(folded.graph.FindNode(core::NodeId{2})->observations, 9);
+  EXPECT_TRUE(folded.graph.IsAlias(core::NodeId{6}));
+  ASSERT_EQ(folded.graph.edge_count(), each.graph.edge_count());
+  EXPECT_EQ(folded.graph.edge_count(), 5u);  // 1–2, 2–3, 3–4 (again), 4–5, 5–7
+  for (const core::Edge& e : each.graph.Edges()) {
+    const core::Edge* got = folded.graph.FindEdge(e.i, e.j);
+    ASSERT_NE(got, nullptr) << e.i.value << "-" << e.j.value;
+    EXPECT_EQ(got->d, e.d);
+    EXPECT_EQ(got->cov, e.cov);
+    EXPECT_EQ(got->n_obs, e.n_obs);
+  }
+  ASSERT_EQ(folded.robots.size(), each.robots.size());
+  for (std::size_t k = 0; k < each.robots.size(); ++k) {
+    EXPECT_EQ(folded.robots[k].robot_id, each.robots[k].robot_id);
+    EXPECT_EQ(folded.robots[k].last_seq, each.robots[k].last_seq);
+    EXPECT_EQ(folded.robots[k].pose_json, each.robots[k].pose_json);
+  }
+  ASSERT_EQ(folded.layouts.size(), each.layouts.size());
+  ASSERT_EQ(folded.layouts.size(), 1u);
+  EXPECT_EQ(folded.layouts[0].version, 2);
+}
+
 // Submit after Close answers Unavailable at once on the caller's thread.
 TEST(MapStoreTest, SubmitAfterCloseIsUnavailable) {
   auto store = MapStore::Open(NewMap(testing::FreshDir()));

@@ -728,7 +728,8 @@ void MapStore::Impl::AppendGroup(std::vector<Job>& accepted, std::size_t batches
 }
 
 // A fold applies a second of the map's batches: past capacity about 2,300
-// frames' rows, 0.1 s of CPU. In one go, a nice-0 thread that never
+// frames', 0.1 s of CPU when it wrote every batch's rows (about 20 ms since
+// it writes each row's last only: FoldPlan). In one go, a nice-0 thread that never
 // blocks, it kept most of a core for tens of milliseconds (29 of 30 ms once,
 // in runs of up to 2 ms with little else between them), and the request
 // threads woken on that core — I/O, strand, writer, sync — waited 2–6 ms

@@ -129,8 +129,9 @@ struct MapStoreOptions {
   int fold_interval_ms = 1000;
   // While the map is past its capacity (SetBusy(true)), the folder rests
   // after every this many µs of work as long as the work took: a fold — a
-  // second of the map's batches, a tenth of a second of CPU at 2,300
-  // frames/s — then takes at most half a core and never more than this of
+  // second of the map's batches, at 2,300 frames/s about 20 ms of CPU
+  // (a tenth of a second before a fold wrote each row's last state only) —
+  // then takes at most half a core and never more than this of
   // it at a time, so the request threads woken on its core do not wait
   // behind it. Not busy, each fold runs in one go. 0 = in one go always.
   int busy_fold_slice_us = 1000;

@@ -729,13 +729,13 @@ void MapStore::Impl::AppendGroup(std::vector<Job>& accepted, std::size_t batches
 
 // A fold applies a second of the map's batches: past capacity about 2,300
 // frames', 0.1 s of CPU when it wrote every batch's rows (about 20 ms since
-// it writes each row's last only: FoldPlan). In one go, a nice-0 thread that never
-// blocks, it kept most of a core for tens of milliseconds (29 of 30 ms once,
-// in runs of up to 2 ms with little else between them), and the request
-// threads woken on that core — I/O, strand, writer, sync — waited 2–6 ms
-// behind it once a second (docs/PERFORMANCE.md "Twenty-fifth session"). While the map is busy
-// (past its capacity) the folder rests after every busy_fold_slice_us of
-// work as long as the work took. The transaction stays open across the
+// it writes each row's last only: FoldPlan). In one go, a nice-0 thread
+// that never blocks, it kept most of a core for tens of milliseconds (29 of
+// 30 ms once, in runs of up to 2 ms with little else between them), and the
+// request threads woken on that core — I/O, strand, writer, sync — waited
+// 2–6 ms behind it once a second (docs/PERFORMANCE.md "Twenty-fifth
+// session"). While the map is busy (past its capacity) the folder rests
+// after every busy_fold_slice_us of work as long as the work took. The transaction stays open across the
 // rests (readers read the WAL's last commit meanwhile, as during any fold);
 // a reader waiting for the fold ends them. Not busy, the fold runs in one
 // go: at nominal load the rests' wake-ups cost more than they save (p99

@@ -182,9 +182,11 @@ load over2x-64conn-admission --map load --frames "$C/C0.frames.jsonl" --robots 6
 # 64 connections at 4× (3840 frames/s), no token limit: past the server's
 # capacity (about 1,900-2,000 frames/s here since the twenty-second session,
 # when 2× stopped being past it; 1,700-2,400 with the busy syncs of the
-# twenty-fourth, as the machine's speed varies), admission refuses about half. The 10
-# frames/s route sent at 60/s runs its stamps 6× faster than the wall clock,
-# as the 5 frames/s route does at 30/s in the phases above: the same robots
+# twenty-fourth, as the machine's speed varies; 2,400-3,000 ad hoc and 2,356 in
+# the full script since a fold writes each row's last state only, twenty-fifth),
+# admission refuses a third to a half. The 10 frames/s route sent at 60/s
+# runs its stamps 6× faster than the wall clock, as the 5 frames/s route
+# does at 30/s in the phases above: the same robots
 # sending twice as often, not moving twice as fast (with the 5 frames/s
 # route, stamps would run 12× fast and so would the loop-closure checks
 # spaced by them).

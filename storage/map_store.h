@@ -128,12 +128,12 @@ struct MapStoreOptions {
   bool redo_log = true;
   int fold_interval_ms = 1000;
   // While the map is past its capacity (SetBusy(true)), the folder rests
-  // after every this many µs of work as long as the work took: a fold — a
-  // second of the map's batches, at 2,300 frames/s about 20 ms of CPU
-  // (a tenth of a second before a fold wrote each row's last state only) —
-  // then takes at most half a core and never more than this of
-  // it at a time, so the request threads woken on its core do not wait
-  // behind it. Not busy, each fold runs in one go. 0 = in one go always.
+  // after every this many µs of work as long as the work took. A fold — a
+  // second of the map's batches, at 2,300 frames/s about 20 ms of CPU (a
+  // tenth of a second before a fold wrote each row's last state only) —
+  // then takes at most half a core, never more than this of it at a time,
+  // and the request threads woken on its core do not wait behind it. Not
+  // busy, each fold runs in one go. 0 = in one go always.
   int busy_fold_slice_us = 1000;
   // The log file appended to switches once it holds this many bytes and the
   // other is empty (a fold empties a file whose records it holds).

@@ -31,6 +31,7 @@ void SojournAdmission::Roll(Clock::time_point now) {
     };
     const double deficit = unserved(offered_, served_);
     slow_run_ = slow ? slow_run_ + 1 : 0;
+    overflow_run_ = slow && overflowed_ ? overflow_run_ + 1 : 0;
     if (slow) {
       run_offered_ += offered_;
       run_served_ += served_;
@@ -44,14 +45,16 @@ void SojournAdmission::Roll(Clock::time_point now) {
       const double standing = std::clamp(last_delay_ms_ / options_.interval_ms, 0.0, 1.0);
       return unserved_share + standing * (1.0 - unserved_share);
     };
-    // Refusing starts after k slow intervals in a row (k_δ when δ ≥ 0.25),
-    // at p = max(Δ, draining(δ)); then per slow interval
+    const int k_deficit = std::max(1, options_.enter_after_deficit);
+    // Refusing starts after k slow intervals in a row (k_δ when δ ≥ 0.25, or
+    // when each overflowed the map's queue), at p = max(Δ, draining(δ));
+    // then per slow interval
     // p ← min(p_max, max(p + Δ, draining(δ_I))), else max(0, p − Δ/2).
     if (slow && p_ > 0.0) {
       p_ = std::min(options_.max_refuse, std::max(p_ + options_.step, draining(deficit)));
     } else if (slow && (slow_run_ >= std::max(1, options_.enter_after) ||
-                        (slow_run_ >= std::max(1, options_.enter_after_deficit) &&
-                         run_deficit >= options_.enter_deficit))) {
+                        (slow_run_ >= k_deficit && run_deficit >= options_.enter_deficit) ||
+                        (options_.enter_on_overflow && overflow_run_ >= k_deficit))) {
       p_ = std::min(options_.max_refuse, std::max(options_.step, draining(run_deficit)));
     } else if (!slow) {
       // Recovering: p − Δ/2, or at once down to the share the map could not
@@ -70,6 +73,7 @@ void SojournAdmission::Roll(Clock::time_point now) {
     if (slow) last_slow_served_ = deficit >= options_.enter_deficit ? served_ : 0;
     if (p_ == 0.0) last_slow_served_ = 0;
     offered_ = served_ = 0;
+    overflowed_ = false;
     delays_ms_.clear();
     interval_start_ += std::chrono::duration_cast<Clock::duration>(interval);
     if (p_ == 0.0 && now - interval_start_ >= interval) {
@@ -87,6 +91,12 @@ int SojournAdmission::Observe(Clock::time_point admitted, Clock::time_point now,
   delays_ms_.push_back(static_cast<float>(std::max(0.0, sojourn_ms - service_ms)));
   ++served_;
   return slow_run_;
+}
+
+void SojournAdmission::Overflow(Clock::time_point now) {
+  std::lock_guard lock(mutex_);
+  Roll(now);
+  overflowed_ = true;
 }
 
 bool SojournAdmission::Admit(Clock::time_point now) {

@@ -61,6 +61,19 @@
 // 64 robots the first second's p99 was 57–69 ms (docs/PERFORMANCE.md,
 // "Twenty-second session").
 //
+// The map's own queue bound is a sign too (twenty-sixth session). When
+// MapRuntime's queue rules refuse a frame (20 ms of mapping queued, or the
+// queue full), the map holds a backlog that its strand does not drain, and
+// each admitted frame waits behind it for the bound. A run of k_δ slow
+// intervals each with such a refusal (Overflow) enters as δ ≥ 0.25 does, at
+// p = max(Δ, draining(δ)). At the onset of 64 robots × 60 frames/s on the
+// full script's grown map the strand kept up with 85–95 % of the offer, so
+// δ stayed under 0.25, and for the 450 ms until k = 5 the admitted frames
+// queued 17–27 ms at the median behind the queue rule's bound. A stall at
+// nominal load leaves no such backlog: the 79 ms a core stopped in one run
+// at 32 robots × 30 frames/s made two intervals slow, but queued less than
+// 20 ms of mapping (docs/PERFORMANCE.md "Twenty-sixth session").
+//
 // With the map's redo log (the default since the twentieth session) the
 // server's target is 0.35 ms: the writer only appends the frame's encoded
 // rows, so a request waits less past admission at the same load — the
@@ -103,6 +116,7 @@ struct SojournAdmissionOptions {
   double quantile = 0.75;     // q: the quantile of d per interval compared with the target
   int enter_after_deficit = 2;  // k_δ: slow intervals in a row before the first refusal when δ ≥ enter_deficit
   double enter_deficit = 0.25;  // the unserved share δ that enters after k_δ
+  bool enter_on_overflow = true;  // k_δ slow intervals in a row, each with an Overflow, enter too
 };
 
 // Thread-safe.
@@ -117,6 +131,10 @@ class SojournAdmission {
   // commit order.
   // Returns slow_run() as of `now`.
   int Observe(Clock::time_point admitted, Clock::time_point now, double service_ms = 0.0);
+  // The map's queue rules refused a frame at `now` (its backlog reached its
+  // bound): the interval is marked; k_δ slow intervals in a row so marked
+  // start the refusing.
+  void Overflow(Clock::time_point now);
   // Whether a frame offered at `now` is admitted (a request: MapRuntime
   // offers each request once, whatever its number of frames).
   bool Admit(Clock::time_point now);
@@ -146,6 +164,8 @@ class SojournAdmission {
   int served_ = 0;     // requests committed (Observe) in the current interval
   long run_offered_ = 0, run_served_ = 0;  // the same over the current run of slow intervals
   int last_slow_served_ = 0;  // served_ of the last slow interval while refusing (0: none)
+  bool overflowed_ = false;   // an Overflow in the current interval
+  int overflow_run_ = 0;      // slow intervals in a row, each with an Overflow
   double p_ = 0.0;
   double last_delay_ms_ = 0.0;
   double credit_ = 0.0;

@@ -270,6 +270,7 @@ void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) 
     if (closing_) return pending->done(core::Unavailable("map is closing", 1000));
     if (queued_frames_ + n > options_.max_queued_frames) {
       NoteOverload();
+      if (options_.admission.target_ms > 0) admission_.Overflow(std::chrono::steady_clock::now());
       return pending->done(core::Unavailable("map writer is over capacity", 100));
     }
     // queued work = (frames queued) · (strand time per frame)
@@ -280,6 +281,7 @@ void MapRuntime::SubmitFrames(std::vector<core::Frame> frames, FramesDone done) 
     if (options_.max_queue_delay_ms > 0 && queued_frames_ >= kAdmissionFloorFrames &&
         queued_us > 1000.0 * options_.max_queue_delay_ms) {
       NoteOverload();
+      if (options_.admission.target_ms > 0) admission_.Overflow(std::chrono::steady_clock::now());
       return pending->done(core::Unavailable(
           "map writer is over capacity: " + std::to_string(queued_frames_) + " frames (about " +
               std::to_string(static_cast<int>(queued_us / 1000.0)) + " ms of mapping) are queued ahead",

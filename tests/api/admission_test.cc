@@ -204,7 +204,10 @@ struct ServedMap {
           ++refused;
           continue;
         }
-        if (free_at > t + max_queue) continue;  // the queue rule's 503: offered, never committed
+        if (free_at > t + max_queue) {  // the queue rule's 503: offered, never committed
+          a.Overflow(t);
+          continue;
+        }
         free_at = std::max(free_at, t) + each;
         // its own 1 / capacity of the sojourn is service, not waiting
         commits.due.emplace(free_at, Commits::Admitted{t, 1000.0 / capacity_per_s});
@@ -246,6 +249,7 @@ TEST(SojournAdmissionTest, TwiceCapacityRefusesTheUnservedShareAfterTwoIntervals
   EXPECT_LT(longest, 41.0);
   SojournAdmissionOptions no_deficit;
   no_deficit.enter_deficit = 2.0;  // never
+  no_deficit.enter_on_overflow = false;
   Admission b(no_deficit);
   Clock::time_point u{};
   ServedMap same{1000.0, milliseconds(40), {}, {}};
@@ -254,6 +258,37 @@ TEST(SojournAdmissionTest, TwiceCapacityRefusesTheUnservedShareAfterTwoIntervals
   EXPECT_EQ(same.Offer(b, u, 2, 200, &worst), 0.0);  // the fifth interval still admits all
   EXPECT_GT(worst, 35.0);
   EXPECT_GT(same.Offer(b, u, 1, 200, &worst), 0.4);  // then k = 5 enters, at δ
+}
+
+// A little past capacity (1.2×) the map serves 83 % of what it is offered,
+// so δ stays under 0.25, but its queue fills to the queue rule's bound
+// (10 ms here) within the first interval and stays there: every admitted
+// request waits for it. The rule's refusals (Overflow) in two slow intervals
+// in a row start the refusing there, not after five, and the queue drains.
+// Without the overflow entry it stands at its bound for the five intervals.
+TEST(SojournAdmissionTest, AnOverflowingQueueEntersAfterTwoIntervals) {
+  double worst = 0;
+  Admission a;
+  Clock::time_point t{};
+  ServedMap map{1000.0, milliseconds(10), {}, {}};
+  EXPECT_EQ(map.Offer(a, t, 2, 120, &worst), 0.0);
+  EXPECT_GT(worst, 9.0);  // at the bound
+  // δ ≈ 0.17 and a 10 ms standing delay: about 0.17 + 0.1 × 0.83 = 0.25.
+  const double third = map.Offer(a, t, 1, 120, &worst);
+  EXPECT_GT(third, 0.15);
+  EXPECT_LT(third, 0.4);
+  double refused = 0;
+  for (int i = 0; i < 3; ++i) refused = map.Offer(a, t, 1, 120, &worst);
+  EXPECT_GT(refused, 0.1);
+  EXPECT_LT(worst, 5.0);  // drained
+  SojournAdmissionOptions no_overflow;
+  no_overflow.enter_on_overflow = false;
+  Admission b(no_overflow);
+  Clock::time_point u{};
+  ServedMap same{1000.0, milliseconds(10), {}, {}};
+  EXPECT_EQ(same.Offer(b, u, 5, 120, &worst), 0.0);
+  EXPECT_GT(worst, 9.0);  // the fifth interval still queues to the bound
+  EXPECT_GT(same.Offer(b, u, 1, 120, &worst), 0.15);  // then k = 5 enters
 }
 
 // At nominal load a sojourn that jumps (a stall, a checkpoint: 40 ms for

@@ -1,5 +1,5 @@
 // MapRuntime's admission by the queue's age (max_queue_wait_ms), on a real
-// map file: the strand is held back by a task of its own, frames queue
+// map file (and, last, the queue's overflow starting admission by sojourn): the strand is held back by a task of its own, frames queue
 // behind it, and a request offered once the oldest of them has waited past
 // the limit is refused at once — the same request is queued with the rule
 // off, and with admission by sojourn on while it refuses nothing.
@@ -113,6 +113,56 @@ TEST(MapRuntimeTest, ARefusalPastCapacityMakesTheStoreSyncAsBusy) {
 // held strand is a hiccup, and the request is queued.
 TEST(MapRuntimeTest, WithAdmissionOnTheQueuesAgeWaitsUntilAdmissionRefuses) {
   EXPECT_TRUE(SeventeenthBehindAHeldStrand(5, "gated", 0.35).ok());
+}
+
+// Returns admission's refusal share once the map's queue has overflowed
+// (max_queued_frames) in every 100 ms interval for 600 ms, each overflow
+// behind a strand held 5 ms, so every interval is slow; or sooner, the
+// first share over 0. Nothing is offered through Offer, so δ stays 0, and
+// k = 100: only the overflow entry can start the refusing.
+double ShareAfterOverflows(bool enter_on_overflow, const std::string& name) {
+  const std::string dir = FreshDir(std::string("map_runtime_").append(name));
+  storage::MapRecord record;
+  record.settings.name = "hall";
+  record.settings.landmark_classes = core::DefaultLandmarkClasses();
+  record.file_path = dir + "/hall.oltsm";
+  MapRuntimeOptions o;
+  o.loop_closure = false;
+  o.max_queued_frames = 4;
+  o.max_queue_delay_ms = 0;
+  o.max_queue_wait_ms = 0;
+  o.admission.target_ms = 0.5;
+  o.admission.min_commits = 1;
+  o.admission.enter_after = 100;
+  o.admission.enter_on_overflow = enter_on_overflow;
+  auto rt = MapRuntime::Open(record, o);
+  EXPECT_TRUE(rt.ok()) << rt.status().ToString();
+  if (!rt.ok()) return -1;
+  std::int64_t seq = 0;
+  double share = 0;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(600);
+  while (share == 0 && std::chrono::steady_clock::now() < end) {
+    std::promise<void> release;
+    std::shared_future<void> gate = release.get_future().share();
+    EXPECT_TRUE((*rt)->Post([gate](core::Mapper&) { gate.wait(); }).ok());
+    std::vector<Answer> queued(5);
+    for (Answer& a : queued) Submit(**rt, seq++, a);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    release.set_value();
+    for (std::size_t k = 0; k < 4; ++k) EXPECT_TRUE(queued[k].future.get().ok());
+    EXPECT_EQ(queued[4].future.get().code(), core::StatusCode::kUnavailable);  // the queue is full
+    share = (*rt)->admission_refuse_fraction();
+  }
+  (*rt)->Close();
+  return share;
+}
+
+// Admission starts refusing after two slow intervals in a row in which the
+// map's queue rules refused (SojournAdmission::Overflow), however small the
+// unserved share; without that entry, not before k slow intervals.
+TEST(MapRuntimeTest, AQueueThatOverflowsInSlowIntervalsStartsAdmission) {
+  EXPECT_GT(ShareAfterOverflows(true, "overflow"), 0.0);
+  EXPECT_EQ(ShareAfterOverflows(false, "no_overflow"), 0.0);
 }
 
 }  // namespace

@@ -109,6 +109,7 @@ class Runner {
     server_cpu0_ = options_.server_pid.empty() ? -1 : ProcessCpuSeconds(options_.server_pid);
     metrics0_ = Scrape();
     client_cpu0_ = ProcessCpuSeconds("self");
+    machine0_ = ReadMachineCpu();
     running_ = n + (localizer_ ? 1 : 0);
     for (std::size_t k = 0; k < n; ++k) {
       // Evenly over one period, whole periods apart by k mod 4 (schedule.h).
@@ -137,6 +138,9 @@ class Runner {
                    {"offered_fps", phase.rate_per_robot * static_cast<double>(robots_.size())},
                    {"duration_s", phase.duration_s},
                    {"wall_s", wall},
+                   // the phase's time 0 (every scheduled_ms, at_s) on CLOCK_MONOTONIC, to
+                   // line the phase up with a trace taken beside it (perf, a sampler)
+                   {"start_monotonic_s", std::chrono::duration<double>(start_.time_since_epoch()).count()},
                    {"connect_errors", connect_errors_},
                    {"frames", frames_.Summary(exclude)},
                    {"machine_stalls", StallsJson(witness_, stalls, start_)}};
@@ -145,13 +149,29 @@ class Runner {
     if (localizer_) report["localize"] = localize_.Summary(exclude);
     const double client_cpu = ProcessCpuSeconds("self") - client_cpu0_;
     report["client"] = {{"cpu_s", client_cpu}, {"cpu_pct", 100.0 * client_cpu / wall}};
+    const MachineCpu machine = ReadMachineCpu();
+    double server_cpu = 0;
     if (!options_.server_pid.empty()) {
-      const double server_cpu = ProcessCpuSeconds(options_.server_pid) - server_cpu0_;
+      server_cpu = ProcessCpuSeconds(options_.server_pid) - server_cpu0_;
       const ProcessMemory mem = ReadProcessMemory(options_.server_pid);
       report["server"] = {{"cpu_s", server_cpu},
                           {"cpu_pct", 100.0 * server_cpu / wall},
                           {"rss_kib", mem.rss_kib},
                           {"peak_rss_kib", mem.peak_kib}};
+    }
+    if (machine.task_s >= 0 && machine0_.task_s >= 0) {
+      // What else ran: the machine's task time less the server's and ours.
+      const double tasks = machine.task_s - machine0_.task_s;
+      const double other = std::max(0.0, tasks - client_cpu - server_cpu);
+      const double irq = machine.irq_s - machine0_.irq_s;
+      const double steal = machine.steal_s - machine0_.steal_s;
+      report["machine"] = {{"task_cpu_s", tasks},
+                           {"other_task_cpu_s", other},
+                           {"other_task_cpu_pct", 100.0 * other / wall},
+                           {"irq_cpu_s", irq},
+                           {"irq_cpu_pct", 100.0 * irq / wall},
+                           {"steal_s", steal},
+                           {"steal_pct", 100.0 * steal / wall}};
     }
     if (auto after = Scrape(); after && metrics0_) {
       if (options_.transport == Transport::kHttp) {
@@ -201,6 +221,7 @@ class Runner {
   Clock::time_point start_;
   double server_cpu0_ = -1;
   double client_cpu0_ = -1;
+  MachineCpu machine0_;
   std::optional<Scraped> metrics0_;
 };
 

@@ -153,6 +153,24 @@ double ProcessCpuSeconds(const std::string& pid) {
   return (utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
 }
 
+MachineCpu ReadMachineCpu() {
+  std::ifstream in("/proc/stat");
+  std::string name;
+  in >> name;
+  MachineCpu cpu;
+  if (name != "cpu") return cpu;
+  // user nice system idle iowait irq softirq steal (guest time is in user)
+  double v[8] = {};
+  for (double& x : v) {
+    if (!(in >> x)) return cpu;
+  }
+  const double tick = static_cast<double>(sysconf(_SC_CLK_TCK));
+  cpu.task_s = (v[0] + v[1] + v[2]) / tick;
+  cpu.irq_s = (v[5] + v[6]) / tick;
+  cpu.steal_s = v[7] / tick;
+  return cpu;
+}
+
 ProcessMemory ReadProcessMemory(const std::string& pid) {
   std::ifstream in("/proc/" + pid + "/status");
   ProcessMemory m;

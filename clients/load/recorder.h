@@ -99,6 +99,18 @@ nlohmann::json Percentiles(std::vector<std::int64_t>& us);
 // CPU seconds (user + system) a process has used, from /proc/PID/stat
 // (fields 14 and 15, clock ticks); "self" for this process. -1 if unreadable.
 double ProcessCpuSeconds(const std::string& pid);
+// CPU seconds of the whole machine, summed over its CPUs, from the "cpu"
+// line of /proc/stat (clock ticks): in tasks (user, nice, system), in
+// interrupts (irq, softirq: much of the loopback's TCP), and stolen by the
+// hypervisor. -1 each if unreadable. A phase's task time less the server's
+// and the client's is what the rest of the machine's tasks took: the
+// kernel's own threads, other processes.
+struct MachineCpu {
+  double task_s = -1;
+  double irq_s = -1;
+  double steal_s = -1;
+};
+MachineCpu ReadMachineCpu();
 // VmRSS and VmHWM (peak) of a process in KiB, from /proc/PID/status; -1 if unreadable.
 struct ProcessMemory {
   std::int64_t rss_kib = -1;

@@ -6,9 +6,9 @@ if sys.argv[1] == "--header":
     print("| run | robots × fps | offered/s | ok/s | ok p50 / p99 / max ms (p99 from the hand-over) "
           "| refused (status: n, p99 ms, p99 from the hand-over, with Retry-After) | client send lag p99 ms "
           "| machine stalls: n, max ms; p99 ms clear of them (ok; refused by status) "
-          "| no answer | server CPU % | client CPU % | server RSS MiB (peak) | localize p50 / p99 ms (server: queued, compute p50 / p99) "
+          "| no answer | server CPU % | client CPU % | other CPU % (tasks; irq; steal) | server RSS MiB (peak) | localize p50 / p99 ms (server: queued, compute p50 / p99) "
           "| server-side ≤ 5 ms (class: n, share) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     sys.exit(0)
 name, path = sys.argv[1], sys.argv[2]
 for r in json.load(open(path)):
@@ -36,6 +36,10 @@ for r in json.load(open(path)):
     elif hs:
         stalls = f"{hs['count']}, {hs.get('max_ms', 0):.0f}; witness not real-time"
     srv = r.get("server", {})
+    # What else the machine ran (clients/load/recorder.h MachineCpu): other
+    # tasks' CPU (the kernel's threads, other processes), interrupts, steal.
+    m = r.get("machine")
+    other = f"{m['other_task_cpu_pct']:.1f}; {m['irq_cpu_pct']:.1f}; {m['steal_pct']:.1f}" if m else "–"
     loc = r.get("localize")
     locs = f"{loc['ok'].get('p50_ms', 0):.1f} / {loc['ok'].get('p99_ms', 0):.1f} ({loc['ok']['count']})" if loc else ""
     st = loc.get("server_timing") if loc else None
@@ -45,5 +49,5 @@ for r in json.load(open(path)):
     server_side = ", ".join(f"{c}: {v['count']:.0f}, {100 * v['le_ms'].get('5', 0):.1f} %" for c, v in sorted(sl.items()))
     print(f"| {name} {r['transport']} | {r['robots']} × {r['rate_per_robot']:g} | {r['offered_fps']:g} | "
           f"{r['ok_fps']:.0f} | {okl} | {refused or '–'} | {lag.get('p99_ms', 0):.1f} | {stalls} | {no_answer} | {srv.get('cpu_pct', 0):.0f} | "
-          f"{r['client']['cpu_pct']:.1f} | {srv.get('rss_kib', 0) / 1024:.0f} ({srv.get('peak_rss_kib', 0) / 1024:.0f}) | {locs} | {server_side} |",
+          f"{r['client']['cpu_pct']:.1f} | {other} | {srv.get('rss_kib', 0) / 1024:.0f} ({srv.get('peak_rss_kib', 0) / 1024:.0f}) | {locs} | {server_side} |",
           flush=True)

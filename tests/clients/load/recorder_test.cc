@@ -65,5 +65,27 @@ TEST(RecorderTest, RefusalsAreSeriedBySecondAndEveryAnswerIsASpan) {
             "7,1700.000,0,50.000,,0\n");
 }
 
+// The machine's CPU from /proc/stat: readable, and a third of a second
+// spent spinning on this thread shows in its task time (at least, as other
+// tasks may run beside) and in this process's own.
+TEST(RecorderTest, TheMachinesTaskTimeCountsThisProcess) {
+  const MachineCpu before = ReadMachineCpu();
+  const double self_before = ProcessCpuSeconds("self");
+  ASSERT_GE(before.task_s, 0.0);
+  ASSERT_GE(before.irq_s, 0.0);
+  ASSERT_GE(before.steal_s, 0.0);
+  volatile std::uint64_t sink = 0;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
+  while (std::chrono::steady_clock::now() < end) {
+    for (int k = 0; k < 1000; ++k) sink = sink + static_cast<std::uint64_t>(k);
+  }
+  const MachineCpu after = ReadMachineCpu();
+  const double self = ProcessCpuSeconds("self") - self_before;
+  EXPECT_GE(self, 0.1);
+  EXPECT_GE(after.task_s - before.task_s, self - 0.05);  // a tick each end
+  EXPECT_GE(after.irq_s, before.irq_s);
+  EXPECT_GE(after.steal_s, before.steal_s);
+}
+
 }  // namespace
 }  // namespace oltsm::load

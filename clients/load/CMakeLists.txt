@@ -2,6 +2,7 @@
 # WebSocket only: never links server/, api/ or storage/.
 add_executable(oltsm-load
   connection.cc
+  kernel_witness.cc
   load_run.cc
   main.cc
   recorder.cc

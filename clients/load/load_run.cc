@@ -10,6 +10,7 @@
 
 #include "clients/load/schedule.h"
 #include "clients/load/server_metrics.h"
+#include "clients/load/kernel_witness.h"
 #include "clients/load/stall_witness.h"
 
 namespace oltsm::load {
@@ -51,17 +52,41 @@ json StallsJson(const StallWitness& witness, const std::vector<StallWindow>& win
   return out;
 }
 
+// {"watched", "min_cpu_ms", "count", "cpu_ms", "windows": [{"at_s", "ms", "cpu_ms"}, ...]}
+// of a phase's kernel-work bursts (at most the first 50 listed), at_s from `start`.
+json KernelJson(const KernelWorkWitness& witness, const std::vector<KernelBurst>& bursts, Clock::time_point start) {
+  json out = {{"watched", witness.watched()},
+              {"witness", !witness.running()    ? "off"
+                          : witness.real_time() ? "SCHED_FIFO"
+                                                : "SCHED_OTHER"},
+              {"min_cpu_ms", Ms(witness.min_cpu())},
+              {"count", bursts.size()}};
+  double cpu = 0;
+  json list = json::array();
+  for (const KernelBurst& b : bursts) {
+    cpu += b.cpu_ms;
+    if (list.size() < 50) {
+      list.push_back({{"at_s", Ms(b.from - start) / 1000.0}, {"ms", Ms(b.to - b.from)}, {"cpu_ms", b.cpu_ms}});
+    }
+  }
+  out["cpu_ms"] = cpu;
+  out["windows"] = std::move(list);
+  return out;
+}
+
 // Drives the phases on one I/O thread: connect every connection, run a
 // phase on all of them, report, pause, next.
 class Runner {
  public:
   Runner(asio::io_context& io, const RunOptions& options, std::vector<std::shared_ptr<Connection>> robots,
-         std::shared_ptr<Connection> localizer, const StallWitness& witness, std::ostream* spans)
+         std::shared_ptr<Connection> localizer, const StallWitness& witness, const KernelWorkWitness& kernel,
+         std::ostream* spans)
       : options_(options),
         io_(io),
         robots_(std::move(robots)),
         localizer_(std::move(localizer)),
         witness_(witness),
+        kernel_(kernel),
         spans_(spans),
         gap_timer_(io) {}
 
@@ -131,6 +156,11 @@ class Runner {
     // witness could not have been delayed by the load itself.
     const std::vector<StallWindow> stalls = witness_.Between(start_, Clock::now());
     const std::vector<StallWindow>* exclude = witness_.real_time() ? &stalls : nullptr;
+    // Kernel-work bursts are split off beside them (with a real-time stall
+    // witness, as "clear_of_machine"); listed either way.
+    const std::vector<KernelBurst> bursts = kernel_.Between(start_, Clock::now());
+    const std::vector<StallWindow> burst_windows = AsWindows(bursts);
+    const std::vector<StallWindow>* kernel = kernel_.running() ? &burst_windows : nullptr;
     json report = {{"phase", phase_},
                    {"transport", options_.transport == Transport::kHttp ? "http" : "websocket"},
                    {"robots", robots_.size()},
@@ -142,11 +172,12 @@ class Runner {
                    // line the phase up with a trace taken beside it (perf, a sampler)
                    {"start_monotonic_s", std::chrono::duration<double>(start_.time_since_epoch()).count()},
                    {"connect_errors", connect_errors_},
-                   {"frames", frames_.Summary(exclude)},
-                   {"machine_stalls", StallsJson(witness_, stalls, start_)}};
+                   {"frames", frames_.Summary(exclude, kernel)},
+                   {"machine_stalls", StallsJson(witness_, stalls, start_)},
+                   {"kernel_work", KernelJson(kernel_, bursts, start_)}};
     const json& ok = report["frames"]["ok"];
     report["ok_fps"] = ok.value("count", 0) / phase.duration_s;
-    if (localizer_) report["localize"] = localize_.Summary(exclude);
+    if (localizer_) report["localize"] = localize_.Summary(exclude, kernel);
     const double client_cpu = ProcessCpuSeconds("self") - client_cpu0_;
     report["client"] = {{"cpu_s", client_cpu}, {"cpu_pct", 100.0 * client_cpu / wall}};
     const MachineCpu machine = ReadMachineCpu();
@@ -209,6 +240,7 @@ class Runner {
   std::vector<std::shared_ptr<Connection>> robots_;
   std::shared_ptr<Connection> localizer_;
   const StallWitness& witness_;
+  const KernelWorkWitness& kernel_;
   std::ostream* spans_;  // null: no span file
   asio::steady_timer gap_timer_;
   json reports_ = json::array();
@@ -248,13 +280,17 @@ core::Result<json> Run(const RunOptions& options, std::vector<RobotWork> robots,
   }
   const StallWitness witness(std::chrono::microseconds(std::llround(options.stall_period_ms * 1000)),
                              std::chrono::microseconds(std::llround(options.stall_threshold_ms * 1000)));
+  const KernelWorkWitness kernel(options.kernel_threads,
+                                 std::chrono::microseconds(std::llround(options.stall_period_ms * 1000)),
+                                 std::chrono::microseconds(std::llround(options.kernel_burst_ms * 1000)));
   std::ofstream spans;
   if (!options.spans_path.empty()) {
     spans.open(options.spans_path, std::ios::trunc);
     if (!spans) return core::InvalidArgument("cannot write the spans file " + options.spans_path, "spans");
     spans << "phase,scheduled_ms,status,latency_ms,from_send_ms,behind\n";
   }
-  Runner runner(io, options, std::move(conns), std::move(localizer), witness, spans.is_open() ? &spans : nullptr);
+  Runner runner(io, options, std::move(conns), std::move(localizer), witness, kernel,
+                spans.is_open() ? &spans : nullptr);
   return runner.Go();
 }
 

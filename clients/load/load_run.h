@@ -38,6 +38,11 @@ struct RunOptions {
   // stall window; 0 = no witness.
   double stall_threshold_ms = 10;
   double stall_period_ms = 2;
+  // The kernel-work witness (kernel_witness.h): kernel threads whose names
+  // begin with one of these are sampled every stall_period_ms, and a burst
+  // of at least kernel_burst_ms of their CPU is a window; empty = none.
+  std::vector<std::string> kernel_threads = {"kdamond", "kswapd", "kcompactd"};
+  double kernel_burst_ms = 2;
   // Every robot frame's answer, one CSV line each (Recorder::WriteSpans),
   // appended phase by phase after a header; empty = none.
   std::string spans_path;

@@ -61,6 +61,12 @@ int main(int argc, char** argv) {
   app.add_option("--stall-threshold-ms", run.stall_threshold_ms,
                  "a host-stall witness wake-up this late is a stall (docs/LOAD.md); 0 = no witness")
       ->check(CLI::Range(0.0, 10000.0));
+  app.add_option("--kernel-threads", run.kernel_threads,
+                 "kernel threads (name prefixes, comma-separated) whose bursts of CPU are witnessed "
+                 "(docs/LOAD.md); \"\" = none")
+      ->delimiter(',');
+  app.add_option("--kernel-burst-ms", run.kernel_burst_ms, "the CPU a kernel-work burst holds at least")
+      ->check(CLI::Range(0.01, 1000.0));
   app.add_option("--out", out_path, "also write the JSON report here");
   app.add_option("--spans", run.spans_path,
                  "write every robot frame's answer here, one CSV line each "

@@ -73,17 +73,23 @@ json Percentiles(std::vector<std::int64_t>& us) {
   return out;
 }
 
-json Recorder::Summary(const std::vector<StallWindow>* stalls) const {
+json Recorder::Summary(const std::vector<StallWindow>* stalls, const std::vector<StallWindow>* kernel) const {
   std::map<int, std::vector<std::int64_t>> latencies_us;  // by status
-  std::map<int, std::vector<std::int64_t>> clear_us;
-  std::map<int, std::int64_t> touched;
+  std::map<int, std::vector<std::int64_t>> clear_us, clear_of_machine_us;
+  std::map<int, std::int64_t> touched, touched_by_kernel;
   const std::vector<StallWindow> merged = stalls ? MergeStalls(*stalls) : std::vector<StallWindow>{};
+  const std::vector<StallWindow> bursts = kernel ? MergeStalls(*kernel) : std::vector<StallWindow>{};
   for (const Span& s : spans_) {
     latencies_us[s.status].push_back(s.latency_us);
     if (!stalls) continue;
     const auto answered = s.scheduled + std::chrono::microseconds(std::max<std::int64_t>(s.latency_us, 0));
-    if (OverlapsStall(merged, s.scheduled, answered)) ++touched[s.status];
+    const bool stalled = OverlapsStall(merged, s.scheduled, answered);
+    if (stalled) ++touched[s.status];
     else clear_us[s.status].push_back(s.latency_us);
+    if (!kernel) continue;
+    const bool burst = OverlapsStall(bursts, s.scheduled, answered);
+    if (burst) ++touched_by_kernel[s.status];
+    if (!stalled && !burst) clear_of_machine_us[s.status].push_back(s.latency_us);
   }
   json by_status = json::object();
   json ok = {{"count", 0}};
@@ -103,6 +109,10 @@ json Recorder::Summary(const std::vector<StallWindow>* stalls) const {
     if (stalls) {
       p["clear_of_stalls"] = Percentiles(clear_us[status]);
       p["touched_by_stalls"] = touched[status];
+    }
+    if (stalls && kernel) {
+      p["clear_of_machine"] = Percentiles(clear_of_machine_us[status]);
+      p["touched_by_kernel_work"] = touched_by_kernel[status];
     }
     if (status == 200) ok = p;
     by_status[status == kNoAnswer ? std::string("no_answer") : std::to_string(status)] = p;

@@ -63,7 +63,12 @@ class Recorder {
   // each status also gets "clear_of_stalls": {...} — the requests whose
   // span from scheduled send to answer overlaps no window — and
   // "touched_by_stalls": n, the others.
-  nlohmann::json Summary(const std::vector<StallWindow>* stalls = nullptr) const;
+  // With `kernel` too (the bursts of the machine's kernel threads as
+  // windows: kernel_witness.h), "clear_of_machine": {...} — the requests
+  // whose span overlaps neither a stall nor a burst — and
+  // "touched_by_kernel_work": n, those a burst overlaps.
+  nlohmann::json Summary(const std::vector<StallWindow>* stalls = nullptr,
+                         const std::vector<StallWindow>* kernel = nullptr) const;
 
   // Every answer of the phase as CSV lines, in answer order:
   // `phase,scheduled_ms,status,latency_ms,from_send_ms,behind` — scheduled_ms

@@ -5,7 +5,7 @@ import sys
 if sys.argv[1] == "--header":
     print("| run | robots × fps | offered/s | ok/s | ok p50 / p99 / max ms (p99 from the hand-over) "
           "| refused (status: n, p99 ms, p99 from the hand-over, with Retry-After) | client send lag p99 ms "
-          "| machine stalls: n, max ms; p99 ms clear of them (ok; refused by status) "
+          "| machine stalls: n, max ms; p99 ms clear of them (ok; refused by status); kernel bursts: n, CPU ms; p99 ms clear of both "
           "| no answer | server CPU % | client CPU % | other CPU % (tasks; irq; steal) | server RSS MiB (peak) | localize p50 / p99 ms (server: queued, compute p50 / p99) "
           "| server-side ≤ 5 ms (class: n, share) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
@@ -33,6 +33,13 @@ for r in json.load(open(path)):
         clear = [f"{v['clear_of_stalls'].get('p99_ms', 0):.1f}" + ("" if s == "200" else f" ({s})")
                  for s, v in f["by_status"].items() if s != "no_answer" and v.get("clear_of_stalls", {}).get("count")]
         stalls = f"{hs['count']}, {hs['max_ms']:.0f}; " + ", ".join(clear)
+        # and clear of the kernel's own bursts too (clients/load/kernel_witness.h)
+        kw = r.get("kernel_work", {})
+        if kw.get("witness", "off") != "off":
+            machine = [f"{v['clear_of_machine'].get('p99_ms', 0):.1f}" + ("" if s == "200" else f" ({s})")
+                       for s, v in f["by_status"].items()
+                       if s != "no_answer" and v.get("clear_of_machine", {}).get("count")]
+            stalls += f"; kernel bursts {kw['count']}, {kw['cpu_ms']:.0f} ms: " + ", ".join(machine)
     elif hs:
         stalls = f"{hs['count']}, {hs.get('max_ms', 0):.0f}; witness not real-time"
     srv = r.get("server", {})

@@ -3,10 +3,12 @@
 # the schedule test admits through the server's own token buckets (api/auth).
 include(GoogleTest)
 add_executable(oltsm_load_tests
+  kernel_witness_test.cc
   recorder_test.cc
   schedule_test.cc
   server_metrics_test.cc
   stall_witness_test.cc
+  ${OLTSM_SOURCE_ROOT}/clients/load/kernel_witness.cc
   ${OLTSM_SOURCE_ROOT}/clients/load/recorder.cc
   ${OLTSM_SOURCE_ROOT}/clients/load/schedule.cc
   ${OLTSM_SOURCE_ROOT}/clients/load/server_metrics.cc

@@ -48,17 +48,22 @@ void Submit(MapRuntime& rt, std::int64_t seq, Answer& answer) {
   });
 }
 
+// A fresh map file of its own for each test.
+storage::MapRecord HallRecord(const std::string& name) {
+  storage::MapRecord record;
+  record.settings.name = "hall";
+  record.settings.landmark_classes = core::DefaultLandmarkClasses();
+  record.file_path = FreshDir(std::string("map_runtime_").append(name)) + "/hall.oltsm";
+  return record;
+}
+
 // Returns the status of the 17th request, offered once the 16 queued ahead
 // have waited 30 ms behind the held strand; every earlier request is
 // committed once the strand goes on.
 // `busy_after`: whether the map's store syncs as busy once they are.
 core::Status SeventeenthBehindAHeldStrand(int max_queue_wait_ms, const std::string& name,
                                           double admission_target_ms = 0, bool* busy_after = nullptr) {
-  const std::string dir = FreshDir(std::string("map_runtime_").append(name));
-  storage::MapRecord record;
-  record.settings.name = "hall";
-  record.settings.landmark_classes = core::DefaultLandmarkClasses();
-  record.file_path = dir + "/hall.oltsm";
+  const storage::MapRecord record = HallRecord(name);
   MapRuntimeOptions o;
   o.loop_closure = false;
   o.admission.target_ms = admission_target_ms;  // 0: only the queue's rules decide
@@ -121,11 +126,7 @@ TEST(MapRuntimeTest, WithAdmissionOnTheQueuesAgeWaitsUntilAdmissionRefuses) {
 // first share over 0. Nothing is offered through Offer, so δ stays 0, and
 // k = 100: only the overflow entry can start the refusing.
 double ShareAfterOverflows(bool enter_on_overflow, const std::string& name) {
-  const std::string dir = FreshDir(std::string("map_runtime_").append(name));
-  storage::MapRecord record;
-  record.settings.name = "hall";
-  record.settings.landmark_classes = core::DefaultLandmarkClasses();
-  record.file_path = dir + "/hall.oltsm";
+  const storage::MapRecord record = HallRecord(name);
   MapRuntimeOptions o;
   o.loop_closure = false;
   o.max_queued_frames = 4;

@@ -8,9 +8,9 @@
 #include <optional>
 #include <memory>
 
+#include "clients/load/kernel_witness.h"
 #include "clients/load/schedule.h"
 #include "clients/load/server_metrics.h"
-#include "clients/load/kernel_witness.h"
 #include "clients/load/stall_witness.h"
 
 namespace oltsm::load {
@@ -52,7 +52,7 @@ json StallsJson(const StallWitness& witness, const std::vector<StallWindow>& win
   return out;
 }
 
-// {"watched", "min_cpu_ms", "count", "cpu_ms", "windows": [{"at_s", "ms", "cpu_ms"}, ...]}
+// {"watched", "witness", "min_cpu_ms", "count", "cpu_ms", "windows": [{"at_s", "ms", "cpu_ms"}, ...]}
 // of a phase's kernel-work bursts (at most the first 50 listed), at_s from `start`.
 json KernelJson(const KernelWorkWitness& witness, const std::vector<KernelBurst>& bursts, Clock::time_point start) {
   json out = {{"watched", witness.watched()},
@@ -190,7 +190,7 @@ class Runner {
                           {"rss_kib", mem.rss_kib},
                           {"peak_rss_kib", mem.peak_kib}};
     }
-    if (machine.task_s >= 0 && machine0_.task_s >= 0) {
+    if (!options_.server_pid.empty() && machine.task_s >= 0 && machine0_.task_s >= 0) {
       // What else ran: the machine's task time less the server's and ours.
       const double tasks = machine.task_s - machine0_.task_s;
       const double other = std::max(0.0, tasks - client_cpu - server_cpu);

@@ -123,6 +123,7 @@ if [[ "$mode" != full ]]; then
   start "$WORK/data"
   create_map load "$H/world.json"
   load smoke-http --map load "${HALL[@]}" --robots 4 --rates 10 --duration 5 --token-prefix load-free-token-
+  $PY "$here/kernel_placebo.py" "$out/load-smoke-http.json" "$out/spans-smoke-http.csv"
   load smoke-ws --map load "${HALL[@]}" --robots 4 --rates 10 --duration 5 --token-prefix load-free-token- --transport ws
   exporter load 4 "$out/exports-smoke.txt" &
   exporter_pid=$!
@@ -192,6 +193,9 @@ load over2x-64conn-admission --map load --frames "$C/C0.frames.jsonl" --robots 6
 # spaced by them).
 load over4x-64conn-admission --map load --frames "$WORK/campus10/C2.frames.jsonl" --robots 64 --rates 60 \
   --duration 10 --token-prefix load-free-token-
+# Whether the guest kernel's bursts (kdamond: docs/LOAD.md "Kernel work")
+# hold this phase's tail: p99 clear of them against clear of shifted windows.
+$PY "$here/kernel_placebo.py" "$out/load-over4x-64conn-admission.json" "$out/spans-over4x-64conn-admission.csv"
 stop
 # The same with admission off (--admission-target-ms 0): only the writer
 # queue's rules refuse (503): once 20 ms of mapping are queued

@@ -127,14 +127,12 @@ void KernelWorkWitness::Run(std::chrono::microseconds period) {
 }
 
 std::vector<KernelBurst> KernelWorkWitness::Between(Clock::time_point from, Clock::time_point to) const {
+  // One sampling thread appends them, in time order.
   std::vector<KernelBurst> out;
-  {
-    std::lock_guard lock(mutex_);
-    for (const KernelBurst& b : bursts_) {
-      if (b.to >= from && b.from <= to) out.push_back(b);
-    }
+  std::lock_guard lock(mutex_);
+  for (const KernelBurst& b : bursts_) {
+    if (b.to >= from && b.from <= to) out.push_back(b);
   }
-  std::sort(out.begin(), out.end(), [](const KernelBurst& a, const KernelBurst& b) { return a.from < b.from; });
   return out;
 }
 

@@ -1,6 +1,7 @@
 #include "api/loop_lag.h"
 
 #include <algorithm>
+#include <iterator>
 #include <vector>
 
 namespace oltsm::api {
@@ -9,7 +10,11 @@ void LoopLag::Record(Clock::time_point due, Clock::time_point ran) {
   // ℓ = t − t_due
   const double lag_ms = std::max(0.0, std::chrono::duration<double, std::milli>(ran - due).count());
   std::lock_guard lock(mutex_);
-  samples_.push_back({ran, static_cast<float>(lag_ms)});
+  // Kept in the order they ran: each I/O thread's probe records its own
+  // samples (server/server.cc), so two may arrive out of that order.
+  auto at = samples_.end();
+  while (at != samples_.begin() && std::prev(at)->ran > ran) --at;
+  samples_.insert(at, {ran, static_cast<float>(lag_ms)});
   while (samples_.size() > kKeep) samples_.pop_front();
 }
 
@@ -17,8 +22,8 @@ LoopLag::Window LoopLag::Between(Clock::time_point from, Clock::time_point to, d
   std::vector<float> lags;
   {
     std::lock_guard lock(mutex_);
-    // Samples are in the order they ran, and the probe's handler runs on
-    // one thread at a time, so `ran` grows along the deque.
+    // Samples are kept in the order they ran (Record): `ran` grows along
+    // the deque.
     auto first = std::lower_bound(samples_.begin(), samples_.end(), from,
                                   [](const Sample& s, Clock::time_point t) { return s.ran < t; });
     for (auto it = first; it != samples_.end() && it->ran < to; ++it) lags.push_back(it->lag_ms);

@@ -6,7 +6,7 @@
 // admission (api/admission.h) and the request histograms start once the
 // request is read.
 //
-// A probe (server/loop_probe.h) arms a timer on the I/O threads' context
+// A probe (server/loop_probe.h) on each I/O thread's context arms a timer
 // every period P and records, when its handler runs at t,
 //
 //   ℓ = t − t_due
@@ -23,6 +23,9 @@
 // The next sample is due a period after the last one ran (not after the
 // last due time), so a stall of the whole machine delays one sample by the
 // stall rather than every sample after it.
+//
+// Admission reads it too: a slow interval in which the loop lagged 10 ms
+// or more was a stall of the machine, not load (api/admission.h).
 
 #include <chrono>
 #include <cstddef>

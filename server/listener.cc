@@ -84,9 +84,10 @@ const std::string& RefusalWire() {
 
 }  // namespace
 
-core::Result<std::shared_ptr<Listener>> Listener::Bind(net::io_context& ioc, const tcp::endpoint& endpoint,
+core::Result<std::shared_ptr<Listener>> Listener::Bind(std::vector<net::io_context*> contexts,
+                                                       const tcp::endpoint& endpoint,
                                                        std::shared_ptr<SharedState> state) {
-  tcp::acceptor acceptor(net::make_strand(ioc));
+  tcp::acceptor acceptor(net::make_strand(*contexts.front()));
   beast::error_code ec;
   acceptor.open(endpoint.protocol(), ec);
   if (!ec) acceptor.set_option(net::socket_base::reuse_address(true), ec);
@@ -96,11 +97,11 @@ core::Result<std::shared_ptr<Listener>> Listener::Bind(net::io_context& ioc, con
     return core::Unavailable("cannot listen on " + endpoint.address().to_string() + ":" +
                              std::to_string(endpoint.port()) + ": " + ec.message());
   }
-  return std::make_shared<Listener>(ioc, std::move(acceptor), std::move(state));
+  return std::make_shared<Listener>(std::move(contexts), std::move(acceptor), std::move(state));
 }
 
-Listener::Listener(net::io_context& ioc, tcp::acceptor acceptor, std::shared_ptr<SharedState> state)
-    : ioc_(ioc),
+Listener::Listener(std::vector<net::io_context*> contexts, tcp::acceptor acceptor, std::shared_ptr<SharedState> state)
+    : contexts_(std::move(contexts)),
       acceptor_(std::move(acceptor)),
       retry_timer_(acceptor_.get_executor()),
       local_endpoint_(acceptor_.local_endpoint()),
@@ -123,8 +124,11 @@ void Listener::Stop() {
 
 void Listener::Accept() {
   if (stopped_) return;
-  // Each connection gets its own strand: its handlers never run at once.
-  acceptor_.async_accept(net::make_strand(ioc_),
+  // Each connection gets its own strand, on the next I/O thread's context:
+  // its handlers never run at once, and always on that thread.
+  net::io_context& context = *contexts_[next_context_];
+  next_context_ = (next_context_ + 1) % contexts_.size();
+  acceptor_.async_accept(net::make_strand(context),
                          beast::bind_front_handler(&Listener::OnAccept, shared_from_this()));
 }
 

@@ -1,5 +1,6 @@
 #include "server/server.h"
 
+#include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/signal_set.hpp>
 
@@ -30,7 +31,8 @@ namespace {
 constexpr std::chrono::milliseconds kDrainBudget{4000};
 
 // How often the I/O threads' event-loop lag is sampled (api/loop_lag.h):
-// 200 wake-ups a second, 20 samples in the 100 ms the gauge looks at.
+// 200 wake-ups a second, 20 samples in the 100 ms the gauge looks at, over
+// all the I/O threads (each probes its own context every threads × 5 ms).
 constexpr std::chrono::microseconds kLoopProbePeriod{5000};
 
 // What GET routes a person starting the server may try first; the full list
@@ -91,9 +93,24 @@ int RunServer(const ServerOptions& options) {
 
   int exit_code = 0;
   {
-    net::io_context ioc(options.threads);
+    // One io_context per I/O thread, each connection on one of them
+    // (server/listener.h). Two threads sharing one context took its
+    // scheduler's lock in turn and woke each other for every handler: at
+    // 32 robots × 30 frames/s the I/O threads made 9 futex calls and 7
+    // epoll_waits per request, at about 1 µs each on this guest
+    // (docs/PERFORMANCE.md "Twenty-seventh session").
+    std::vector<std::unique_ptr<net::io_context>> contexts;
+    std::vector<net::io_context*> context_of_thread;
+    for (int i = 0; i < options.threads; ++i) {
+      contexts.push_back(std::make_unique<net::io_context>(1));
+      context_of_thread.push_back(contexts.back().get());
+    }
+    net::io_context& ioc = *contexts.front();  // the acceptor's and the signals'
+    // Contexts with no connection yet keep running until shutdown.
+    std::vector<net::executor_work_guard<net::io_context::executor_type>> keep_running;
+    for (auto& context : contexts) keep_running.push_back(net::make_work_guard(*context));
     auto state = std::make_shared<SharedState>(*service, ServiceStreamOpener(*service), options.limits);
-    auto bound = Listener::Bind(ioc, *endpoint, state);
+    auto bound = Listener::Bind(context_of_thread, *endpoint, state);
     if (!bound.ok()) {
       LogLine("cannot listen").Str("error", bound.error().message()).Error();
       service->Shutdown();
@@ -108,13 +125,16 @@ int RunServer(const ServerOptions& options) {
     });
 
     listener->Run();
-    auto probe = std::make_shared<LoopProbe>(ioc, service->loop_lag(), kLoopProbePeriod);
-    probe->Start();
+    std::vector<std::shared_ptr<LoopProbe>> probes;
+    for (auto& context : contexts) {
+      probes.push_back(std::make_shared<LoopProbe>(*context, service->loop_lag(), kLoopProbePeriod * options.threads));
+      probes.back()->Start();
+    }
     std::vector<std::thread> pool;
     pool.reserve(static_cast<std::size_t>(options.threads));
-    for (int i = 0; i < options.threads; ++i) pool.emplace_back([&ioc] {
+    for (auto& context : contexts) pool.emplace_back([&context = *context] {
       storage::SetThreadRole("oltsm-io", storage::ThreadRole::kRequest);
-      ioc.run();
+      context.run();
     });
 
     const std::string address = EndpointText(listener->local_endpoint());
@@ -139,7 +159,7 @@ int RunServer(const ServerOptions& options) {
     LogLine("shutting down").Int("signal", signal_number).Int("connections", static_cast<std::int64_t>(state->connection_count())).Info();
 
     listener->Stop();
-    probe->Stop();
+    for (auto& probe : probes) probe->Stop();
     state->ShutdownAll();
     // Commits everything accepted; the answers it releases are written by
     // the connections, which then close.
@@ -148,7 +168,8 @@ int RunServer(const ServerOptions& options) {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
     const std::size_t left = state->connection_count();
-    ioc.stop();
+    keep_running.clear();
+    for (auto& context : contexts) context->stop();
     for (std::thread& thread : pool) thread.join();
     const auto millis = std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - stop_start).count();
     LogLine("stopped").Int("shutdown_ms", millis).Int("connections_cut", static_cast<std::int64_t>(left)).Info();

@@ -47,5 +47,22 @@ TEST(LoopLagTest, AHandlerEarlyByTheClockCountsZeroAndOnlyTheNewestAreKept) {
   EXPECT_EQ(lag.Between(t0, t0 + std::chrono::hours(1), 0.5).samples, static_cast<int>(LoopLag::kKeep));
 }
 
+// Each I/O thread's probe records its own samples: one that ran earlier may
+// be recorded after one that ran later, and windows still see it by when it ran.
+TEST(LoopLagTest, SamplesRecordedOutOfOrderAreKeptInTheOrderTheyRan) {
+  LoopLag lag;
+  const Clock::time_point t0{};
+  for (int k = 0; k < 10; ++k) lag.Record(t0 + milliseconds(10 * k), t0 + milliseconds(10 * k));
+  lag.Record(t0 + milliseconds(25), t0 + milliseconds(45));  // ran at 45 ms, 20 ms late
+  lag.Record(t0 + milliseconds(12), t0 + milliseconds(15));  // ran at 15 ms, recorded after it
+  const LoopLag::Window early = lag.Between(t0 + milliseconds(11), t0 + milliseconds(19), 1.0);
+  EXPECT_EQ(early.samples, 1);
+  EXPECT_NEAR(early.max_ms, 3.0, 1e-3);
+  const LoopLag::Window middle = lag.Between(t0 + milliseconds(40), t0 + milliseconds(50), 1.0);
+  EXPECT_EQ(middle.samples, 2);  // 40 ms and the late one at 45
+  EXPECT_NEAR(middle.max_ms, 20.0, 1e-3);
+  EXPECT_EQ(lag.Between(t0, t0 + milliseconds(100), 0.5).samples, 12);
+}
+
 }  // namespace
 }  // namespace oltsm::api

@@ -32,6 +32,14 @@ void SojournAdmission::Roll(Clock::time_point now) {
     const double deficit = unserved(offered_, served_);
     slow_run_ = slow ? slow_run_ + 1 : 0;
     overflow_run_ = slow && overflowed_ ? overflow_run_ + 1 : 0;
+    // Free of stalls: the I/O threads' loop sampled and never lagged
+    // stall_ms (up to now: a stall that ended the interval is sampled late).
+    bool clean = false;
+    if (slow && options_.enter_after_clean > 0 && options_.loop_lag_max_ms) {
+      const double lag_ms = options_.loop_lag_max_ms(interval_start_, now);
+      clean = lag_ms >= 0.0 && lag_ms < options_.stall_ms;
+    }
+    clean_run_ = clean ? clean_run_ + 1 : 0;
     if (slow) {
       run_offered_ += offered_;
       run_served_ += served_;
@@ -47,14 +55,16 @@ void SojournAdmission::Roll(Clock::time_point now) {
     };
     const int k_deficit = std::max(1, options_.enter_after_deficit);
     // Refusing starts after k slow intervals in a row (k_δ when δ ≥ 0.25, or
-    // when each overflowed the map's queue), at p = max(Δ, draining(δ));
+    // when each overflowed the map's queue; k_c when each was free of
+    // stalls), at p = max(Δ, draining(δ));
     // then per slow interval
     // p ← min(p_max, max(p + Δ, draining(δ_I))), else max(0, p − Δ/2).
     if (slow && p_ > 0.0) {
       p_ = std::min(options_.max_refuse, std::max(p_ + options_.step, draining(deficit)));
     } else if (slow && (slow_run_ >= std::max(1, options_.enter_after) ||
                         (slow_run_ >= k_deficit && run_deficit >= options_.enter_deficit) ||
-                        (options_.enter_on_overflow && overflow_run_ >= k_deficit))) {
+                        (options_.enter_on_overflow && overflow_run_ >= k_deficit) ||
+                        (options_.enter_after_clean > 0 && clean_run_ >= options_.enter_after_clean))) {
       p_ = std::min(options_.max_refuse, std::max(options_.step, draining(run_deficit)));
     } else if (!slow) {
       // Recovering: p − Δ/2, or at once down to the share the map could not

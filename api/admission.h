@@ -74,6 +74,22 @@
 // at 32 robots × 30 frames/s made two intervals slow, but queued less than
 // 20 ms of mapping (docs/PERFORMANCE.md "Twenty-sixth session").
 //
+// A stall of the machine shows in the I/O threads' event-loop lag
+// (api/loop_lag.h), load does not (twenty-seventh session). The k = 5 rule
+// is there for stalls; but at the onset of 64 robots × 60 frames/s the map
+// served all it was offered, δ ≈ 0, its queue under the bound, while the
+// admitted frames' median rose to 10–20 ms for the 400–500 ms until k = 5.
+// The loop lag stayed under a few ms there, as past capacity it always has;
+// a stall of 10 ms or more shows in it. So a run of slow intervals in each
+// of which the loop lagged less than stall_ms (10) enters after k_c = 3.
+// The I/O threads' probes must have sampled the interval: without samples
+// (no probe, or a stall longer than the interval) it counts as a stall.
+// Six alternated pairs at 64 × 60: the admitted frames' p99 11.7–15.7 ms
+// (median 12.7) against 13.1–23.3 (18.5), the refusals' 4.5–5.7 (4.95)
+// against 4.8–7.5 (6.6), the same frames served; within capacity (64 × 30
+// on that map) neither refused a frame in three pairs, and 32 × 30 refused
+// none (docs/PERFORMANCE.md "Twenty-seventh session").
+//
 // With the map's redo log (the default since the twentieth session) the
 // server's target is 0.35 ms: the writer only appends the frame's encoded
 // rows, so a request waits less past admission at the same load — the
@@ -101,6 +117,7 @@
 // Offer), so a refusal costs a fraction of an admitted frame.
 
 #include <chrono>
+#include <functional>
 #include <mutex>
 #include <vector>
 
@@ -117,6 +134,13 @@ struct SojournAdmissionOptions {
   int enter_after_deficit = 2;  // k_δ: slow intervals in a row before the first refusal when δ ≥ enter_deficit
   double enter_deficit = 0.25;  // the unserved share δ that enters after k_δ
   bool enter_on_overflow = true;  // k_δ slow intervals in a row, each with an Overflow, enter too
+  // The I/O threads' event-loop lag over [from, to): its longest, in ms, or
+  // a negative value when no sample ran then (api/loop_lag.h). Empty: no
+  // interval is known to be free of stalls, and k_c never applies.
+  std::function<double(std::chrono::steady_clock::time_point, std::chrono::steady_clock::time_point)>
+      loop_lag_max_ms{};
+  double stall_ms = 10.0;     // a slow interval whose loop lag reached this was a stall
+  int enter_after_clean = 3;  // k_c: slow intervals in a row free of stalls before the first refusal (0: off)
 };
 
 // Thread-safe.
@@ -166,6 +190,7 @@ class SojournAdmission {
   int last_slow_served_ = 0;  // served_ of the last slow interval while refusing (0: none)
   bool overflowed_ = false;   // an Overflow in the current interval
   int overflow_run_ = 0;      // slow intervals in a row, each with an Overflow
+  int clean_run_ = 0;         // slow intervals in a row, each free of stalls
   double p_ = 0.0;
   double last_delay_ms_ = 0.0;
   double credit_ = 0.0;

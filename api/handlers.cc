@@ -66,6 +66,13 @@ MapRuntimeOptions App::RuntimeOptions() {
   o.max_queue_wait_ms = options_.max_queue_wait_ms;
   o.admission.target_ms = options_.admission_target_ms;
   o.admission.quantile = options_.admission_quantile;
+  o.admission.enter_after_clean = options_.admission_enter_after_clean;
+  // A slow interval with no stall of the I/O threads' loop is load.
+  o.admission.loop_lag_max_ms = [this](std::chrono::steady_clock::time_point from,
+                                       std::chrono::steady_clock::time_point to) {
+    const LoopLag::Window w = loop_lag_.Between(from, to, 1.0);
+    return w.samples > 0 ? w.max_ms : -1.0;
+  };
   o.store.redo_log = options_.redo_log;
   o.store.fold_interval_ms = options_.fold_interval_ms;
   o.store.busy_sync_interval_us = options_.busy_sync_interval_us;

@@ -85,6 +85,12 @@ CommandLine ParseCommandLine(int argc, char** argv) {
                  "the quantile of each interval's delays that --admission-target-ms is compared with")
       ->capture_default_str()
       ->check(CLI::Range(0.5, 0.99));
+  app.add_option("--admission-enter-after-clean", options.admission_enter_after_clean,
+                 "start refusing after this many slow 100 ms intervals in a row in which the I/O threads' "
+                 "event loop never lagged 10 ms (load, not a stall of the machine; 0: only after 5 slow "
+                 "intervals, or 2 past capacity; docs/SERVER.md)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 100));
   app.add_flag("--redo-log,!--no-redo-log", options.redo_log,
                "acknowledge a frame once its rows are appended to the map's redo log and synced, and fold "
                "acknowledged frames into the map file about once a second (on by default; --no-redo-log commits "

@@ -77,6 +77,7 @@ int RunServer(const ServerOptions& options) {
   service_options.max_queue_wait_ms = options.max_queue_wait_ms;
   service_options.admission_target_ms = AdmissionTargetMs(options);
   service_options.admission_quantile = options.admission_quantile;
+  service_options.admission_enter_after_clean = options.admission_enter_after_clean;
   service_options.localize_lanes = options.localize_lanes;
   service_options.redo_log = options.redo_log;
   service_options.fold_interval_ms = options.fold_interval_ms;

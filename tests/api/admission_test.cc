@@ -291,6 +291,39 @@ TEST(SojournAdmissionTest, AnOverflowingQueueEntersAfterTwoIntervals) {
   EXPECT_GT(same.Offer(b, u, 1, 120, &worst), 0.15);  // then k = 5 enters
 }
 
+// A run of slow intervals free of stalls (the I/O threads' loop sampled and
+// never lagged 10 ms) is load, not a stall: it enters after k_c = 3, not 5.
+// A stall in every interval, or no samples of the loop at all, leaves k = 5.
+TEST(SojournAdmissionTest, SlowIntervalsFreeOfStallsEnterAfterThree) {
+  const auto with_lag = [](double lag_ms) {
+    SojournAdmissionOptions o;
+    o.loop_lag_max_ms = [lag_ms](Clock::time_point, Clock::time_point) { return lag_ms; };
+    return o;
+  };
+  ASSERT_EQ(SojournAdmissionOptions{}.enter_after_clean, 3);
+  Admission clean(with_lag(1.0));
+  Clock::time_point t{};
+  EXPECT_EQ(Offer(clean, t, 3, 100, milliseconds(5)), 0.0);
+  EXPECT_GT(Offer(clean, t, 1, 100, milliseconds(5)), 0.05);  // after three
+  for (const double lag_ms : {25.0, -1.0}) {  // a stall each time; no samples
+    Admission stalled(with_lag(lag_ms));
+    Clock::time_point u{};
+    EXPECT_EQ(Offer(stalled, u, 5, 100, milliseconds(5)), 0.0) << lag_ms;
+    EXPECT_GT(Offer(stalled, u, 1, 100, milliseconds(5)), 0.05) << lag_ms;  // k = 5
+  }
+  // One stall resets the run: the third of five slow intervals stalled (the
+  // intervals start 1 ms after the clock's zero, where the first offer is), so
+  // the five refuse nothing, and only k = 5 enters after them.
+  SojournAdmissionOptions o;
+  o.loop_lag_max_ms = [](Clock::time_point from, Clock::time_point) {
+    return from >= Clock::time_point{} + milliseconds(201) && from < Clock::time_point{} + milliseconds(301) ? 30.0 : 1.0;
+  };
+  Admission mixed(o);
+  Clock::time_point v{};
+  EXPECT_EQ(Offer(mixed, v, 5, 100, milliseconds(5)), 0.0);
+  EXPECT_GT(Offer(mixed, v, 1, 100, milliseconds(5)), 0.05);  // then k = 5 in a row
+}
+
 // At nominal load a sojourn that jumps (a stall, a checkpoint: 40 ms for
 // three intervals, the commits it delays closing a fourth) leaves δ = 0.2
 // over two intervals, below 0.25: nothing is refused before k = 5 slow

@@ -81,14 +81,22 @@
 // admitted frames' median rose to 10–20 ms for the 400–500 ms until k = 5.
 // The loop lag stayed under a few ms there, as past capacity it always has;
 // a stall of 10 ms or more shows in it. So a run of slow intervals in each
-// of which the loop lagged less than stall_ms (10) enters after k_c = 3.
-// The I/O threads' probes must have sampled the interval: without samples
-// (no probe, or a stall longer than the interval) it counts as a stall.
-// Six alternated pairs at 64 × 60: the admitted frames' p99 11.7–15.7 ms
-// (median 12.7) against 13.1–23.3 (18.5), the refusals' 4.5–5.7 (4.95)
-// against 4.8–7.5 (6.6), the same frames served; within capacity (64 × 30
-// on that map) neither refused a frame in three pairs, and 32 × 30 refused
-// none (docs/PERFORMANCE.md "Twenty-seventh session").
+// of which the loop lagged less than stall_ms (10) may enter after k_c
+// (--admission-enter-after-clean; off by default). The I/O threads' probes
+// must have sampled the interval: without samples (no probe, or a stall
+// longer than the interval) it counts as a stall.
+// Six alternated pairs at 64 × 60 with k_c = 3: the admitted frames' p99
+// 11.7–15.7 ms (median 12.7) against 13.1–23.3 (18.5), the refusals'
+// 4.5–5.7 (4.95) against 4.8–7.5 (6.6), the same frames served. But it also
+// enters within capacity: at 32 robots × 40 and × 60 frames/s three
+// intervals in a row just over the target (d_q 0.47–0.54 ms), no stall,
+// refused 19–28 frames, where k = 5 refuses none — and the full script's
+// highest sustained rate (every frame 200) fell from 1,920 to 960 frames/s.
+// Counting only intervals far over the target (d_q ≥ 2 or 5 × target) kept
+// those rates free of refusals in most runs but lost the gain at 64 × 60
+// (docs/PERFORMANCE.md "Twenty-seventh session"). Hence off by default: an
+// operator who prefers the admitted frames' tail past capacity to a few
+// refusals near it sets 3.
 //
 // With the map's redo log (the default since the twentieth session) the
 // server's target is 0.35 ms: the writer only appends the frame's encoded
@@ -140,7 +148,7 @@ struct SojournAdmissionOptions {
   std::function<double(std::chrono::steady_clock::time_point, std::chrono::steady_clock::time_point)>
       loop_lag_max_ms{};
   double stall_ms = 10.0;     // a slow interval whose loop lag reached this was a stall
-  int enter_after_clean = 3;  // k_c: slow intervals in a row free of stalls before the first refusal (0: off)
+  int enter_after_clean = 0;  // k_c: slow intervals in a row free of stalls before the first refusal (0: off)
 };
 
 // Thread-safe.

@@ -37,7 +37,7 @@ struct ServiceOptions {
   // --admission-quantile to 0.75).
   double admission_target_ms = 0.0;
   double admission_quantile = 0.75;
-  int admission_enter_after_clean = 3;  // SojournAdmissionOptions::enter_after_clean
+  int admission_enter_after_clean = 0;  // SojournAdmissionOptions::enter_after_clean
   int localize_lanes = 1;      // threads of one POST /localize (api/helper_lanes.h; 1: its own alone)
   bool redo_log = true;        // storage::MapStoreOptions::redo_log for every map
   int fold_interval_ms = 1000; // storage::MapStoreOptions::fold_interval_ms for every map

@@ -87,8 +87,8 @@ CommandLine ParseCommandLine(int argc, char** argv) {
       ->check(CLI::Range(0.5, 0.99));
   app.add_option("--admission-enter-after-clean", options.admission_enter_after_clean,
                  "start refusing after this many slow 100 ms intervals in a row in which the I/O threads' "
-                 "event loop never lagged 10 ms (load, not a stall of the machine; 0: only after 5 slow "
-                 "intervals, or 2 past capacity; docs/SERVER.md)")
+                 "event loop never lagged 10 ms (load, not a stall of the machine; 0, the default: only "
+                 "after 5 slow intervals, or 2 past capacity; docs/SERVER.md)")
       ->capture_default_str()
       ->check(CLI::Range(0, 100));
   app.add_flag("--redo-log,!--no-redo-log", options.redo_log,

@@ -30,7 +30,7 @@ struct ServerOptions {
   // without (AdmissionTargetMs).
   std::optional<double> admission_target_ms;
   double admission_quantile = 0.75;       // --admission-quantile
-  int admission_enter_after_clean = 3;    // --admission-enter-after-clean
+  int admission_enter_after_clean = 0;    // --admission-enter-after-clean
   int localize_lanes = 2;                 // --localize-lanes
   bool redo_log = true;                   // --redo-log / --no-redo-log
   int fold_interval_ms = 1000;            // --fold-interval-ms

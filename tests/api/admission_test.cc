@@ -291,16 +291,18 @@ TEST(SojournAdmissionTest, AnOverflowingQueueEntersAfterTwoIntervals) {
   EXPECT_GT(same.Offer(b, u, 1, 120, &worst), 0.15);  // then k = 5 enters
 }
 
-// A run of slow intervals free of stalls (the I/O threads' loop sampled and
-// never lagged 10 ms) is load, not a stall: it enters after k_c = 3, not 5.
+// With k_c = 3 (--admission-enter-after-clean 3), a run of slow intervals
+// free of stalls (the I/O threads' loop sampled and never lagged 10 ms) is
+// taken for load, not a stall: it enters after 3, not 5.
 // A stall in every interval, or no samples of the loop at all, leaves k = 5.
 TEST(SojournAdmissionTest, SlowIntervalsFreeOfStallsEnterAfterThree) {
   const auto with_lag = [](double lag_ms) {
     SojournAdmissionOptions o;
+    o.enter_after_clean = 3;
     o.loop_lag_max_ms = [lag_ms](Clock::time_point, Clock::time_point) { return lag_ms; };
     return o;
   };
-  ASSERT_EQ(SojournAdmissionOptions{}.enter_after_clean, 3);
+  ASSERT_EQ(SojournAdmissionOptions{}.enter_after_clean, 0);  // off by default
   Admission clean(with_lag(1.0));
   Clock::time_point t{};
   EXPECT_EQ(Offer(clean, t, 3, 100, milliseconds(5)), 0.0);
@@ -314,7 +316,7 @@ TEST(SojournAdmissionTest, SlowIntervalsFreeOfStallsEnterAfterThree) {
   // One stall resets the run: the third of five slow intervals stalled (the
   // intervals start 1 ms after the clock's zero, where the first offer is), so
   // the five refuse nothing, and only k = 5 enters after them.
-  SojournAdmissionOptions o;
+  SojournAdmissionOptions o = with_lag(1.0);
   o.loop_lag_max_ms = [](Clock::time_point from, Clock::time_point) {
     return from >= Clock::time_point{} + milliseconds(201) && from < Clock::time_point{} + milliseconds(301) ? 30.0 : 1.0;
   };

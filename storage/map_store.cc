@@ -159,6 +159,11 @@ struct MapStore::Impl {
   // Pipelined sync (options.pipelined_sync with Durability::kFull).
   bool pipelined = false;
   std::size_t unsynced = 0;  // handed to the sync thread, not yet answered; guarded by queue_mutex
+  // The writer holds batches back until the running sync returns (guarded
+  // by queue_mutex): only then does a sync's end need to wake it. Woken
+  // after every sync, it woke for nothing at nominal load, where the next
+  // batch had not come yet: two futex calls and a context switch a request.
+  bool writer_awaits_sync = false;
   // The writer's disk clock (guarded by queue_mutex): the time it has spent
   // waiting on the disk — holding batches back for a WAL sync or the group
   // window, and, serial, in COMMIT with its fsync. A batch's DiskWait::held_ms
@@ -543,8 +548,10 @@ void MapStore::Impl::WriterLoop() {
         // there the window still groups them.
         while (!closing && queued_batches < max_batches && unsynced > 0 && Clock::now() < deadline &&
                !(redo && busy.load() && options.busy_sync_interval_us > 0)) {
+          writer_awaits_sync = true;
           queue_cv.wait_until(lock, deadline);
         }
+        writer_awaits_sync = false;
       } else {
         // Group commit: the transaction waits until `window` after its first
         // batch was queued (batches that queued during the previous commit
@@ -1002,11 +1009,13 @@ void MapStore::Impl::SyncLoop() {
     }
     const std::size_t n = group.size();
     group.clear();
+    bool wake = false;
     {
       std::lock_guard<std::mutex> lock(queue_mutex);
       unsynced -= n;
+      wake = writer_awaits_sync;
     }
-    queue_cv.notify_one();
+    if (wake) queue_cv.notify_one();
   }
 }
 

@@ -97,9 +97,9 @@ int RunServer(const ServerOptions& options) {
     // One io_context per I/O thread, each connection on one of them
     // (server/listener.h). Two threads sharing one context took its
     // scheduler's lock in turn and woke each other for every handler: at
-    // 32 robots × 30 frames/s the I/O threads made 9 futex calls and 7
-    // epoll_waits per request, at about 1 µs each on this guest
-    // (docs/PERFORMANCE.md "Twenty-seventh session").
+    // 32 robots × 30 frames/s the I/O threads made 8.9 futex calls and 2.4
+    // epoll_ctl calls per request (1.8 and 0 with a context each), at about
+    // 1 µs each on this guest (docs/PERFORMANCE.md "Twenty-seventh session").
     std::vector<std::unique_ptr<net::io_context>> contexts;
     std::vector<net::io_context*> context_of_thread;
     for (int i = 0; i < options.threads; ++i) {

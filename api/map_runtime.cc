@@ -80,7 +80,8 @@ core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRec
     if (!options.async_relocalization) {
       rt->mapper_->SetPlaceMatcher(std::make_unique<core::LocalizerPlaceMatcher>(published, frames));
     }
-    auto worker = std::make_unique<PlaceWorker>(published, frames);
+    auto worker = std::make_unique<PlaceWorker>(published, frames, core::LocalizerOptions{}, 32,
+                                                options.loop_closure_shed_cpu);
     rt->place_worker_ = worker.get();
     rt->mapper_->SetAsyncPlaceMatcher(std::move(worker));
   }
@@ -237,6 +238,7 @@ void MapRuntime::UpdateShedding() {
   shedding_.store(shed, std::memory_order_relaxed);
   if (shed) shed_entered_.fetch_add(1, std::memory_order_relaxed);
   mapper_->SetShedding(shed);
+  if (place_worker_) place_worker_->SetShedding(shed);
   layout_->SetShedding(shed);
   store_->SetBusy(shed);
 }

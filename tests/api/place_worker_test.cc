@@ -111,5 +111,63 @@ TEST(PlaceWorkerTest, StopDropsQueuedQueriesAndRefusesNewOnes) {
   EXPECT_EQ(worker.answered(), 1u);
 }
 
+core::PlaceQuery LoopCheck() {
+  core::PlaceQuery q = Query();
+  q.loop_check = true;
+  return q;
+}
+
+// Intent: while the map sheds, loop-closure checks get a share of a core
+// (api/cpu_budget.h). Charged as they are accepted, they spend the burst and
+// the worker stops taking them; relocalization is still taken; the checks'
+// measured cost (here almost nothing) settles the charge once answered, and
+// the worker takes checks again. Not shedding, checks are never held.
+TEST(PlaceWorkerTest, WhileSheddingLoopChecksAreHeldToTheirShareOfACore) {
+  Gate gate;
+  PlaceWorker worker(gate.Source(), {}, core::LocalizerOptions{}, 32, /*shed_loop_cpu=*/0.1);
+  const core::Graph graph;
+  EXPECT_TRUE(worker.AcceptsLoopCheck());
+  worker.SetShedding(true);
+  std::uint64_t ticket = 0;
+  int taken = 0;
+  while (worker.AcceptsLoopCheck() && taken < 20) {
+    ASSERT_TRUE(worker.Submit(++ticket, graph, LoopCheck()));
+    ++taken;
+  }
+  // 20 ms of burst at an expected 3 ms a check (a little more if this
+  // machine paused in between: 0.1 ms of budget per ms).
+  EXPECT_GE(taken, 7);
+  EXPECT_LE(taken, 12);
+  EXPECT_FALSE(worker.AcceptsLoopCheck());
+  EXPECT_TRUE(worker.Submit(++ticket, graph, Query()));  // a relocalization is taken
+  EXPECT_FALSE(worker.AcceptsLoopCheck());
+  // Answered at a fraction of their charge: the budget has room again.
+  gate.Open();
+  ASSERT_EQ(WaitForAnswers(worker, static_cast<std::size_t>(taken) + 1).size(), static_cast<std::size_t>(taken) + 1);
+  EXPECT_TRUE(worker.AcceptsLoopCheck());
+  // Not shedding: never held.
+  for (int k = 0; k < 20; ++k) ASSERT_TRUE(worker.Submit(++ticket, graph, LoopCheck()));
+  worker.SetShedding(false);
+  EXPECT_TRUE(worker.AcceptsLoopCheck());
+}
+
+TEST(PlaceWorkerTest, NoShareTakesNoLoopCheckWhileSheddingAndAFullShareEveryOne) {
+  Gate gate;
+  gate.Open();
+  PlaceWorker none(gate.Source(), {}, core::LocalizerOptions{}, 32, 0.0);
+  PlaceWorker full(gate.Source(), {}, core::LocalizerOptions{}, 32, 1.0);
+  const core::Graph graph;
+  none.SetShedding(true);
+  full.SetShedding(true);
+  EXPECT_FALSE(none.AcceptsLoopCheck());
+  EXPECT_TRUE(none.Submit(1, graph, Query()));  // relocalization is never held
+  for (std::uint64_t k = 1; k <= 20; ++k) {
+    ASSERT_TRUE(full.AcceptsLoopCheck()) << k;
+    ASSERT_TRUE(full.Submit(k, graph, LoopCheck()));
+  }
+  none.SetShedding(false);
+  EXPECT_TRUE(none.AcceptsLoopCheck());
+}
+
 }  // namespace
 }  // namespace oltsm::api

@@ -15,7 +15,6 @@ add_library(oltsm_api
   layout_publisher.cc
   loop_lag.cc
   place_worker.cc
-  cpu_budget.cc
   compute_queue.cc
   helper_lanes.cc
   map_runtime.cc

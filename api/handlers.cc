@@ -60,7 +60,6 @@ MapRuntimeOptions App::RuntimeOptions() {
   o.index_refresh_ms = options_.index_refresh_ms;
   o.index_shed_refresh_ms = options_.index_shed_refresh_ms;
   o.shed_hold_ms = options_.shed_hold_ms;
-  o.loop_closure_shed_cpu = options_.loop_closure_shed_cpu;
   o.layout_refresh_ms = options_.layout_refresh_ms;
   o.layout_shed_refresh_ms = options_.layout_shed_refresh_ms;
   o.max_queue_delay_ms = options_.max_queue_delay_ms;

@@ -80,8 +80,7 @@ core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRec
     if (!options.async_relocalization) {
       rt->mapper_->SetPlaceMatcher(std::make_unique<core::LocalizerPlaceMatcher>(published, frames));
     }
-    auto worker = std::make_unique<PlaceWorker>(published, frames, core::LocalizerOptions{}, 32,
-                                                options.loop_closure_shed_cpu);
+    auto worker = std::make_unique<PlaceWorker>(published, frames);
     rt->place_worker_ = worker.get();
     rt->mapper_->SetAsyncPlaceMatcher(std::move(worker));
   }
@@ -238,7 +237,6 @@ void MapRuntime::UpdateShedding() {
   shedding_.store(shed, std::memory_order_relaxed);
   if (shed) shed_entered_.fetch_add(1, std::memory_order_relaxed);
   mapper_->SetShedding(shed);
-  if (place_worker_) place_worker_->SetShedding(shed);
   layout_->SetShedding(shed);
   store_->SetBusy(shed);
 }

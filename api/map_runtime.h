@@ -155,14 +155,11 @@ struct MapRuntimeOptions {
   // layout_shed_refresh_ms, the log's syncs at most every
   // store.busy_sync_interval_us (storage::MapStore::SetBusy), each
   // session's loop-closure checks at most every
-  // core::MapperOptions::loop_closure_shed_interval_s (2 s) of its stamps,
-  // and all sessions' checks together at most loop_closure_shed_cpu of a
-  // core (api/place_worker.h).
+  // core::MapperOptions::loop_closure_shed_interval_s (2 s) of its stamps.
   // Relocalization, localization and exports are not shed.
   // shed_hold_ms 0 = never shed.
   int index_shed_refresh_ms = 4000;
   int shed_hold_ms = 5000;
-  double loop_closure_shed_cpu = 0.1;  // ≥ 1: no bound
   // The published component frames (api/layout_publisher.h) are solved at
   // most this often (ms), and only when a reader asks for newer ones.
   // 0 = none published: every query solves its regions and its anchor's

@@ -15,15 +15,6 @@
 // The queue is bounded: past `max_queued` queries Submit refuses and the
 // mapper asks again at a later frame, so a fleet in new ground cannot pile up
 // work faster than one core answers it.
-//
-// While the map sheds (SetShedding: past capacity), loop-closure checks get
-// at most `shed_loop_cpu` of a core (api/cpu_budget.h): once that is spent,
-// AcceptsLoopCheck is false and the sessions' checks wait, still due, for a
-// later frame. Each session's checks are spaced by its stamps too
-// (core::MapperOptions::loop_closure_shed_interval_s), but a fleet's rate is
-// robots × frames per second: on the 64 × 60 frames/s overload of
-// docs/PERFORMANCE.md ("Twenty-eighth session") the checks took 0.3 of a
-// core, 87 a second. Relocalization is never held back.
 
 #include <cstdint>
 #include <mutex>
@@ -31,7 +22,6 @@
 #include <vector>
 
 #include "api/compute_queue.h"
-#include "api/cpu_budget.h"
 #include "core/graph.h"
 #include "core/localizer_place_matcher.h"
 #include "core/loop_closure.h"
@@ -43,22 +33,14 @@ class PlaceWorker : public core::AsyncPlaceMatcher {
   // Starts the thread. `source` gives the published index, `frames` the
   // published component frames (may be empty: every region solved); both
   // are called on the worker thread and must stay callable until Stop().
-  // `shed_loop_cpu`: the share of a core loop-closure checks may take while
-  // shedding (≥ 1: no bound; 0: none taken while shedding).
   PlaceWorker(core::LocalizerPlaceMatcher::IndexSource source, core::LocalizerPlaceMatcher::FramesSource frames = {},
-              core::LocalizerOptions options = {}, std::size_t max_queued = 32, double shed_loop_cpu = 1.0);
+              core::LocalizerOptions options = {}, std::size_t max_queued = 32);
   ~PlaceWorker() override;  // Stop()s
   PlaceWorker(const PlaceWorker&) = delete;
   PlaceWorker& operator=(const PlaceWorker&) = delete;
 
   bool Submit(std::uint64_t ticket, const core::Graph& graph, core::PlaceQuery query) override;
   std::vector<std::pair<std::uint64_t, core::Result<core::PlaceMatch>>> Finished() override;
-  // False while shedding once the loop-closure budget is spent.
-  bool AcceptsLoopCheck() override;
-
-  // Whether the map sheds (MapRuntime): the loop-closure budget applies,
-  // starting full. Thread-safe.
-  void SetShedding(bool on);
 
   // Stops the thread; a query being answered finishes, queued ones are
   // dropped. Idempotent.
@@ -72,8 +54,6 @@ class PlaceWorker : public core::AsyncPlaceMatcher {
   mutable std::mutex mutex_;
   std::vector<std::pair<std::uint64_t, core::Result<core::PlaceMatch>>> done_;  // guarded by mutex_
   std::size_t answered_ = 0;                                               // guarded by mutex_
-  bool shedding_ = false;                                                  // guarded by mutex_
-  CpuBudget loop_budget_;                                                  // guarded by mutex_
   ComputeQueue queue_;  // last: stopped (joined) before the members its tasks use go
 };
 

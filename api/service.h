@@ -28,7 +28,6 @@ struct ServiceOptions {
   int index_refresh_ms = 500;  // MapRuntimeOptions::index_refresh_ms for every map
   int index_shed_refresh_ms = 4000;  // MapRuntimeOptions::index_shed_refresh_ms for every map
   int shed_hold_ms = 5000;           // MapRuntimeOptions::shed_hold_ms for every map
-  double loop_closure_shed_cpu = 0.1;  // MapRuntimeOptions::loop_closure_shed_cpu for every map
   int layout_refresh_ms = 1000;  // MapRuntimeOptions::layout_refresh_ms for every map
   int layout_shed_refresh_ms = 4000;  // MapRuntimeOptions::layout_shed_refresh_ms for every map
   int max_queue_delay_ms = 20; // MapRuntimeOptions::max_queue_delay_ms for every map

@@ -37,9 +37,6 @@ struct PlaceQuery {
   std::vector<NodeId> excluded;  // map nodes never matched (the session's WG)
   Eigen::Vector3d robot_p = Eigen::Vector3d::Zero();  // the robot in Q
   double robot_yaw_enu_rad = 0.0;
-  // A tracked session's loop-closure check (else a NEW or LOST session's
-  // relocalization): what an AsyncPlaceMatcher may hold to a budget.
-  bool loop_check = false;
 };
 
 enum class PlaceOutcome { kLocalized, kAmbiguous, kNotLocalized };
@@ -95,10 +92,6 @@ class AsyncPlaceMatcher {
   virtual bool Submit(std::uint64_t ticket, const Graph& graph, PlaceQuery query) = 0;
   // The answers finished since the last call (unframed: FrameMatch them).
   virtual std::vector<std::pair<std::uint64_t, Result<PlaceMatch>>> Finished() = 0;
-  // Whether a loop-closure check would be taken now. False: the mapper
-  // builds none at this frame; the check stays due and is asked at a later
-  // one. Relocalization never waits for this.
-  virtual bool AcceptsLoopCheck() { return true; }
 };
 
 struct LoopClosureOutcome {

@@ -489,7 +489,6 @@ Status Mapper::Promote(Session& s, FrameWork& w) {
 std::optional<PlaceQuery> Mapper::LoopQuery(const Session& s) const {
   if (s.stg.size() < 3) return std::nullopt;
   PlaceQuery q;
-  q.loop_check = true;
   for (const StgEntry& e : s.stg.entries()) {
     const Node* n = graph_.FindNode(e.node);
     if (!n) continue;
@@ -529,8 +528,7 @@ Status Mapper::ApplyLoopAnswer(Session& s, FrameWork& w) {
 }
 
 Status Mapper::AsyncLoopClosure(Session& s, bool due, FrameWork& w) {
-  // The matcher may hold checks back (a budget past capacity): still due.
-  if (!due || s.loop_ticket != 0 || !async_matcher_->AcceptsLoopCheck()) return Status::Ok();
+  if (!due || s.loop_ticket != 0) return Status::Ok();
   std::optional<PlaceQuery> q = LoopQuery(s);
   if (!q) return Status::Ok();
   const std::uint64_t ticket = next_ticket_++;

@@ -50,11 +50,6 @@ CommandLine ParseCommandLine(int argc, char** argv) {
                  "most every 2 s of its stamps (0: never shed; docs/SERVER.md)")
       ->capture_default_str()
       ->check(CLI::Range(0, 600000));
-  app.add_option("--loop-closure-shed-cpu", options.loop_closure_shed_cpu,
-                 "while a map sheds, the share of a core its loop-closure checks may take, all robots together "
-                 "(checks past it wait, still due; relocalization is never held; 1: no bound)")
-      ->capture_default_str()
-      ->check(CLI::Range(0.0, 1.0));
   app.add_option("--index-shed-refresh-ms", options.index_shed_refresh_ms,
                  "most milliseconds the localization index trails the map while the map sheds")
       ->capture_default_str()

@@ -22,7 +22,6 @@ struct ServerOptions {
   int index_refresh_ms = 500;             // --index-refresh-ms
   int index_shed_refresh_ms = 4000;       // --index-shed-refresh-ms
   int shed_hold_ms = 5000;                // --shed-hold-ms
-  double loop_closure_shed_cpu = 0.1;     // --loop-closure-shed-cpu
   int layout_refresh_ms = 1000;           // --layout-refresh-ms
   int layout_shed_refresh_ms = 4000;      // --layout-shed-refresh-ms
   int max_queue_delay_ms = 20;            // --max-queue-delay-ms

@@ -71,7 +71,6 @@ int RunServer(const ServerOptions& options) {
   service_options.index_refresh_ms = options.index_refresh_ms;
   service_options.index_shed_refresh_ms = options.index_shed_refresh_ms;
   service_options.shed_hold_ms = options.shed_hold_ms;
-  service_options.loop_closure_shed_cpu = options.loop_closure_shed_cpu;
   service_options.layout_refresh_ms = options.layout_refresh_ms;
   service_options.layout_shed_refresh_ms = options.layout_shed_refresh_ms;
   service_options.max_queue_delay_ms = options.max_queue_delay_ms;

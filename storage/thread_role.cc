@@ -6,7 +6,6 @@
 #include <unistd.h>
 
 #include <cstring>
-#include <ctime>
 
 namespace oltsm::storage {
 
@@ -36,12 +35,6 @@ bool SetThreadRole(const char* name, ThreadRole role) {
   // PRIO_PROCESS with a thread id sets that thread's nice value only
   // (Linux); raising it needs no privilege, lowering it below 0 does.
   return setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), nice) == 0;
-}
-
-double ThisThreadCpuMs() {
-  timespec t{};
-  if (clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t) != 0) return 0.0;
-  return static_cast<double>(t.tv_sec) * 1e3 + static_cast<double>(t.tv_nsec) * 1e-6;
 }
 
 }  // namespace oltsm::storage

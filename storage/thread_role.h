@@ -50,8 +50,4 @@ int NiceOf(ThreadRole role);
 // priority was applied.
 bool SetThreadRole(const char* name, ThreadRole role);
 
-// The CPU time the calling thread has used, in ms (CLOCK_THREAD_CPUTIME_ID):
-// what a budget of a share of a core charges work (api/cpu_budget.h).
-double ThisThreadCpuMs();
-
 }  // namespace oltsm::storage

@@ -8,7 +8,6 @@ add_executable(oltsm_api_tests
   index_maintainer_test.cc
   layout_publisher_test.cc
   place_worker_test.cc
-  cpu_budget_test.cc
   compute_queue_test.cc
   helper_lanes_test.cc
   json_push_test.cc

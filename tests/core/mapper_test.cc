@@ -293,29 +293,10 @@ class ThreadedPlaceMatcher : public AsyncPlaceMatcher {
   }
   bool Submit(std::uint64_t ticket, const Graph& graph, PlaceQuery query) override {
     std::lock_guard lock(mutex_);
-    ++(query.loop_check ? loop_checks_ : relocalizations_);
     jobs_.push_back({ticket, graph, std::move(query)});
     ++submitted_;
     cv_.notify_one();
     return true;
-  }
-  bool AcceptsLoopCheck() override {
-    std::lock_guard lock(mutex_);
-    return !hold_loop_checks_;
-  }
-  // Holds loop-closure checks back (AcceptsLoopCheck false), as the
-  // server's places thread does past its budget while the map sheds.
-  void HoldLoopChecks(bool hold) {
-    std::lock_guard lock(mutex_);
-    hold_loop_checks_ = hold;
-  }
-  int loop_checks() {
-    std::lock_guard lock(mutex_);
-    return loop_checks_;
-  }
-  int relocalizations() {
-    std::lock_guard lock(mutex_);
-    return relocalizations_;
   }
   std::vector<std::pair<std::uint64_t, Result<PlaceMatch>>> Finished() override {
     std::lock_guard lock(mutex_);
@@ -371,8 +352,6 @@ class ThreadedPlaceMatcher : public AsyncPlaceMatcher {
   std::deque<Job> jobs_;
   std::vector<std::pair<std::uint64_t, Result<PlaceMatch>>> done_;
   int submitted_ = 0;
-  int loop_checks_ = 0, relocalizations_ = 0;
-  bool hold_loop_checks_ = false;
   bool busy_ = false;
   bool stop_ = false;
   std::thread thread_;
@@ -527,56 +506,6 @@ TEST(MapperTest, SheddingSpacesLoopClosureChecks) {
   EXPECT_GT(shed.merged, 0);
   EXPECT_LE(shed.score.duplicates, full.score.duplicates);
   EXPECT_LE(shed.score.duplicate_rate(), 0.03);
-}
-
-// Intent: the matcher may hold loop-closure checks back (the server's
-// places thread once its CPU budget is spent while the map sheds,
-// api/place_worker.h). The mapper then asks none, a NEW session's
-// relocalization still goes to the matcher, and a check held back stays
-// due: the first frames after the matcher takes checks again ask it.
-TEST(MapperTest, LoopChecksHeldBackStayDueAndRelocalizationStillAsks) {
-  World world = LoopWorld();
-  Renderer r(world, sim::RealisticSensor(), 12), r2(world, sim::RealisticSensor(), 13);
-  auto mapper = NewMapper(false);
-  auto async = std::make_unique<ThreadedPlaceMatcher>();
-  ThreadedPlaceMatcher* raw = async.get();
-  mapper->SetAsyncPlaceMatcher(std::move(async));
-  const std::vector<SimFrame> r1 =
-      RenderRun(r, sim::Polyline({{0, 0}, {30, 0}, {30, 20}, {0, 20}, {0, 0}, {30, 0}}, 1.0, 10.0), "r1", "b1", 0);
-  // r1's first two thirds (a lap and more: checks due) held, then taken.
-  const std::size_t release = r1.size() * 2 / 3;
-  raw->HoldLoopChecks(true);
-  std::size_t first_check = r1.size();
-  int merged = 0;
-  for (std::size_t k = 0; k < r1.size(); ++k) {
-    if (k == release) raw->HoldLoopChecks(false);
-    auto res = mapper->ProcessFrame(r1[k].frame);
-    ASSERT_TRUE(res.ok()) << res.status().ToString();
-    merged += static_cast<int>(res->merged.size());
-    if (k < release) {
-      EXPECT_FALSE(res->loop_closure_checked) << k;
-    } else if (res->loop_closure_checked && first_check == r1.size()) {
-      first_check = k;
-    }
-    raw->WaitIdle();
-  }
-  std::printf("loop checks held for %zu of %zu frames: first asked at frame %zu, %d checks, %d merges\n", release,
-              r1.size(), first_check, raw->loop_checks(), merged);
-  // Due all along: asked within the first frames after the release.
-  EXPECT_LE(first_check, release + 2);
-  EXPECT_GT(raw->loop_checks(), 0);
-  EXPECT_GT(merged, 0);  // the loop closes once checks are taken
-  // Held again: r2 starts on r1's loop and relocalizes through the matcher.
-  raw->HoldLoopChecks(true);
-  const int loops_before = raw->loop_checks(), relocalizations_before = raw->relocalizations();
-  for (const SimFrame& f : RenderRun(r2, sim::Polyline({{30, 0.5}, {30, 19.5}}, 1.0, 10.0), "r2", "b2", 0)) {
-    auto res = mapper->ProcessFrame(f.frame);
-    ASSERT_TRUE(res.ok()) << res.status().ToString();
-    EXPECT_FALSE(res->loop_closure_checked);
-    raw->WaitIdle();
-  }
-  EXPECT_GT(raw->relocalizations(), relocalizations_before);
-  EXPECT_EQ(raw->loop_checks(), loops_before);
 }
 
 // With the async matcher alone, relocalization is answered off the mapper's

@@ -36,10 +36,12 @@ timeout 10 "$oltsm" --server "$url" get "/v1/maps/demo/nodes?limit=5"
 # replay, the far half of the hallway may not be in it yet. Wait (at most
 # 10 s) until the map says its index holds every mapped frame.
 step "wait for the localization index to hold the replay (index_current)"
+current=false
 for _ in $(seq 1 100); do
-  curl -fsS "$url/v1/maps/demo" 2>/dev/null | grep -q '"index_current":true' && { echo "index_current: true"; break; }
+  curl -fsS "$url/v1/maps/demo" 2>/dev/null | grep -q '"index_current":true' && { current=true; break; }
   sleep 0.1
 done
+echo "index_current: $current"
 
 step "oltsm localize: 4 windows of the viewpoint session LH1 (reverse direction, other lane), heading known"
 timeout 30 "$oltsm" --server "$url" localize --map demo --dataset "$data" --session LH1 --window 30 \

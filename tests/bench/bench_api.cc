@@ -5,16 +5,25 @@
 // and read (FramesFromBody), which was a third of the I/O threads' CPU at 64
 // robots × 30 frames/s (docs/PERFORMANCE.md "Twenty-first session"), and
 // FramesFromText, the frame path's simdjson parse under the same reader; and a bearer token looked up in files of 200 and
-// 10,000 tokens (api/auth.h).
+// 10,000 tokens (api/auth.h). Then what the map's strand spends on one robot's
+// frame as the robots the map has seen grow (BM_RuntimeFrame).
 
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <cstdio>
+#include <filesystem>
+#include <future>
 #include <string>
+#include <vector>
+
+#include <unistd.h>
 
 #include "api/auth.h"
 #include "api/frame_json.h"
 #include "api/json_util.h"
+#include "api/map_runtime.h"
+#include "storage/catalog.h"
 #include "core/map_settings.h"
 
 namespace oltsm::api {
@@ -147,6 +156,90 @@ void BM_Authenticate(benchmark::State& state) {
   state.counters["tokens"] = n;
 }
 BENCHMARK(BM_Authenticate)->Arg(200)->Arg(10000);
+
+
+// One robot's frame through a map (MapRuntime: the strand's mapping, the
+// snapshot it publishes, the writer's append; durability off, so no fsync
+// is timed) on a map that has seen `robots` robots, one frame each. A
+// robot's frame should cost the same whatever the fleet's history: a map's
+// robots accumulate (every robot that ever mapped on it), and each snapshot
+// is published per batch. The body is BM_FrameDecode's (6 landmarks, 2
+// people), seen again at every frame by a robot standing still.
+void BM_RuntimeFrame(benchmark::State& state) {
+  const int robots = static_cast<int>(state.range(0));
+  const core::MapSettings settings = Settings();
+  bool is_batch = false;
+  auto decoded = FramesFromText(FrameBody(), settings, &is_batch);
+  if (!decoded.ok() || decoded->size() != 1) {
+    state.SkipWithError("the body did not decode to one frame");
+    return;
+  }
+  const core::Frame model = decoded->front();
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("bench_api_runtime_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  auto catalog = storage::Catalog::Open(dir.string());
+  if (!catalog.ok()) {
+    state.SkipWithError(catalog.status().ToString().c_str());
+    return;
+  }
+  auto record = (*catalog)->CreateMap(settings, 0);
+  if (!record.ok()) {
+    state.SkipWithError(record.status().ToString().c_str());
+    return;
+  }
+  MapRuntimeOptions options;
+  options.store.durability = storage::Durability::kOff;
+  options.store.group_commit_window_us = 0;  // time the work, not the window
+  auto rt = MapRuntime::Open(*record, options);
+  if (!rt.ok()) {
+    state.SkipWithError(rt.status().ToString().c_str());
+    return;
+  }
+  std::string refusal;
+  auto submit = [&](std::vector<core::Frame> frames) {
+    std::promise<core::Status> done;
+    std::future<core::Status> answered = done.get_future();
+    (*rt)->SubmitFrames(std::move(frames), [&done](core::Result<std::vector<FrameOutcome>> r) {
+      done.set_value(r.ok() ? core::Status::Ok() : r.status());
+    });
+    const core::Status st = answered.get();
+    if (!st.ok()) refusal = st.ToString();
+    return st.ok();
+  };
+  double stamp = model.stamp.seconds();
+  auto frame_of = [&](const std::string& robot, std::int64_t seq) {
+    core::Frame f = model;
+    f.robot_id = robot;
+    f.boot_id = "boot-1";
+    f.seq = seq;
+    stamp += 0.1;
+    f.stamp = core::Stamp::FromSeconds(stamp);
+    return f;
+  };
+  // The fleet's history: one frame of each robot but the measured one.
+  for (int first = 1; first < robots; first += 256) {
+    std::vector<core::Frame> batch;
+    for (int r = first; r < std::min(robots, first + 256); ++r) batch.push_back(frame_of(std::string("r").append(std::to_string(r)), 1));
+    if (!submit(std::move(batch))) {
+      state.SkipWithError(refusal.c_str());
+      return;
+    }
+  }
+  std::int64_t seq = 0;
+  for (auto _ : state) {
+    if (!submit({frame_of("r0", ++seq)})) {
+      state.SkipWithError(refusal.c_str());
+      break;
+    }
+  }
+  state.counters["robots_on_map"] = static_cast<double>((*rt)->snapshot()->robots.size());
+  (*rt)->Close();
+  rt->reset();
+  std::filesystem::remove_all(dir);
+}
+BENCHMARK(BM_RuntimeFrame)->Arg(1)->Arg(64)->Arg(1000)->Arg(10000)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 }  // namespace
 }  // namespace oltsm::api

@@ -83,10 +83,10 @@ HttpResponse StatsResponse(MapRuntime& rt, const std::string& map) {
     by_state[state] = by_state.value(state, std::int64_t{0}) + count;
   }
   json robots_by_state = json::object();
-  for (const auto& [_, robot] : snap->robots) {
+  snap->robots.ForEach([&](const RobotView& robot) {
     const std::string state = core::SessionStateName(robot.state);
     robots_by_state[state] = robots_by_state.value(state, 0) + 1;
-  }
+  });
   return JsonResponse(200, {{"map", map},
                             {"revision", stats->revision},
                             {"snapshot_revision", snap->revision},

@@ -277,9 +277,9 @@ void App::ListRobots(RequestContext ctx, Respond respond) {
   auto snap = (*runtime)->snapshot();
   const auto frames = (*runtime)->layout().Get(snap->revision);
   json list = json::array();
-  for (const auto& [_, robot] : snap->robots) {
+  snap->robots.ForEach([&](const RobotView& robot) {
     list.push_back(RobotViewToJson(robot, ctx.params["map"], &snap->graph, frames.get()));
-  }
+  });
   respond(JsonResponse(200, {{"robots", list}, {"revision", snap->revision}}));
 }
 
@@ -287,10 +287,9 @@ void App::GetRobot(RequestContext ctx, Respond respond) {
   auto runtime = GetMap(ctx.params["map"]);
   if (!runtime.ok()) return respond(ProblemResponse(runtime.status()));
   auto snap = (*runtime)->snapshot();
-  auto it = snap->robots.find(ctx.params["robot"]);
-  if (it == snap->robots.end()) return respond(ProblemResponse(core::NotFound("robot not found on this map")));
-  json out =
-      RobotViewToJson(it->second, ctx.params["map"], &snap->graph, (*runtime)->layout().Get(snap->revision).get());
+  const RobotView* robot = snap->robots.Find(ctx.params["robot"]);
+  if (!robot) return respond(ProblemResponse(core::NotFound("robot not found on this map")));
+  json out = RobotViewToJson(*robot, ctx.params["map"], &snap->graph, (*runtime)->layout().Get(snap->revision).get());
   out["revision"] = snap->revision;
   respond(JsonResponse(200, out));
 }

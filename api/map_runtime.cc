@@ -92,7 +92,8 @@ core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRec
   snap->graph = rt->mapper_->graph();
   rt->AttachIndex(*snap);
   snap->revision = loaded->revision;
-  snap->robots = rt->RobotViews();
+  rt->RebuildRobots();
+  snap->robots = rt->robots_;
   rt->published_revision_ = loaded->revision;
   rt->Publish(std::move(snap));
   rt->layout_ = std::make_unique<LayoutPublisher>(
@@ -168,27 +169,42 @@ void MapRuntime::AttachIndex(MapSnapshot& snapshot) {
   }
 }
 
-std::map<std::string, RobotView> MapRuntime::RobotViews() const {
-  std::map<std::string, RobotView> out;
+RobotView MapRuntime::ViewOf(const std::string& robot_id) const {
+  if (std::optional<core::SessionInfo> s = mapper_->FindSession(robot_id)) {
+    return RobotView{s->robot_id, s->boot_id, s->last_seq, s->state, {}, s->pose};
+  }
+  auto it = applied_.find(robot_id);
+  if (it == applied_.end()) return RobotView{robot_id, {}, -1, core::SessionState::kLost, {}, {}};
+  return RobotView{robot_id, it->second.boot_id, it->second.applied_seq, core::SessionState::kLost, {}, {}};
+}
+
+void MapRuntime::RebuildRobots() {
+  RobotTable table;
   for (const core::SessionInfo& s : mapper_->Sessions()) {
-    RobotView v;
-    v.robot_id = s.robot_id;
-    v.boot_id = s.boot_id;
-    v.last_seq = s.last_seq;
-    v.state = s.state;
-    v.pose = s.pose;
-    out[s.robot_id] = v;
+    table.Set(RobotView{s.robot_id, s.boot_id, s.last_seq, s.state, {}, s.pose});
   }
   for (const auto& [robot, seq] : applied_) {
-    if (!out.count(robot)) out[robot] = RobotView{robot, seq.boot_id, seq.applied_seq, core::SessionState::kLost, {}, {}};
+    if (!table.Find(robot)) table.Set(RobotView{robot, seq.boot_id, seq.applied_seq, core::SessionState::kLost, {}, {}});
   }
-  return out;
+  robots_ = std::move(table);
+  robots_stale_ = false;
+}
+
+void MapRuntime::UpdateRobots(const std::map<std::string, storage::RobotRecord>& batch_robots) {
+  // A session changes only at its own robot's frames (core::Mapper), or in a
+  // task posted to the strand (a resume, an edit), which marks robots_ stale.
+  if (robots_stale_) return RebuildRobots();
+  for (const auto& [robot, _] : batch_robots) robots_.Set(ViewOf(robot));
 }
 
 core::Status MapRuntime::Post(std::function<void(core::Mapper&)> task) {
   std::lock_guard lock(queue_mutex_);
   if (closing_) return core::Unavailable("map is closing", 1000);
-  queue_.push_back({[this, task = std::move(task)] { task(*mapper_); }, std::chrono::steady_clock::now()});
+  queue_.push_back({[this, task = std::move(task)] {
+                      task(*mapper_);
+                      robots_stale_ = true;  // it may have changed any session
+                    },
+                    std::chrono::steady_clock::now()});
   queue_cv_.notify_one();
   return core::Status::Ok();
 }
@@ -208,7 +224,8 @@ void MapRuntime::EditGraph(GraphEdit edit, std::function<void(core::Result<std::
     if (core::Status st = maintainer_->Rebuild(mapper.graph()); !st.ok()) return (*shared_done)(st);
     auto snap = std::make_shared<MapSnapshot>();
     snap->graph = mapper.graph();
-    snap->robots = RobotViews();
+    RebuildRobots();
+    snap->robots = robots_;
     storage::WriteBatch batch;
     batch.delta = std::move(*delta);
     store_->Submit(std::move(batch), [this, snap, shared_done](core::Status st, std::int64_t revision) {
@@ -395,6 +412,8 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
   }
   if (!failure.ok() && outcomes->empty()) return pending->done(failure);
 
+  if (!failure.ok()) robots_stale_ = true;  // the failed frame's session may have changed
+  UpdateRobots(robot_rows);
   for (auto& [_, row] : robot_rows) batch.robots.push_back(std::move(row));
   index_due_ = maintainer_->Offer(mapper_->graph(), shedding());
   if (!pending->frames.empty()) {
@@ -419,7 +438,7 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
   if ((idle || taken_at - snapshot_taken_at_ >= kMaxSnapshotAge) && !robot_rows.empty()) {
     snap = std::make_shared<MapSnapshot>();
     snap->graph = mapper_->graph();
-    snap->robots = RobotViews();
+    snap->robots = robots_;
     snapshot_taken_at_ = taken_at;
   }
 

@@ -32,6 +32,7 @@
 #include "api/index_maintainer.h"
 #include "api/layout_publisher.h"
 #include "api/place_worker.h"
+#include "api/robot_table.h"
 #include "core/frame.h"
 #include "core/graph.h"
 #include "core/map_settings.h"
@@ -44,16 +45,6 @@
 
 namespace oltsm::api {
 
-// A robot as readers see it (committed state).
-struct RobotView {
-  std::string robot_id;
-  std::string boot_id;
-  std::int64_t last_seq = -1;  // last committed seq of this boot
-  core::SessionState state = core::SessionState::kNew;
-  core::Stamp last_seen;
-  std::optional<core::RobotPose> pose;
-};
-
 // What readers see: the last committed state. Immutable once published.
 struct MapSnapshot {
   core::Graph graph;
@@ -63,7 +54,7 @@ struct MapSnapshot {
   std::shared_ptr<const core::WalkIndex> index;
   std::uint64_t index_generation = 0;  // grows with each index copy
   std::int64_t revision = 0;
-  std::map<std::string, RobotView> robots;
+  RobotTable robots;
 };
 
 // The outcome of one frame, as answered.
@@ -258,7 +249,13 @@ class MapRuntime {
   void PublishIndex(std::shared_ptr<const core::WalkIndex> index);
   // The maintainer's initial index for the first snapshot (Open).
   void AttachIndex(MapSnapshot& snapshot);
-  std::map<std::string, RobotView> RobotViews() const;  // strand only
+  // Strand only: the view of one robot from its session (a robot with
+  // frames applied but no session: LOST); robots_ from every robot's
+  // (O(robots of the map): at Open, after an edit or a posted task), or
+  // from those of one batch.
+  RobotView ViewOf(const std::string& robot_id) const;
+  void RebuildRobots();
+  void UpdateRobots(const std::map<std::string, storage::RobotRecord>& batch_robots);
 
   const storage::MapRecord record_;
   const MapRuntimeOptions options_;
@@ -283,6 +280,10 @@ class MapRuntime {
     std::int64_t applied_seq = -1;
   };
   std::map<std::string, RobotSeq> applied_;
+  // The robots the next snapshot shares (strand only), and whether a task
+  // posted to the strand may have changed any session since they were set.
+  RobotTable robots_;
+  bool robots_stale_ = true;
 
   // Committed-seq bookkeeping, shared by the strand and commit callbacks.
   std::mutex committed_mutex_;  // guards committed_, parked_

@@ -15,6 +15,7 @@ add_executable(oltsm_api_tests
   loop_lag_test.cc
   map_runtime_test.cc
   maps_api_test.cc
+  robot_table_test.cc
   router_test.cc
 )
 target_link_libraries(oltsm_api_tests PRIVATE oltsm::api GTest::gtest_main oltsm_warnings)

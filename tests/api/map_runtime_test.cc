@@ -166,5 +166,59 @@ TEST(MapRuntimeTest, AQueueThatOverflowsInSlowIntervalsStartsAdmission) {
   EXPECT_EQ(ShareAfterOverflows(false, "no_overflow"), 0.0);
 }
 
+// Each snapshot shows every robot of the map with its own last committed
+// seq, though a batch updates only the robots it holds (api/robot_table.h);
+// a snapshot taken earlier keeps what it showed; and a task posted to the
+// strand, which may change any session, is seen by the next batch's
+// snapshot (here: the sessions reloaded without robots, so those with
+// frames applied come back LOST).
+TEST(MapRuntimeTest, SnapshotsShowEveryRobotAsOfItsOwnLastCommittedFrame) {
+  const storage::MapRecord record = HallRecord("robots");
+  MapRuntimeOptions o;
+  o.loop_closure = false;
+  auto rt = MapRuntime::Open(record, o);
+  ASSERT_TRUE(rt.ok()) << rt.status().ToString();
+  auto frame = [](const std::string& robot, std::int64_t seq) {
+    core::Frame f;
+    f.robot_id = robot;
+    f.boot_id = "b";
+    f.seq = seq;
+    f.stamp = core::Stamp::FromSeconds(static_cast<double>(seq));
+    f.attitude.compass_heading_deg = 0.0;
+    return f;
+  };
+  auto submit = [&](std::vector<core::Frame> frames) {
+    Answer a;
+    (*rt)->SubmitFrames(std::move(frames), [&a](core::Result<std::vector<FrameOutcome>> r) {
+      a.promise.set_value(r.ok() ? core::Status::Ok() : r.status());
+    });
+    return a.future.get();
+  };
+  ASSERT_TRUE(submit({frame("a", 1), frame("b", 1), frame("c", 1)}).ok());
+  const std::shared_ptr<const MapSnapshot> first = (*rt)->snapshot();
+  ASSERT_TRUE(submit({frame("a", 2)}).ok());
+  ASSERT_TRUE(submit({frame("a", 3)}).ok());
+  const std::shared_ptr<const MapSnapshot> later = (*rt)->snapshot();
+  ASSERT_EQ(later->robots.size(), 3u);
+  EXPECT_EQ(later->robots.Find("a")->last_seq, 3);
+  EXPECT_EQ(later->robots.Find("b")->last_seq, 1);
+  EXPECT_EQ(later->robots.Find("c")->last_seq, 1);
+  EXPECT_EQ(first->robots.Find("a")->last_seq, 1);
+  const core::SessionState b_before = later->robots.Find("b")->state;
+  EXPECT_NE(b_before, core::SessionState::kLost);
+
+  std::promise<core::Status> reloaded;
+  ASSERT_TRUE((*rt)->Post([&reloaded](core::Mapper& m) { reloaded.set_value(m.LoadFrom(m.graph(), {})); }).ok());
+  ASSERT_TRUE(reloaded.get_future().get().ok());
+  ASSERT_TRUE(submit({frame("a", 4)}).ok());
+  const std::shared_ptr<const MapSnapshot> after = (*rt)->snapshot();
+  ASSERT_EQ(after->robots.size(), 3u);
+  EXPECT_EQ(after->robots.Find("b")->state, core::SessionState::kLost);
+  EXPECT_EQ(after->robots.Find("b")->last_seq, 1);
+  EXPECT_EQ(after->robots.Find("a")->last_seq, 4);
+  EXPECT_EQ(later->robots.Find("b")->state, b_before);
+  (*rt)->Close();
+}
+
 }  // namespace
 }  // namespace oltsm::api

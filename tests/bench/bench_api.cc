@@ -5,16 +5,19 @@
 // and read (FramesFromBody), which was a third of the I/O threads' CPU at 64
 // robots × 30 frames/s (docs/PERFORMANCE.md "Twenty-first session"), and
 // FramesFromText, the frame path's simdjson parse under the same reader; and a bearer token looked up in files of 200 and
-// 10,000 tokens (api/auth.h). Then what the map's strand spends on one robot's
-// frame as the robots the map has seen grow (BM_RuntimeFrame).
+// 10,000 tokens (api/auth.h). Then one robot's frame through a map as the
+// robots the map has seen grow (BM_RuntimeFrame), and as the map does
+// (BM_RuntimeFrameOnMap).
 
 #include <benchmark/benchmark.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <future>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <unistd.h>
@@ -23,6 +26,7 @@
 #include "api/frame_json.h"
 #include "api/json_util.h"
 #include "api/map_runtime.h"
+#include "core/graph_delta.h"
 #include "storage/catalog.h"
 #include "core/map_settings.h"
 
@@ -158,88 +162,164 @@ void BM_Authenticate(benchmark::State& state) {
 BENCHMARK(BM_Authenticate)->Arg(200)->Arg(10000);
 
 
-// One robot's frame through a map (MapRuntime: the strand's mapping, the
-// snapshot it publishes, the writer's append; durability off, so no fsync
-// is timed) on a map that has seen `robots` robots, one frame each. A
-// robot's frame should cost the same whatever the fleet's history: a map's
-// robots accumulate (every robot that ever mapped on it), and each snapshot
-// is published per batch. The body is BM_FrameDecode's (6 landmarks, 2
+// A map of its own (a real map file in a fresh directory, made by the
+// catalog as the server makes it) and one robot's frames through its
+// MapRuntime: the strand's mapping, the snapshot it publishes, the writer's
+// append — with durability off and no group-commit window, so the work is
+// timed, not a sync or a wait. The body is BM_FrameDecode's (6 landmarks, 2
 // people), seen again at every frame by a robot standing still.
-void BM_RuntimeFrame(benchmark::State& state) {
-  const int robots = static_cast<int>(state.range(0));
-  const core::MapSettings settings = Settings();
-  bool is_batch = false;
-  auto decoded = FramesFromText(FrameBody(), settings, &is_batch);
-  if (!decoded.ok() || decoded->size() != 1) {
-    state.SkipWithError("the body did not decode to one frame");
-    return;
+class RuntimeBench {
+ public:
+  explicit RuntimeBench(benchmark::State& state) : state_(state) {
+    bool is_batch = false;
+    auto decoded = FramesFromText(FrameBody(), Settings(), &is_batch);
+    if (!decoded.ok() || decoded->size() != 1) {
+      Fail("the body did not decode to one frame");
+      return;
+    }
+    model_ = decoded->front();
+    stamp_ = model_.stamp.seconds();
+    dir_ = std::filesystem::temp_directory_path() / ("bench_api_runtime_" + std::to_string(::getpid()));
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    auto catalog = storage::Catalog::Open(dir_.string());
+    if (!catalog.ok()) {
+      Fail(catalog.status().ToString());
+      return;
+    }
+    auto record = (*catalog)->CreateMap(Settings(), 0);
+    if (!record.ok()) {
+      Fail(record.status().ToString());
+      return;
+    }
+    MapRuntimeOptions options;
+    options.store.durability = storage::Durability::kOff;
+    options.store.group_commit_window_us = 0;
+    auto rt = MapRuntime::Open(*record, options);
+    if (!rt.ok()) {
+      Fail(rt.status().ToString());
+      return;
+    }
+    rt_ = std::move(*rt);
   }
-  const core::Frame model = decoded->front();
-  const std::filesystem::path dir =
-      std::filesystem::temp_directory_path() / ("bench_api_runtime_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  auto catalog = storage::Catalog::Open(dir.string());
-  if (!catalog.ok()) {
-    state.SkipWithError(catalog.status().ToString().c_str());
-    return;
+  ~RuntimeBench() {
+    if (rt_) rt_->Close();
+    rt_.reset();
+    std::error_code ignored;
+    if (!dir_.empty()) std::filesystem::remove_all(dir_, ignored);
   }
-  auto record = (*catalog)->CreateMap(settings, 0);
-  if (!record.ok()) {
-    state.SkipWithError(record.status().ToString().c_str());
-    return;
-  }
-  MapRuntimeOptions options;
-  options.store.durability = storage::Durability::kOff;
-  options.store.group_commit_window_us = 0;  // time the work, not the window
-  auto rt = MapRuntime::Open(*record, options);
-  if (!rt.ok()) {
-    state.SkipWithError(rt.status().ToString().c_str());
-    return;
-  }
-  std::string refusal;
-  auto submit = [&](std::vector<core::Frame> frames) {
-    std::promise<core::Status> done;
-    std::future<core::Status> answered = done.get_future();
-    (*rt)->SubmitFrames(std::move(frames), [&done](core::Result<std::vector<FrameOutcome>> r) {
-      done.set_value(r.ok() ? core::Status::Ok() : r.status());
-    });
-    const core::Status st = answered.get();
-    if (!st.ok()) refusal = st.ToString();
-    return st.ok();
-  };
-  double stamp = model.stamp.seconds();
-  auto frame_of = [&](const std::string& robot, std::int64_t seq) {
-    core::Frame f = model;
+  bool ok() const { return rt_ != nullptr; }
+  MapRuntime& runtime() { return *rt_; }
+
+  core::Frame FrameOf(const std::string& robot, std::int64_t seq) {
+    core::Frame f = model_;
     f.robot_id = robot;
     f.boot_id = "boot-1";
     f.seq = seq;
-    stamp += 0.1;
-    f.stamp = core::Stamp::FromSeconds(stamp);
+    stamp_ += 0.1;
+    f.stamp = core::Stamp::FromSeconds(stamp_);
     return f;
-  };
-  // The fleet's history: one frame of each robot but the measured one.
-  for (int first = 1; first < robots; first += 256) {
+  }
+  // Submits and waits for the answer; false (and the benchmark skipped) if refused.
+  bool Submit(std::vector<core::Frame> frames) {
+    std::promise<core::Status> done;
+    std::future<core::Status> answered = done.get_future();
+    rt_->SubmitFrames(std::move(frames), [&done](core::Result<std::vector<FrameOutcome>> r) {
+      done.set_value(r.ok() ? core::Status::Ok() : r.status());
+    });
+    const core::Status st = answered.get();
+    if (!st.ok()) Fail(st.ToString());
+    return st.ok();
+  }
+  // The timed loop: one frame of robot "r0" per iteration.
+  void Run() {
+    std::int64_t seq = 0;
+    for (auto _ : state_) {
+      if (!Submit({FrameOf("r0", ++seq)})) break;
+    }
+  }
+
+ private:
+  void Fail(const std::string& why) {
+    state_.SkipWithError(why.c_str());
+    if (rt_) rt_->Close();
+    rt_.reset();
+  }
+  benchmark::State& state_;
+  core::Frame model_;
+  double stamp_ = 0;
+  std::filesystem::path dir_;
+  std::unique_ptr<MapRuntime> rt_;
+};
+
+// On a map that `robots` robots have mapped on, one frame each. A robot's
+// frame should cost the same whatever the fleet's history: a map keeps every
+// robot that ever mapped on it, and the strand publishes a snapshot per
+// batch (api/robot_table.h).
+void BM_RuntimeFrame(benchmark::State& state) {
+  const int robots = static_cast<int>(state.range(0));
+  RuntimeBench bench(state);
+  for (int first = 1; bench.ok() && first < robots; first += 256) {
     std::vector<core::Frame> batch;
-    for (int r = first; r < std::min(robots, first + 256); ++r) batch.push_back(frame_of(std::string("r").append(std::to_string(r)), 1));
-    if (!submit(std::move(batch))) {
-      state.SkipWithError(refusal.c_str());
-      return;
+    for (int r = first; r < std::min(robots, first + 256); ++r) {
+      batch.push_back(bench.FrameOf(std::string("r").append(std::to_string(r)), 1));
     }
+    bench.Submit(std::move(batch));
   }
-  std::int64_t seq = 0;
-  for (auto _ : state) {
-    if (!submit({frame_of("r0", ++seq)})) {
-      state.SkipWithError(refusal.c_str());
-      break;
-    }
-  }
-  state.counters["robots_on_map"] = static_cast<double>((*rt)->snapshot()->robots.size());
-  (*rt)->Close();
-  rt->reset();
-  std::filesystem::remove_all(dir);
+  if (!bench.ok()) return;
+  bench.Run();
+  if (bench.ok()) state.counters["robots_on_map"] = static_cast<double>(bench.runtime().snapshot()->robots.size());
 }
 BENCHMARK(BM_RuntimeFrame)->Arg(1)->Arg(64)->Arg(1000)->Arg(10000)->Unit(benchmark::kMicrosecond)->UseRealTime();
+
+// On a map of `nodes` nodes elsewhere (a grid 2 m apart, each node tied to
+// its right and upper neighbours, imported as POST /import does:
+// MapRuntime::EditGraph): what the map's size adds to a frame at the
+// runtime's level — the snapshot's copy of the graph, the index's offer, the
+// writer — beside the mapping itself (bench_mapping).
+void BM_RuntimeFrameOnMap(benchmark::State& state) {
+  const int nodes = static_cast<int>(state.range(0));
+  RuntimeBench bench(state);
+  if (!bench.ok()) return;
+  std::promise<core::Result<std::int64_t>> imported;
+  bench.runtime().EditGraph(
+      [nodes](core::Graph& g) -> core::Result<core::GraphDelta> {
+        core::DeltaRecorder rec;
+        const int side = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(nodes))));
+        std::vector<core::NodeId> ids;
+        for (int k = 0; k < nodes; ++k) {
+          core::Node n;
+          n.class_id = core::ClassId{k % 10};
+          n.mean_score = 0.9;
+          n.observations = 5;
+          ids.push_back(g.AddNode(n));
+          rec.TouchNode(ids.back());
+        }
+        for (int k = 0; k < nodes; ++k) {
+          for (int other : {k % side + 1 < side && k + 1 < nodes ? k + 1 : -1, k + side < nodes ? k + side : -1}) {
+            if (other < 0) continue;
+            core::Edge e;
+            e.i = ids[k];
+            e.j = ids[other];
+            e.d = other == k + 1 ? Eigen::Vector3d(2.0, 0.0, 0.0) : Eigen::Vector3d(0.0, 2.0, 0.0);
+            e.cov = Eigen::Matrix3d::Identity() * 0.01;
+            e.n_obs = 3;
+            if (core::Status st = g.SetEdge(e); !st.ok()) return st;
+            rec.TouchEdge(e.i, e.j);
+          }
+        }
+        return rec.Collect(g);
+      },
+      [&imported](core::Result<std::int64_t> r) { imported.set_value(std::move(r)); });
+  if (auto r = imported.get_future().get(); !r.ok()) return state.SkipWithError(r.status().ToString().c_str());
+  // The import's own aftermath is not a frame's cost: the index rebuilt, the
+  // import folded into the map file (Stats waits for the fold).
+  while (!bench.runtime().index_current()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  if (auto st = bench.runtime().store().Stats(); !st.ok()) return state.SkipWithError(st.status().ToString().c_str());
+  bench.Run();
+  if (bench.ok()) state.counters["map_nodes"] = static_cast<double>(bench.runtime().snapshot()->graph.node_count());
+}
+BENCHMARK(BM_RuntimeFrameOnMap)->Arg(1000)->Arg(10000)->Arg(100000)->Iterations(40000)->Unit(benchmark::kMicrosecond)->UseRealTime();  // fixed: the import takes ~8 s at 100k
 
 }  // namespace
 }  // namespace oltsm::api

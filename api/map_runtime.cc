@@ -85,8 +85,8 @@ core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRec
     rt->mapper_->SetAsyncPlaceMatcher(std::move(worker));
   }
   for (const storage::RobotRecord& r : loaded->robots) {
-    rt->applied_[r.robot_id] = {r.boot_id, r.last_seq};
-    rt->committed_[r.robot_id] = {r.boot_id, r.last_seq};
+    rt->applied_[r.robot_id] = {r.boot_id, r.last_seq, r.last_seen};
+    rt->committed_[r.robot_id] = {r.boot_id, r.last_seq, {}};
   }
   auto snap = std::make_shared<MapSnapshot>();
   snap->graph = rt->mapper_->graph();
@@ -170,21 +170,20 @@ void MapRuntime::AttachIndex(MapSnapshot& snapshot) {
 }
 
 RobotView MapRuntime::ViewOf(const std::string& robot_id) const {
+  auto applied = applied_.find(robot_id);
+  const core::Stamp last_seen = applied == applied_.end() ? core::Stamp{} : applied->second.last_seen;
   if (std::optional<core::SessionInfo> s = mapper_->FindSession(robot_id)) {
-    return RobotView{s->robot_id, s->boot_id, s->last_seq, s->state, {}, s->pose};
+    return RobotView{s->robot_id, s->boot_id, s->last_seq, s->state, last_seen, s->pose};
   }
-  auto it = applied_.find(robot_id);
-  if (it == applied_.end()) return RobotView{robot_id, {}, -1, core::SessionState::kLost, {}, {}};
-  return RobotView{robot_id, it->second.boot_id, it->second.applied_seq, core::SessionState::kLost, {}, {}};
+  if (applied == applied_.end()) return RobotView{robot_id, {}, -1, core::SessionState::kLost, {}, {}};
+  return RobotView{robot_id, applied->second.boot_id, applied->second.applied_seq, core::SessionState::kLost, last_seen, {}};
 }
 
 void MapRuntime::RebuildRobots() {
   RobotTable table;
-  for (const core::SessionInfo& s : mapper_->Sessions()) {
-    table.Set(RobotView{s.robot_id, s.boot_id, s.last_seq, s.state, {}, s.pose});
-  }
-  for (const auto& [robot, seq] : applied_) {
-    if (!table.Find(robot)) table.Set(RobotView{robot, seq.boot_id, seq.applied_seq, core::SessionState::kLost, {}, {}});
+  for (const core::SessionInfo& s : mapper_->Sessions()) table.Set(ViewOf(s.robot_id));
+  for (const auto& [robot, _] : applied_) {
+    if (!table.Find(robot)) table.Set(ViewOf(robot));
   }
   robots_ = std::move(table);
   robots_stale_ = false;
@@ -384,7 +383,7 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
       failure = result.status();
       break;
     }
-    applied = {frame.boot_id, frame.seq};
+    applied = {frame.boot_id, frame.seq, frame.stamp};
     out.state = result->state;
     const core::GraphDelta& d = result->delta;
     if (!d.empty()) {
@@ -503,7 +502,7 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
           if (slow_run >= kShedAfterSlowIntervals) NoteOverload();
         }
         for (const FrameOutcome& o : *outcomes) {
-          if (!o.duplicate) committed_[o.robot_id] = {o.boot_id, o.seq};
+          if (!o.duplicate) committed_[o.robot_id] = {o.boot_id, o.seq, {}};
         }
       }
       for (auto it = parked_.begin(); it != parked_.end();) {

@@ -278,6 +278,7 @@ class MapRuntime {
   struct RobotSeq {
     std::string boot_id;
     std::int64_t applied_seq = -1;
+    core::Stamp last_seen{};  // applied_ only: the stamp of its last frame applied
   };
   std::map<std::string, RobotSeq> applied_;
   // The robots the next snapshot shares (strand only), and whether a task

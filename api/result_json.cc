@@ -145,6 +145,7 @@ json RobotViewToJson(const RobotView& r, const std::string& map, const core::Gra
   json out = {{"robot_id", r.robot_id},
               {"boot_id", r.boot_id},
               {"last_committed_seq", r.last_seq},
+              {"last_seen", {{"sec", r.last_seen.sec}, {"nanosec", r.last_seen.nanosec}}},
               {"state", core::SessionStateName(r.state)}};
   if (!r.pose) return out;
   out["pose"] = RobotPoseToJson(*r.pose, map);

@@ -36,7 +36,7 @@ struct RobotView {
   std::string boot_id;
   std::int64_t last_seq = -1;  // last committed seq of this boot
   core::SessionState state = core::SessionState::kNew;
-  core::Stamp last_seen;
+  core::Stamp last_seen;  // the stamp of its last frame (robot clock)
   std::optional<core::RobotPose> pose;
 };
 

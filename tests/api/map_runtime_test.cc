@@ -171,7 +171,8 @@ TEST(MapRuntimeTest, AQueueThatOverflowsInSlowIntervalsStartsAdmission) {
 // a snapshot taken earlier keeps what it showed; and a task posted to the
 // strand, which may change any session, is seen by the next batch's
 // snapshot (here: the sessions reloaded without robots, so those with
-// frames applied come back LOST).
+// frames applied come back LOST); each robot's last stamp is shown, and
+// kept across a restart.
 TEST(MapRuntimeTest, SnapshotsShowEveryRobotAsOfItsOwnLastCommittedFrame) {
   const storage::MapRecord record = HallRecord("robots");
   MapRuntimeOptions o;
@@ -203,6 +204,8 @@ TEST(MapRuntimeTest, SnapshotsShowEveryRobotAsOfItsOwnLastCommittedFrame) {
   EXPECT_EQ(later->robots.Find("a")->last_seq, 3);
   EXPECT_EQ(later->robots.Find("b")->last_seq, 1);
   EXPECT_EQ(later->robots.Find("c")->last_seq, 1);
+  EXPECT_EQ(later->robots.Find("a")->last_seen.sec, 3);  // the stamp of its frame 3
+  EXPECT_EQ(later->robots.Find("b")->last_seen.sec, 1);
   EXPECT_EQ(first->robots.Find("a")->last_seq, 1);
   const core::SessionState b_before = later->robots.Find("b")->state;
   EXPECT_NE(b_before, core::SessionState::kLost);
@@ -218,6 +221,18 @@ TEST(MapRuntimeTest, SnapshotsShowEveryRobotAsOfItsOwnLastCommittedFrame) {
   EXPECT_EQ(after->robots.Find("a")->last_seq, 4);
   EXPECT_EQ(later->robots.Find("b")->state, b_before);
   (*rt)->Close();
+  rt->reset();
+
+  // Reopened, every robot is back (LOST) with its last committed seq and stamp.
+  auto reopened = MapRuntime::Open(record, o);
+  ASSERT_TRUE(reopened.ok()) << reopened.status().ToString();
+  const std::shared_ptr<const MapSnapshot> back = (*reopened)->snapshot();
+  ASSERT_EQ(back->robots.size(), 3u);
+  EXPECT_EQ(back->robots.Find("a")->last_seq, 4);
+  EXPECT_EQ(back->robots.Find("a")->last_seen.sec, 4);
+  EXPECT_EQ(back->robots.Find("c")->last_seen.sec, 1);
+  EXPECT_EQ(back->robots.Find("c")->state, core::SessionState::kLost);
+  (*reopened)->Close();
 }
 
 }  // namespace

@@ -409,9 +409,9 @@ void MapRuntime::ProcessOnStrand(std::shared_ptr<Pending> pending) {
     out.result = std::move(*result);
     outcomes->push_back(std::move(out));
   }
+  if (!failure.ok()) robots_stale_ = true;  // the failed frame's session may have changed
   if (!failure.ok() && outcomes->empty()) return pending->done(failure);
 
-  if (!failure.ok()) robots_stale_ = true;  // the failed frame's session may have changed
   UpdateRobots(robot_rows);
   for (auto& [_, row] : robot_rows) batch.robots.push_back(std::move(row));
   index_due_ = maintainer_->Offer(mapper_->graph(), shedding());

@@ -196,6 +196,11 @@ load over4x-64conn-admission --map load --frames "$WORK/campus10/C2.frames.jsonl
 # Whether the guest kernel's bursts (kdamond: docs/LOAD.md "Kernel work")
 # hold this phase's tail: p99 clear of them against clear of shifted windows.
 $PY "$here/kernel_placebo.py" "$out/load-over4x-64conn-admission.json" "$out/spans-over4x-64conn-admission.csv"
+# The same over the robot stream, its slow_downs sent at once: admission's
+# refusals then leave ahead of the answers still committing on their
+# connection, which HTTP/1.1 cannot do.
+load over4x-64conn-admission-ws --map load --frames "$WORK/campus10/C2.frames.jsonl" --robots 64 --rates 60 \
+  --duration 10 --token-prefix load-free-token- --transport ws --ws-slow-down immediate
 stop
 # The same with admission off (--admission-target-ms 0): only the writer
 # queue's rules refuse (503): once 20 ms of mapping are queued

@@ -274,13 +274,40 @@ void App::RunLocalization(MapRuntime& runtime, const std::string& map, const Loc
 void App::ListRobots(RequestContext ctx, Respond respond) {
   auto runtime = GetMap(ctx.params["map"]);
   if (!runtime.ok()) return respond(ProblemResponse(runtime.status()));
+  auto limit = IntParam(ctx, "limit", 100, 1, 1000);
+  if (!limit.ok()) return respond(ProblemResponse(limit.status()));
+  std::string after;  // the page token: the last robot id of the page before
+  if (auto it = ctx.query.find("page_token"); it != ctx.query.end()) after = it->second;
+  std::optional<core::SessionState> state;
+  if (auto it = ctx.query.find("state"); it != ctx.query.end()) {
+    for (core::SessionState s : {core::SessionState::kNew, core::SessionState::kTracking, core::SessionState::kLost}) {
+      if (it->second == core::SessionStateName(s)) state = s;
+    }
+    if (!state) return respond(ProblemResponse(core::InvalidArgument("must be new, tracking or lost", "state")));
+  }
+  for (const auto& [key, _] : ctx.query) {
+    if (key != "limit" && key != "page_token" && key != "state") {
+      return respond(ProblemResponse(core::InvalidArgument("unknown query parameter", key)));
+    }
+  }
   auto snap = (*runtime)->snapshot();
   const auto frames = (*runtime)->layout().Get(snap->revision);
   json list = json::array();
-  snap->robots.ForEach([&](const RobotView& robot) {
+  std::string last;
+  bool more = false;
+  snap->robots.ForEachAfter(after, [&](const RobotView& robot) {
+    if (state && robot.state != *state) return true;
+    if (static_cast<std::int64_t>(list.size()) == *limit) {
+      more = true;
+      return false;
+    }
     list.push_back(RobotViewToJson(robot, ctx.params["map"], &snap->graph, frames.get()));
+    last = robot.robot_id;
+    return true;
   });
-  respond(JsonResponse(200, {{"robots", list}, {"revision", snap->revision}}));
+  json out = {{"robots", list}, {"revision", snap->revision}};
+  if (more) out["next_page_token"] = last;
+  respond(JsonResponse(200, out));
 }
 
 void App::GetRobot(RequestContext ctx, Respond respond) {

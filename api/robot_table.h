@@ -56,6 +56,15 @@ class RobotTable {
     for (const auto& [_, slot] : *slots_) f(views_[slot]);
   }
 
+  // f(const RobotView&) -> bool for the robots whose id sorts after
+  // `after` ("" = from the first), in id order, until f returns false.
+  template <typename F>
+  void ForEachAfter(std::string_view after, F&& f) const {
+    for (auto it = after.empty() ? slots_->begin() : slots_->upper_bound(after); it != slots_->end(); ++it) {
+      if (!f(views_[it->second])) return;
+    }
+  }
+
   // Adds the robot of `view`, or replaces its view.
   void Set(RobotView view) {
     if (auto it = slots_->find(view.robot_id); it != slots_->end()) {

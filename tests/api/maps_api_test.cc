@@ -106,5 +106,61 @@ TEST(MapsApiTest, TokensGateTheRoutes) {
   EXPECT_EQ(s->HandleSync(Req("DELETE", "/v1/maps/hall", "", "operator-token-0123456789")).status, 403);
 }
 
+// GET /robots a page at a time, in robot id order, filtered by state; each
+// robot with its last committed seq and stamp; bad parameters are 400s.
+TEST(MapsApiTest, RobotsComeAPageAtATime) {
+  auto s = Open(FreshDir("robots_pages"));
+  ASSERT_EQ(s->HandleSync(Req("POST", "/v1/maps", R"({"name":"hall","landmark_classes":["door","sign"]})")).status, 201);
+  for (int r = 0; r < 5; ++r) {
+    nlohmann::json frame = {{"robot_id", "r" + std::to_string(r)},
+                            {"boot_id", "b"},
+                            {"seq", 3},
+                            {"stamp", {{"sec", 1700000000 + r}, {"nanosec", 0}}},
+                            {"compass_heading_deg", 0.0},
+                            {"extrinsics",
+                             {{"header", {{"frame_id", "base_link"}}},
+                              {"child_frame_id", "camera"},
+                              {"transform",
+                               {{"translation", {{"x", 0.3}, {"y", 0.0}, {"z", 1.2}}},
+                                {"rotation", {{"x", -0.5}, {"y", 0.5}, {"z", -0.5}, {"w", 0.5}}}}}}},
+                            {"detections", {{"header", {{"frame_id", "camera"}}}, {"detections", nlohmann::json::array()}}}};
+    HttpResponse posted = s->HandleSync(Req("POST", "/v1/maps/hall/frames", frame.dump()));
+    ASSERT_EQ(posted.status, 200) << posted.body;
+  }
+  std::vector<std::string> seen;
+  std::string token;
+  for (int page = 0; page < 5; ++page) {
+    std::string target = "/v1/maps/hall/robots?limit=2";
+    if (!token.empty()) target += "&page_token=" + token;
+    HttpResponse got = s->HandleSync(Req("GET", target));
+    ASSERT_EQ(got.status, 200) << got.body;
+    const nlohmann::json body = Json(got);
+    ASSERT_LE(body["robots"].size(), 2u);
+    for (const auto& robot : body["robots"]) {
+      seen.push_back(robot["robot_id"]);
+      EXPECT_EQ(robot["last_committed_seq"], 3);
+      EXPECT_EQ(robot["last_seen"]["sec"], 1700000000 + std::stoi(robot["robot_id"].get<std::string>().substr(1)));
+    }
+    if (!body.contains("next_page_token")) break;
+    token = body["next_page_token"];
+  }
+  EXPECT_EQ(seen, (std::vector<std::string>{"r0", "r1", "r2", "r3", "r4"}));
+  // Every robot is in one state; the three filters split them.
+  std::size_t by_state = 0;
+  for (const char* state : {"new", "tracking", "lost"}) {
+    HttpResponse got = s->HandleSync(Req("GET", std::string("/v1/maps/hall/robots?limit=1000&state=") + state));
+    ASSERT_EQ(got.status, 200) << got.body;
+    for (const auto& robot : Json(got)["robots"]) EXPECT_EQ(robot["state"], state);
+    by_state += Json(got)["robots"].size();
+  }
+  EXPECT_EQ(by_state, 5u);
+  EXPECT_EQ(Json(s->HandleSync(Req("GET", "/v1/maps/hall/robots")))["robots"].size(), 5u);
+  for (const char* bad : {"?limit=0", "?limit=1001", "?limit=x", "?state=asleep", "?robot=r1"}) {
+    HttpResponse got = s->HandleSync(Req("GET", std::string("/v1/maps/hall/robots") + bad));
+    EXPECT_EQ(got.status, 400) << bad << ": " << got.body;
+    EXPECT_EQ(got.content_type, "application/problem+json") << bad;
+  }
+}
+
 }  // namespace
 }  // namespace oltsm::api

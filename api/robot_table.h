@@ -4,8 +4,8 @@
 // in it (a LOST session after a restart), so a long-lived fleet map holds
 // many more robots than send frames at any moment; and the strand publishes a
 // snapshot per batch of frames. Rebuilding the table per snapshot cost
-// O(robots of the map) per batch: 15 µs a frame at 64 robots, 320 µs at
-// 1,000, 3.7 ms at 10,000 (BM_RuntimeFrame, docs/PERFORMANCE.md). So copies
+// O(robots of the map) per batch: 15 µs a frame at 64 robots, 330 µs at
+// 1,000, 3.8 ms at 10,000 (BM_RuntimeFrame, docs/PERFORMANCE.md). So copies
 // share their storage and a batch pays for the robots it touched:
 //
 //   copy:        O(robots / (kChunk · kPage)) pointer copies (core::ChunkedVector)
@@ -53,7 +53,10 @@ class RobotTable {
   // f(const RobotView&) for every robot, in robot id order.
   template <typename F>
   void ForEach(F&& f) const {
-    for (const auto& [_, slot] : *slots_) f(views_[slot]);
+    ForEachAfter("", [&f](const RobotView& v) {
+      f(v);
+      return true;
+    });
   }
 
   // f(const RobotView&) -> bool for the robots whose id sorts after

@@ -1,6 +1,8 @@
 #include "core/baselines/common.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
 
 namespace oltsm::core::baselines {
 
@@ -20,6 +22,35 @@ void Kabsch(const std::vector<Eigen::Vector3d>& q, const std::vector<Eigen::Vect
   if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) D(2, 2) = -1;
   *R = svd.matrixV() * D * svd.matrixU().transpose();
   *t = pm - *R * qm;
+}
+
+void FillLocalized(const std::vector<VerifiedPair>& pairs, int query_items, const LocalizeOptions& options,
+                   LocalizationResult& result) {
+  std::vector<Eigen::Vector3d> q, p;
+  for (const VerifiedPair& v : pairs) {
+    q.push_back(v.query_p);
+    p.push_back(v.map_p);
+  }
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  Kabsch(q, p, &R, &t);
+  const double yaw = std::atan2(R(1, 0), R(0, 0));
+  result.status = LocalizationStatus::kLocalized;
+  result.score = std::min(1.0, static_cast<double>(pairs.size()) / query_items);
+  result.position = t;
+  result.yaw_enu_rad = options.query_yaw_enu_rad + yaw;
+  result.yaw_correction_deg = -yaw * 180.0 / 3.14159265358979323846;
+  result.component = pairs.front().component;
+  result.anchor = pairs.front().node;
+  result.anchor_p_robot = t - pairs.front().map_p;
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    MatchedPair m;
+    m.query_index = pairs[k].query_index;
+    m.node = pairs[k].node;
+    m.residual_m = (p[k] - (R * q[k] + t)).norm();
+    m.similarity = pairs[k].similarity;
+    result.pairs.push_back(m);
+  }
 }
 
 std::unordered_map<NodeId, ComponentId> ComponentLabels(const Graph& graph) {

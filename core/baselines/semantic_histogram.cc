@@ -207,33 +207,13 @@ Result<LocalizationResult> SemanticHistogram::Localize(const QueryGraph& query,
     if (inliers.size() > best_inliers.size()) best_inliers = std::move(inliers);
   }
   if (static_cast<int>(best_inliers.size()) < need) return result;
-  std::vector<Eigen::Vector3d> q, p;
+  std::vector<VerifiedPair> kept;
   for (int k : best_inliers) {
-    q.push_back(qp(corrs[static_cast<std::size_t>(k)]));
-    p.push_back(mp(corrs[static_cast<std::size_t>(k)]));
+    const Corr& c = corrs[static_cast<std::size_t>(k)];
+    const Vertex& v = vertices_[static_cast<std::size_t>(c.v)];
+    kept.push_back(VerifiedPair{c.q, v.node, v.component, qp(c), v.p, c.score});
   }
-  Eigen::Matrix3d R;
-  Eigen::Vector3d t;
-  Kabsch(q, p, &R, &t);  // refit on the inliers
-  const double yaw = std::atan2(R(1, 0), R(0, 0));
-  result.status = LocalizationStatus::kLocalized;
-  result.score = std::min(1.0, static_cast<double>(best_inliers.size()) / qn);
-  result.position = t;
-  result.yaw_enu_rad = options.query_yaw_enu_rad + yaw;
-  result.yaw_correction_deg = -yaw * 180.0 / 3.14159265358979323846;
-  const Vertex& anchor = vertices_[static_cast<std::size_t>(corrs[static_cast<std::size_t>(best_inliers.front())].v)];
-  result.component = anchor.component;
-  result.anchor = anchor.node;
-  result.anchor_p_robot = t - anchor.p;
-  for (std::size_t k = 0; k < best_inliers.size(); ++k) {
-    const Corr& c = corrs[static_cast<std::size_t>(best_inliers[k])];
-    MatchedPair m;
-    m.query_index = c.q;
-    m.node = vertices_[static_cast<std::size_t>(c.v)].node;
-    m.residual_m = (p[k] - (R * q[k] + t)).norm();
-    m.similarity = c.score;
-    result.pairs.push_back(m);
-  }
+  FillLocalized(kept, qn, options, result);  // refit on the inliers
   return result;
 }
 

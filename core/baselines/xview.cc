@@ -257,33 +257,13 @@ Result<LocalizationResult> XView::Localize(const QueryGraph& query, const Locali
     if (static_cast<int>(c.size()) >= options_.min_cluster_size) cluster = c;
   }
   if (cluster.empty()) return result;
-  std::vector<Eigen::Vector3d> q, p;
+  std::vector<VerifiedPair> kept;
   for (int k : cluster) {
-    q.push_back(pts[static_cast<std::size_t>(corrs[static_cast<std::size_t>(k)].q)].p);
-    p.push_back(vertices_[static_cast<std::size_t>(corrs[static_cast<std::size_t>(k)].v)].p);
+    const Corr& c = corrs[static_cast<std::size_t>(k)];
+    const Vertex& v = vertices_[static_cast<std::size_t>(c.v)];
+    kept.push_back(VerifiedPair{c.q, v.node, v.component, pts[static_cast<std::size_t>(c.q)].p, v.p, c.score});
   }
-  Eigen::Matrix3d R;
-  Eigen::Vector3d t;
-  Kabsch(q, p, &R, &t);
-  const double yaw = std::atan2(R(1, 0), R(0, 0));
-  result.status = LocalizationStatus::kLocalized;
-  result.score = std::min(1.0, static_cast<double>(cluster.size()) / qn);
-  result.position = t;
-  result.yaw_enu_rad = options.query_yaw_enu_rad + yaw;
-  result.yaw_correction_deg = -yaw * 180.0 / 3.14159265358979323846;
-  const auto& anchor = vertices_[static_cast<std::size_t>(corrs[static_cast<std::size_t>(cluster.front())].v)];
-  result.component = anchor.component;
-  result.anchor = anchor.node;
-  result.anchor_p_robot = t - anchor.p;
-  for (std::size_t k = 0; k < cluster.size(); ++k) {
-    const Corr& c = corrs[static_cast<std::size_t>(cluster[k])];
-    MatchedPair mp;
-    mp.query_index = c.q;
-    mp.node = vertices_[static_cast<std::size_t>(c.v)].node;
-    mp.residual_m = (p[k] - (R * q[k] + t)).norm();
-    mp.similarity = c.score;
-    result.pairs.push_back(mp);
-  }
+  FillLocalized(kept, qn, options, result);
   return result;
 }
 

@@ -7,7 +7,7 @@
 // FramesFromText, the frame path's simdjson parse under the same reader; and a bearer token looked up in files of 200 and
 // 10,000 tokens (api/auth.h). Then one robot's frame through a map as the
 // robots the map has seen grow (BM_RuntimeFrame), and as the map does
-// (BM_RuntimeFrameOnMap).
+// (BM_RuntimeFrameOnMap), and a restart's open of such a map (BM_MapOpen).
 
 #include <benchmark/benchmark.h>
 
@@ -192,15 +192,27 @@ class RuntimeBench {
       Fail(record.status().ToString());
       return;
     }
-    MapRuntimeOptions options;
-    options.store.durability = storage::Durability::kOff;
-    options.store.group_commit_window_us = 0;
-    auto rt = MapRuntime::Open(*record, options);
+    record_ = *record;
+    options_.store.durability = storage::Durability::kOff;
+    options_.store.group_commit_window_us = 0;
+    auto rt = MapRuntime::Open(record_, options_);
     if (!rt.ok()) {
       Fail(rt.status().ToString());
       return;
     }
     rt_ = std::move(*rt);
+  }
+  // Closes the map and opens its file again, as a restarted server does.
+  bool Reopen() {
+    rt_->Close();
+    rt_.reset();
+    auto rt = MapRuntime::Open(record_, options_);
+    if (!rt.ok()) {
+      Fail(rt.status().ToString());
+      return false;
+    }
+    rt_ = std::move(*rt);
+    return true;
   }
   ~RuntimeBench() {
     if (rt_) rt_->Close();
@@ -249,6 +261,8 @@ class RuntimeBench {
   core::Frame model_;
   double stamp_ = 0;
   std::filesystem::path dir_;
+  storage::MapRecord record_;
+  MapRuntimeOptions options_;
   std::unique_ptr<MapRuntime> rt_;
 };
 
@@ -277,10 +291,12 @@ BENCHMARK(BM_RuntimeFrame)->Arg(1)->Arg(64)->Arg(1000)->Arg(10000)->Unit(benchma
 // MapRuntime::EditGraph): what the map's size adds to a frame at the
 // runtime's level — the snapshot's copy of the graph, the index's offer, the
 // writer — beside the mapping itself (bench_mapping).
-void BM_RuntimeFrameOnMap(benchmark::State& state) {
-  const int nodes = static_cast<int>(state.range(0));
-  RuntimeBench bench(state);
-  if (!bench.ok()) return;
+// Imports a grid of `nodes` nodes 2 m apart, each tied to its right and
+// upper neighbours, as POST /import does (MapRuntime::EditGraph), and waits
+// for the import's aftermath: the index rebuilt, the import folded into the
+// map file (Stats waits for the fold). False (the benchmark skipped) on an
+// error.
+bool ImportGrid(benchmark::State& state, RuntimeBench& bench, int nodes) {
   std::promise<core::Result<std::int64_t>> imported;
   bench.runtime().EditGraph(
       [nodes](core::Graph& g) -> core::Result<core::GraphDelta> {
@@ -311,15 +327,45 @@ void BM_RuntimeFrameOnMap(benchmark::State& state) {
         return rec.Collect(g);
       },
       [&imported](core::Result<std::int64_t> r) { imported.set_value(std::move(r)); });
-  if (auto r = imported.get_future().get(); !r.ok()) return state.SkipWithError(r.status().ToString().c_str());
-  // The import's own aftermath is not a frame's cost: the index rebuilt, the
-  // import folded into the map file (Stats waits for the fold).
+  if (auto r = imported.get_future().get(); !r.ok()) {
+    state.SkipWithError(r.status().ToString().c_str());
+    return false;
+  }
   while (!bench.runtime().index_current()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  if (auto st = bench.runtime().store().Stats(); !st.ok()) return state.SkipWithError(st.status().ToString().c_str());
+  if (auto st = bench.runtime().store().Stats(); !st.ok()) {
+    state.SkipWithError(st.status().ToString().c_str());
+    return false;
+  }
+  return true;
+}
+
+// On a map of `nodes` nodes elsewhere (ImportGrid): what the map's size adds
+// to a frame at the runtime's level — the snapshot's copy of the graph, the
+// index's offer, the writer — beside the mapping itself (bench_mapping).
+void BM_RuntimeFrameOnMap(benchmark::State& state) {
+  const int nodes = static_cast<int>(state.range(0));
+  RuntimeBench bench(state);
+  if (!bench.ok() || !ImportGrid(state, bench, nodes)) return;
   bench.Run();
   if (bench.ok()) state.counters["map_nodes"] = static_cast<double>(bench.runtime().snapshot()->graph.node_count());
 }
 BENCHMARK(BM_RuntimeFrameOnMap)->Arg(1000)->Arg(10000)->Arg(100000)->Iterations(40000)->Unit(benchmark::kMicrosecond)->UseRealTime();  // fixed: the import takes ~8 s at 100k
+
+// A restart's open of a map of `nodes` nodes in one component (ImportGrid):
+// MapRuntime::Open from the file to a map that takes frames — the load from
+// SQLite, the mapper's component layouts (one sparse solve) and the first
+// walk index beside them, the first snapshot. The server listens once every
+// map is open, so this is how long a restart keeps the fleet waiting.
+void BM_MapOpen(benchmark::State& state) {
+  const int nodes = static_cast<int>(state.range(0));
+  RuntimeBench bench(state);
+  if (!bench.ok() || !ImportGrid(state, bench, nodes)) return;
+  for (auto _ : state) {
+    if (!bench.Reopen()) break;
+  }
+  if (bench.ok()) state.counters["map_nodes"] = static_cast<double>(bench.runtime().snapshot()->graph.node_count());
+}
+BENCHMARK(BM_MapOpen)->Arg(10000)->Arg(100000)->Iterations(2)->Unit(benchmark::kMillisecond)->UseRealTime();  // fixed: one open takes seconds at 100k
 
 }  // namespace
 }  // namespace oltsm::api

@@ -234,8 +234,13 @@ void MapRuntime::EditGraph(GraphEdit edit, std::function<void(core::Result<std::
     if (!delta.ok()) return (*shared_done)(delta.status());
     std::vector<core::RobotState> robots;
     for (const auto& [robot, seq] : applied_) robots.push_back({robot, seq.boot_id, seq.applied_seq});
-    if (core::Status st = mapper.LoadFrom(graph, robots); !st.ok()) return (*shared_done)(st);
-    if (core::Status st = maintainer_->Rebuild(mapper.graph()); !st.ok()) return (*shared_done)(st);
+    // The index's rebuild beside the layouts' solve, as at Open: both read
+    // only the edited graph.
+    auto indexed = std::async(std::launch::async, [this, &graph] { return maintainer_->Rebuild(graph); });
+    const core::Status laid_out = mapper.LoadFrom(graph, robots);
+    const core::Status index_built = indexed.get();
+    if (!laid_out.ok()) return (*shared_done)(laid_out);
+    if (!index_built.ok()) return (*shared_done)(index_built);
     auto snap = std::make_shared<MapSnapshot>();
     snap->graph = mapper.graph();
     RebuildRobots();

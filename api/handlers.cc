@@ -15,6 +15,13 @@ using nlohmann::json;
 
 namespace {
 
+// A map the catalog has and a start is still opening (loading its graph,
+// solving its layouts, building its index): try again shortly.
+core::Status OpeningMap(const std::string& name) {
+  return core::Unavailable("map '" + name.substr(0, 64) + "' is opening (the server started recently)", 1000);
+}
+
+
 std::int64_t NowUnixMs() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(
              std::chrono::system_clock::now().time_since_epoch())
@@ -82,25 +89,44 @@ MapRuntimeOptions App::RuntimeOptions() {
 }
 
 core::Status App::OpenAllMaps() {
+  auto maps = ListMapsToOpen();
+  if (!maps.ok()) return maps.status();
+  return OpenListed(*maps);
+}
+
+core::Result<std::vector<storage::MapRecord>> App::ListMapsToOpen() {
   auto maps = catalog_->ListMaps();
   if (!maps.ok()) return maps.status();
+  std::lock_guard lock(maps_mutex_);
+  for (const storage::MapRecord& record : *maps) opening_.insert(record.settings.name);
+  return maps;
+}
+
+core::Status App::OpenListed(const std::vector<storage::MapRecord>& maps) {
   core::Status first;
-  for (const storage::MapRecord& record : *maps) {
+  for (const storage::MapRecord& record : maps) {
+    if (shutting_down()) break;
     auto runtime = MapRuntime::Open(record, RuntimeOptions());
+    std::lock_guard lock(maps_mutex_);
+    opening_.erase(record.settings.name);
     if (!runtime.ok()) {
       if (first.ok()) first = runtime.status();
       continue;
     }
-    std::lock_guard lock(maps_mutex_);
     maps_[record.settings.name] = std::shared_ptr<MapRuntime>(std::move(*runtime));
   }
+  std::lock_guard lock(maps_mutex_);
+  opening_.clear();  // those left by a shutdown: never opened
   return first;
 }
 
 core::Result<std::shared_ptr<MapRuntime>> App::GetMap(const std::string& name) {
   std::lock_guard lock(maps_mutex_);
   auto it = maps_.find(name);
-  if (it == maps_.end()) return core::NotFound("map '" + name.substr(0, 64) + "' not found");
+  if (it == maps_.end()) {
+    if (opening_.count(name)) return OpeningMap(name);
+    return core::NotFound("map '" + name.substr(0, 64) + "' not found");
+  }
   return it->second;
 }
 
@@ -170,6 +196,7 @@ void App::DeleteMap(RequestContext ctx, Respond respond) {
   {
     std::lock_guard lock(maps_mutex_);
     auto it = maps_.find(name);
+    if (it == maps_.end() && opening_.count(name)) return respond(ProblemResponse(OpeningMap(name)));
     if (it == maps_.end()) return respond(ProblemResponse(core::NotFound("map '" + name.substr(0, 64) + "' not found")));
     runtime = it->second;
     maps_.erase(it);

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cstddef>
 #include <map>
+#include <set>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -46,7 +47,15 @@ class App {
   // Opens every map of the catalog (startup); the first failure is returned
   // and the map is skipped.
   core::Status OpenAllMaps();
-  // The open map `name`; NotFound if the catalog has none.
+  // The same in two steps, for a start that answers while its maps open:
+  // ListMapsToOpen lists the catalog's maps and marks each as opening (a
+  // request for one is answered 503 with Retry-After until it is open);
+  // OpenListed opens them one after another (it stops early once shutting
+  // down), each answering as soon as it is open.
+  core::Result<std::vector<storage::MapRecord>> ListMapsToOpen();
+  core::Status OpenListed(const std::vector<storage::MapRecord>& maps);
+  // The open map `name`; NotFound if the catalog has none, Unavailable while
+  // it is opening.
   core::Result<std::shared_ptr<MapRuntime>> GetMap(const std::string& name);
   void CloseAll();
 
@@ -132,6 +141,7 @@ class App {
   LoopLag loop_lag_;
   std::mutex maps_mutex_;  // guards maps_ (open, close, lookup)
   std::map<std::string, std::shared_ptr<MapRuntime>> maps_;
+  std::set<std::string> opening_;  // listed at start, not open yet (guarded by maps_mutex_)
   std::atomic<bool> ready_{false};
   std::atomic<bool> shutting_down_{false};
   // The localize thread's helpers: a localization's pair scores are spread

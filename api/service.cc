@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <future>
+#include <thread>
 #include <nlohmann/json.hpp>
 
 #include "api/handlers.h"
@@ -14,6 +15,7 @@ namespace oltsm::api {
 struct Service::Impl {
   std::unique_ptr<App> app;
   Router router;
+  std::thread opener;  // open_maps_in_background: opens the listed maps
 };
 
 namespace {
@@ -38,14 +40,30 @@ core::Result<std::unique_ptr<Service>> Service::Open(const ServiceOptions& optio
   auto impl = std::make_unique<Impl>();
   impl->app = std::make_unique<App>(options, std::move(*catalog), std::move(auth));
   AddRoutes(impl->router, *impl->app);
-  if (core::Status st = impl->app->OpenAllMaps(); !st.ok()) return st;
-  impl->app->set_ready(true);
+  if (!options.open_maps_in_background) {
+    if (core::Status st = impl->app->OpenAllMaps(); !st.ok()) return st;
+    impl->app->set_ready(true);
+    return std::unique_ptr<Service>(new Service(std::move(impl)));
+  }
+  // Listed now (a catalog that cannot be read fails the start), opened on a
+  // thread: requests for a map are 503 until it is open, /readyz until all are.
+  auto listed = impl->app->ListMapsToOpen();
+  if (!listed.ok()) return listed.status();
+  impl->opener = std::thread([app = impl->app.get(), maps = std::move(*listed), done = options.maps_opened] {
+    const core::Status st = app->OpenListed(maps);
+    if (app->shutting_down()) return;  // stopped before or while opening: neither ready nor failed
+    if (st.ok()) app->set_ready(true);
+    if (done) done(st);
+  });
   return std::unique_ptr<Service>(new Service(std::move(impl)));
 }
 
 Service::Service(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 
-Service::~Service() { Shutdown(); }
+Service::~Service() {
+  Shutdown();
+  if (impl_ && impl_->opener.joinable()) impl_->opener.join();
+}
 
 void Service::Handle(HttpRequest request, Respond respond) {
   RequestContext ctx;
@@ -113,6 +131,9 @@ int Service::LocalizeNice() const { return impl_ ? impl_->app->localize_nice() :
 void Service::Shutdown() {
   if (!impl_ || impl_->app->shutting_down()) return;
   impl_->app->set_shutting_down();
+  // A map being opened finishes opening first (the opener stops before the
+  // next one), so that CloseAll closes it with the others.
+  if (impl_->opener.joinable()) impl_->opener.join();
   impl_->app->CloseAll();
 }
 

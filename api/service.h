@@ -43,6 +43,15 @@ struct ServiceOptions {
   int fold_interval_ms = 1000; // storage::MapStoreOptions::fold_interval_ms for every map
   int busy_sync_interval_us = 3000;  // storage::MapStoreOptions::busy_sync_interval_us for every map
   int busy_fold_slice_us = 1000;     // storage::MapStoreOptions::busy_fold_slice_us for every map
+  // Open the catalog's maps on a thread of the service's after Open returns
+  // (the server: it listens at once, and a map still opening is answered 503
+  // with Retry-After; a 100k-node component takes ~13 s). Off: Open returns
+  // once every map is open (tests, tools).
+  bool open_maps_in_background = false;
+  // With open_maps_in_background, called once on that thread when every map
+  // is open (Ok) or one failed (its Status; the others still open); not
+  // called when the service shuts down first.
+  std::function<void(const core::Status&)> maps_opened;
 };
 
 class Service {

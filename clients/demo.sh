@@ -11,7 +11,7 @@ mkdir -p var
 server=$!
 trap 'kill -TERM $server 2>/dev/null; wait $server 2>/dev/null || true' INT TERM EXIT
 for _ in $(seq 1 100); do
-  curl -fsS "$url/healthz" >/dev/null 2>&1 && break
+  curl -fsS "$url/readyz" >/dev/null 2>&1 && break  # every map open
   kill -0 $server 2>/dev/null || { echo "server exited"; exit 1; }
   sleep 0.1
 done

@@ -1,5 +1,7 @@
 #include "server/server.h"
 
+#include <atomic>
+#include <mutex>
 #include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/signal_set.hpp>
@@ -54,6 +56,42 @@ std::string EndpointText(const net::ip::tcp::endpoint& endpoint) {
   return text;
 }
 
+// What ends a run: a signal, or the maps failing to open. Set once; the
+// first wins.
+class StopOnce {
+ public:
+  void Set(int value) {
+    std::call_once(once_, [&] { promise_.set_value(value); });
+  }
+  int Wait() { return promise_.get_future().get(); }
+
+ private:
+  std::once_flag once_;
+  std::promise<int> promise_;
+};
+
+// "ready" (every map open) is logged after "listening", whichever happens
+// first.
+class StartLog {
+ public:
+  void Listening() {
+    std::lock_guard lock(mutex_);
+    listening_ = true;
+    if (open_ms_ >= 0) LogReady();
+  }
+  void Opened(std::int64_t open_ms) {
+    std::lock_guard lock(mutex_);
+    open_ms_ = open_ms;
+    if (listening_) LogReady();
+  }
+
+ private:
+  void LogReady() { LogLine("ready").Int("open_ms", open_ms_).Info(); }
+  std::mutex mutex_;
+  bool listening_ = false;
+  std::int64_t open_ms_ = -1;
+};
+
 }  // namespace
 
 int RunServer(const ServerOptions& options) {
@@ -84,6 +122,24 @@ int RunServer(const ServerOptions& options) {
   service_options.busy_sync_interval_us = static_cast<int>(std::lround(options.busy_sync_interval_ms * 1000.0));
   service_options.busy_fold_slice_us = static_cast<int>(std::lround(options.busy_fold_slice_ms * 1000.0));
   service_options.listen_address = options.listen;
+  // The server listens at once and opens its maps meanwhile: a request for a
+  // map still opening is 503 with Retry-After, /readyz is 503 until all are
+  // open ("ready" in the log). A map that cannot open stops the server (exit 1).
+  const auto started = Clock::now();
+  auto stop = std::make_shared<StopOnce>();
+  auto open_failed = std::make_shared<std::atomic<bool>>(false);
+  auto start = std::make_shared<StartLog>();
+  service_options.open_maps_in_background = true;
+  service_options.maps_opened = [start, stop, open_failed, started](const core::Status& st) {
+    const auto millis = std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - started).count();
+    if (!st.ok()) {
+      LogLine("cannot open the service").Str("error", st.ToString()).Error();
+      open_failed->store(true);
+      stop->Set(0);
+      return;
+    }
+    start->Opened(millis);
+  };
   auto opened = api::Service::Open(service_options);
   if (!opened.ok()) {
     LogLine("cannot open the service").Str("data_dir", options.data_dir).Str("error", opened.error().ToString()).Error();
@@ -119,10 +175,9 @@ int RunServer(const ServerOptions& options) {
     }
     std::shared_ptr<Listener> listener = std::move(bound).value();
 
-    std::promise<int> signalled;
     net::signal_set signals(ioc, SIGINT, SIGTERM);
-    signals.async_wait([&signalled](const boost::system::error_code& ec, int signal_number) {
-      signalled.set_value(ec ? 0 : signal_number);
+    signals.async_wait([stop](const boost::system::error_code& ec, int signal_number) {
+      stop->Set(ec ? 0 : signal_number);
     });
 
     listener->Run();
@@ -149,13 +204,15 @@ int RunServer(const ServerOptions& options) {
         .Str("routes", kRouteSummary)
         .Int("localize_nice", service->LocalizeNice())
         .Info();
+    start->Listening();
     if (service->LocalizeNice() == 0) {
       LogLine("localizations run at the default priority: raising it needs CAP_SYS_NICE or RLIMIT_NICE >= 30 "
               "(systemd LimitNICE=-10); under a fleet's ingest they take longer")
           .Warn();
     }
 
-    const int signal_number = signalled.get_future().get();
+    const int signal_number = stop->Wait();
+    if (open_failed->load()) exit_code = 1;
     const auto stop_start = Clock::now();
     LogLine("shutting down").Int("signal", signal_number).Int("connections", static_cast<std::int64_t>(state->connection_count())).Info();
 

@@ -2,6 +2,9 @@
 // values out, no socket, real SQLite files in the build tree.
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <future>
+
 #include "api/service.h"
 #include "tests/api/test_service.h"
 
@@ -104,6 +107,66 @@ TEST(MapsApiTest, TokensGateTheRoutes) {
   EXPECT_EQ(s->HandleSync(Req("GET", "/v1/maps/nope", "", "operator-token-0123456789")).status, 403);
   EXPECT_EQ(s->HandleSync(Req("GET", "/v1/maps/hall", "", "robot-token-0123456789")).status, 403);
   EXPECT_EQ(s->HandleSync(Req("DELETE", "/v1/maps/hall", "", "operator-token-0123456789")).status, 403);
+}
+
+// A service that opens its maps in the background (the server's start)
+// answers at once: a map still opening is 503 with Retry-After, /readyz is
+// 503 and /healthz 200 until every map is open; then the map answers. A
+// service closed while a map opens stops cleanly. The map is a 40k-node
+// import, which takes a few hundred ms to open; Open returns right after
+// listing the catalog.
+TEST(MapsApiTest, MapsOpeningInTheBackgroundAre503UntilOpen) {
+  const std::string dir = FreshDir("background_open");
+  {
+    auto s = Open(dir);
+    ASSERT_EQ(s->HandleSync(Req("POST", "/v1/maps", R"({"name":"hall","landmark_classes":["door","sign"]})")).status,
+              201);
+    nlohmann::json nodes = nlohmann::json::array();
+    for (int k = 0; k < 40000; ++k) {
+      nodes.push_back({{"id", k + 1},
+                       {"class", k % 2 ? "door" : "sign"},
+                       {"position", {{"x", 2.0 * (k % 200)}, {"y", 2.0 * (k / 200)}, {"z", 1.0}}}});
+    }
+    HttpResponse imported = s->HandleSync(Req("POST", "/v1/maps/hall/import", nlohmann::json{{"nodes", nodes}}.dump()));
+    ASSERT_EQ(imported.status, 200) << imported.body.substr(0, 300);
+  }
+  std::promise<core::Status> opened;
+  ServiceOptions o;
+  o.data_dir = dir;
+  o.open_maps_in_background = true;
+  o.maps_opened = [&opened](const core::Status& st) { opened.set_value(st); };
+  auto started = Service::Open(o);
+  ASSERT_TRUE(started.ok()) << started.status().ToString();
+  std::unique_ptr<Service> s = std::move(*started);
+  HttpResponse early = s->HandleSync(Req("GET", "/v1/maps/hall"));
+  EXPECT_EQ(early.status, 503) << early.body;
+  EXPECT_EQ(early.content_type, "application/problem+json");
+  bool retry_after = false;
+  for (const auto& [name, value] : early.headers) retry_after = retry_after || (name == "Retry-After" && value == "1");
+  EXPECT_TRUE(retry_after);
+  EXPECT_NE(Json(early).value("detail", "").find("opening"), std::string::npos) << early.body;
+  EXPECT_EQ(s->HandleSync(Req("DELETE", "/v1/maps/hall")).status, 503);
+  EXPECT_EQ(s->HandleSync(Req("GET", "/readyz")).status, 503);
+  EXPECT_EQ(s->HandleSync(Req("GET", "/healthz")).status, 200);
+  EXPECT_EQ(s->HandleSync(Req("GET", "/v1/maps/nope")).status, 404);
+  EXPECT_FALSE(s->Ready());
+  auto done = opened.get_future();
+  ASSERT_EQ(done.wait_for(std::chrono::seconds(60)), std::future_status::ready);
+  EXPECT_TRUE(done.get().ok());
+  EXPECT_TRUE(s->Ready());
+  EXPECT_EQ(s->HandleSync(Req("GET", "/readyz")).status, 200);
+  HttpResponse info = s->HandleSync(Req("GET", "/v1/maps/hall"));
+  ASSERT_EQ(info.status, 200) << info.body;
+  EXPECT_EQ(Json(info)["nodes"], 40000);
+  s.reset();
+  // Closed while the map opens: the open finishes, then everything closes.
+  o.maps_opened = nullptr;
+  auto again = Service::Open(o);
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ((*again)->HandleSync(Req("GET", "/v1/maps/hall")).status, 503);
+  again->reset();
+  auto last = Open(dir);
+  EXPECT_EQ(last->HandleSync(Req("GET", "/v1/maps/hall")).status, 200);
 }
 
 // GET /robots a page at a time, in robot id order, filtered by state; each

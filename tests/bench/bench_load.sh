@@ -64,6 +64,11 @@ start() {  # start DATA_DIR [FLAGS...]: sets SERVER_PID, PORT
     sleep 0.05
   done
   [[ -n "$PORT" ]] || { echo "bench_load: server did not start"; tail "$log"; exit 1; }
+  for ((i = 0; i < 1200; i++)); do  # every map open (a restart on the grown map)
+    grep -q '"msg":"ready"' "$log" && return 0
+    sleep 0.05
+  done
+  echo "bench_load: server not ready"; tail "$log"; exit 1
 }
 
 stop() {

@@ -141,6 +141,7 @@ def start_server(binary, data_dir, log_path, extra=()):
     proc = subprocess.Popen([binary, "--data-dir", data_dir, "--listen", "127.0.0.1:0", *extra],
                             stdout=subprocess.PIPE, stderr=log)
     deadline = time.monotonic() + 20
+    address, ready = None, False  # the "listening" line's address; "ready": every map open
     while time.monotonic() < deadline:
         line = proc.stdout.readline()
         if not line:
@@ -149,8 +150,9 @@ def start_server(binary, data_dir, log_path, extra=()):
         log.flush()
         if b'"msg":"listening"' in line:
             address = json.loads(line)["address"]
+        ready = ready or b'"msg":"ready"' in line
+        if ready and address:
             # Keep draining stdout so the server never blocks on a full pipe.
-            asyncio.get_event_loop_policy()  # (no-op; thread below)
             import threading
 
             def drain():
@@ -160,4 +162,4 @@ def start_server(binary, data_dir, log_path, extra=()):
 
             threading.Thread(target=drain, daemon=True).start()
             return proc, "http://" + address
-    fail("no listening line within 20 s")
+    fail("no listening and ready lines within 20 s")

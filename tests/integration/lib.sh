@@ -19,7 +19,8 @@ fail() {
 pass() { echo "ok: $*"; }
 
 # start_server DATA_DIR [extra server flags...]: starts the server on
-# 127.0.0.1:0 and sets PORT and BASE from its "listening" log line.
+# 127.0.0.1:0, sets PORT and BASE from its "listening" log line and waits
+# for its "ready" line (every map open; until then a map is 503).
 start_server() {
   local data=$1
   shift
@@ -38,6 +39,12 @@ start_server() {
   done
   [[ -n "$PORT" ]] || fail "no listening line within 10 s"
   BASE="http://127.0.0.1:$PORT"
+  for ((i = 0; i < 600; i++)); do
+    grep -q '"msg":"ready"' "$SERVER_LOG" && return 0
+    kill -0 "$SERVER_PID" 2>/dev/null || fail "server exited at start"
+    sleep 0.05
+  done
+  fail "no ready line within 30 s"
 }
 
 # stop_server: SIGTERM; asserts exit status 0 within 5 s.

@@ -18,10 +18,10 @@ fail() {
 
 pass() { echo "ok: $*"; }
 
-# start_server DATA_DIR [extra server flags...]: starts the server on
-# 127.0.0.1:0, sets PORT and BASE from its "listening" log line and waits
-# for its "ready" line (every map open; until then a map is 503).
-start_server() {
+# start_server_listening DATA_DIR [extra server flags...]: starts the server
+# on 127.0.0.1:0 and sets PORT and BASE from its "listening" log line; its
+# maps may still be opening (503 until its "ready" line).
+start_server_listening() {
   local data=$1
   shift
   SERVER_LOG="$WORK/server.$(date +%s%N).log"
@@ -39,12 +39,24 @@ start_server() {
   done
   [[ -n "$PORT" ]] || fail "no listening line within 10 s"
   BASE="http://127.0.0.1:$PORT"
+}
+
+# wait_ready: waits for the server's "ready" line (every map open).
+wait_ready() {
+  local i
   for ((i = 0; i < 600; i++)); do
     grep -q '"msg":"ready"' "$SERVER_LOG" && return 0
     kill -0 "$SERVER_PID" 2>/dev/null || fail "server exited at start"
     sleep 0.05
   done
   fail "no ready line within 30 s"
+}
+
+# start_server DATA_DIR [extra server flags...]: start_server_listening,
+# then wait_ready.
+start_server() {
+  start_server_listening "$@"
+  wait_ready
 }
 
 # stop_server: SIGTERM; asserts exit status 0 within 5 s.

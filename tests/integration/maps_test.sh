@@ -84,6 +84,39 @@ req GET /v1/maps
 grep -q '"hall"' <<<"$BODY" || fail "list after restart lacks hall: $BODY"
 pass "restart keeps hall"
 
+# A restart answers while its maps open: a 40k-node map (a few hundred ms to
+# open) is 503 with Retry-After until the "ready" line, /readyz 503 and
+# /healthz 200 meanwhile; then it answers.
+req POST /v1/maps -H 'Content-Type: application/json' --data-binary '{"name":"campus","landmark_classes":["door","sign"]}'
+expect_status 201 "create campus"
+python3 -c '
+import json
+print(json.dumps({"nodes": [{"id": k + 1, "class": "door" if k % 2 else "sign",
+                             "position": {"x": 2.0 * (k % 200), "y": 2.0 * (k // 200), "z": 1.0}}
+                            for k in range(40000)]}))' >"$WORK/campus.json"
+req POST /v1/maps/campus/import -H 'Content-Type: application/json' --data-binary @"$WORK/campus.json" --max-time 120
+expect_status 200 "import 40k nodes into campus"
+stop_server
+start_server_listening "$DATA"
+req GET /v1/maps/campus
+expect_problem 503 "campus while it opens"
+grep -qi '^retry-after: 1' "$WORK/headers" || fail "503 while opening without Retry-After: $(cat "$WORK/headers")"
+grep -q 'opening' <<<"$BODY" || fail "503 while opening does not say so: $BODY"
+req GET /readyz
+expect_status 503 "readyz while a map opens"
+req GET /healthz
+expect_status 200 "healthz while a map opens"
+grep -q '"msg":"ready"' "$SERVER_LOG" && fail "ready before the 40k-node map could have opened"
+wait_ready
+req GET /v1/maps/campus
+expect_status 200 "campus once open"
+grep -q '"nodes":40000' <<<"$BODY" || fail "campus lacks its 40000 nodes: $BODY"
+req GET /readyz
+expect_status 200 "readyz once every map is open"
+req DELETE /v1/maps/campus
+expect_status 204 "delete campus"
+pass "a map opening after a restart is 503 with Retry-After, then answers"
+
 req DELETE /v1/maps/hall
 expect_status 204 "delete hall"
 req GET /v1/maps/hall

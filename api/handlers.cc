@@ -21,7 +21,6 @@ core::Status OpeningMap(const std::string& name) {
   return core::Unavailable("map '" + name.substr(0, 64) + "' is opening (the server started recently)", 1000);
 }
 
-
 std::int64_t NowUnixMs() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(
              std::chrono::system_clock::now().time_since_epoch())

@@ -354,8 +354,9 @@ BENCHMARK(BM_RuntimeFrameOnMap)->Arg(1000)->Arg(10000)->Arg(100000)->Iterations(
 // A restart's open of a map of `nodes` nodes in one component (ImportGrid):
 // MapRuntime::Open from the file to a map that takes frames — the load from
 // SQLite, the mapper's component layouts (one sparse solve) and the first
-// walk index beside them, the first snapshot. The server listens once every
-// map is open, so this is how long a restart keeps the fleet waiting.
+// walk index beside them, the first snapshot. Until it ends the server
+// answers the map's routes 503 (docs/SERVER.md "Start-up"), so this is how
+// long a restart keeps the map's robots waiting.
 void BM_MapOpen(benchmark::State& state) {
   const int nodes = static_cast<int>(state.range(0));
   RuntimeBench bench(state);

@@ -49,6 +49,7 @@ core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRec
 
   std::vector<core::RobotState> robots;
   for (const storage::RobotRecord& r : loaded->robots) robots.push_back({r.robot_id, r.boot_id, r.last_seq});
+  std::unique_ptr<MapRuntime> rt(new MapRuntime(record, options, std::move(*store), std::move(*mapper)));
   // The index follows the graph on a thread of its own; readers and the
   // mapper's loop closure both read the copy it publishes, so the strand
   // never recomputes walks (DESIGN §4). Its first build (the walks of every
@@ -56,24 +57,16 @@ core::Result<std::unique_ptr<MapRuntime>> MapRuntime::Open(const storage::MapRec
   // solve per component, on one core) both read only the loaded graph, so
   // they run side by side: on a 100k-node component the two took 7.4 s and
   // 9.0 s one after the other (docs/PERFORMANCE.md "Thirtieth session").
-  // The maintainer publishes only after a round the strand hands it, so no
-  // index reaches the runtime before it exists; `owner` is set once it does.
-  auto owner = std::make_shared<std::atomic<MapRuntime*>>(nullptr);
-  auto building = std::async(std::launch::async, [&graph = loaded->graph, &options, owner] {
+  auto building = std::async(std::launch::async, [&graph = loaded->graph, &options, raw = rt.get()] {
     return IndexMaintainer::Start(
         graph, std::chrono::milliseconds(std::max(options.index_refresh_ms, 0)),
-        [owner](std::shared_ptr<const core::WalkIndex> index) {
-          if (MapRuntime* raw = owner->load()) raw->PublishIndex(std::move(index));
-        },
+        [raw](std::shared_ptr<const core::WalkIndex> index) { raw->PublishIndex(std::move(index)); },
         std::chrono::milliseconds(std::max(options.index_shed_refresh_ms, 0)));
   });
-  const core::Status laid_out = (*mapper)->LoadFrom(loaded->graph, robots);
+  const core::Status laid_out = rt->mapper_->LoadFrom(loaded->graph, robots);
   auto maintainer = building.get();
   if (!laid_out.ok()) return laid_out;
   if (!maintainer.ok()) return maintainer.status();
-
-  std::unique_ptr<MapRuntime> rt(new MapRuntime(record, options, std::move(*store), std::move(*mapper)));
-  owner->store(rt.get());
   rt->maintainer_ = std::move(*maintainer);
   if (options.loop_closure) {
     auto published = [raw = rt.get()] {
